@@ -1,0 +1,12 @@
+"""bauv_gym: Gymnasium environments for pectoral-fin BAUVs (Ramasamy 2009 MSc thesis)."""
+
+from gymnasium.envs.registration import register, registry
+
+from .envs import BAUVDiveEnv, BAUVYawEnv
+
+__all__ = ["BAUVDiveEnv", "BAUVYawEnv"]
+__version__ = "0.1.0"
+
+for _env_id, _entry in (("BAUVDive-v0", "bauv_gym.envs:BAUVDiveEnv"), ("BAUVYaw-v0", "bauv_gym.envs:BAUVYawEnv")):
+    if _env_id not in registry:
+        register(id=_env_id, entry_point=_entry)

@@ -1,0 +1,68 @@
+"""Nonlinear equations of motion: pure functions of (state, fin load, coefficients).
+
+States carry their components on axis 0, so one function serves one vehicle
+(shape (n,)) or N vehicles (shape (n, N)):
+  dive (eq. 2.3):       x = (w, q, z, theta)       [m/s, rad/s, m, rad]
+  yaw  (eq. 2.9, 2.10): x = (v, r, psi, X, Y)      [m/s, rad/s, rad, m, m]
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .fins import net_fin_load
+from .params import DiveCoefficients, YawCoefficients
+
+DIVE_STATE_NAMES = ("w", "q", "z", "theta")
+YAW_STATE_NAMES = ("v", "r", "psi", "X", "Y")
+
+
+def dive_derivatives(x: np.ndarray, fin_force, fin_moment, c: DiveCoefficients) -> np.ndarray:
+    """Eq. 2.3 solved for (w_dot, q_dot, z_dot, theta_dot); u = U constant.
+
+    Heave: m(w_dot - U q - z_G q^2 - x_G q_dot) = Z_qdot q_dot + Z_wdot w_dot + Z_q U q + Z_w U w + f_p
+    Pitch: I_y q_dot + m z_G w q - m x_G (w_dot - U q)
+             = M_qdot q_dot + M_wdot w_dot + M_q U q + M_w U w - x_GB W cos th - z_GB W sin th + m_p
+    (the thesis prints "z_G q_dot^2"; the Gertler-Hagen term is z_G q^2, docs/model.md).
+    """
+    w, q, theta = x[0], x[1], x[3]
+    u = c.speed
+    f_p, m_p = net_fin_load(fin_force, fin_moment, c.d_cg)
+    sin_t, cos_t = np.sin(theta), np.cos(theta)
+    heave = c.mass * u * q + c.mass * c.z_g * q * q + c.z_q * u * q + c.z_w * u * w + f_p
+    pitch = (
+        -c.mass * c.z_g * w * q
+        - c.mass * c.x_g * u * q
+        + c.m_q * u * q
+        + c.m_w * u * w
+        - c.x_gb_weight * cos_t
+        - c.z_gb_weight * sin_t
+        + m_p
+    )
+    out = np.empty_like(x)
+    out[0] = c.inv11 * heave + c.inv12 * pitch
+    out[1] = c.inv21 * heave + c.inv22 * pitch
+    out[2] = -u * sin_t + w * cos_t  # eq. 2.3, depth kinematics
+    out[3] = q
+    return out
+
+
+def yaw_derivatives(x: np.ndarray, fin_force, fin_moment, c: YawCoefficients) -> np.ndarray:
+    """Eq. 2.9 solved for (v_dot, r_dot), psi_dot = r, and the kinematics eq. 2.10.
+
+    Sway: m(v_dot + U r + X_G r_dot - Y_G r^2) = Y_rdot r_dot + Y_vdot v_dot + Y_r U r + Y_v U v + f_p
+    Yaw:  I_z r_dot + m(X_G v_dot + X_G U r + Y_G v r) = N_rdot r_dot + N_vdot v_dot + N_r U r + N_v U v + m_p
+    """
+    v, r, psi = x[0], x[1], x[2]
+    u = c.speed
+    f_p, m_p = net_fin_load(fin_force, fin_moment, c.d_cg)
+    sway = -c.mass * u * r + c.mass * c.y_g * r * r + c.y_r * u * r + c.y_v * u * v + f_p
+    yaw = -c.mass * c.x_g * u * r - c.mass * c.y_g * v * r + c.n_r * u * r + c.n_v * u * v + m_p
+    sin_p, cos_p = np.sin(psi), np.cos(psi)
+    out = np.empty_like(x)
+    out[0] = c.inv11 * sway + c.inv12 * yaw
+    out[1] = c.inv21 * sway + c.inv22 * yaw
+    out[2] = r
+    out[3] = u * cos_p - v * sin_p  # eq. 2.10
+    out[4] = u * sin_p + v * cos_p
+    return out

@@ -1,0 +1,437 @@
+"""Gymnasium environments: thin adapters over the pure physics functions."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from .dynamics import DIVE_STATE_NAMES, YAW_STATE_NAMES, dive_derivatives, yaw_derivatives
+from .fins import fin_load, fin_load_table, net_fin_load
+from .integrate import rk4_control_step
+from .params import (
+    D_CG_BY_CHAPTER,
+    FIN_SETS,
+    NUM_FOURIER,
+    DivePlant,
+    Environment,
+    FinCoefficients,
+    YawPlant,
+    dive_coefficients,
+    yaw_coefficients,
+)
+from .references import REFERENCE_KINDS, Reference
+
+OBSERVATION_MODES = ("output", "state")
+RANDOMIZATION_MODES = ("scalar", "per-coefficient")
+RESET_OPTIONS = ("target", "fin_scale", "initial_state")
+
+DEFAULT_STEPS_PER_FIN_PERIOD = 16  # control period = fin period / 16 (128 Hz at 8 Hz)
+DEFAULT_SUBSTEPS = 4  # RK4 sub-steps per control step (h = fin period / 64)
+EFFORT_WEIGHT = 0.01  # weight of (beta / max_bias_angle)^2 in the cost
+COST_CAP = 100.0  # per-second tracking cost is capped at this value; see Rewards
+
+
+@dataclass(frozen=True)
+class PlaneSpec:
+    """What differs between the dive and the yaw plane."""
+
+    name: str
+    plant_type: type
+    derivatives: Any
+    coefficients: Any
+    state_names: tuple[str, ...]
+    output_index: int
+    output_unit: str
+    envelope: tuple[float, ...]  # |state_i| limit of the safe envelope
+    target_range: tuple[float, float]
+    error_scale: float  # tracking error giving unit cost per second
+    default_fin_set: str
+    default_d_cg: dict[str, float]
+
+
+DIVE = PlaneSpec(
+    name="dive",
+    plant_type=DivePlant,
+    derivatives=dive_derivatives,
+    coefficients=dive_coefficients,
+    state_names=DIVE_STATE_NAMES,
+    output_index=2,
+    output_unit="m",
+    envelope=(5.0, 5.0, 100.0, math.radians(80.0)),
+    target_range=(-10.0, 10.0),
+    error_scale=0.5,
+    default_fin_set="sec3.3",
+    default_d_cg={"sec3.3": D_CG_BY_CHAPTER[4], "sec6.4": D_CG_BY_CHAPTER[6]},
+)
+
+YAW = PlaneSpec(
+    name="yaw",
+    plant_type=YawPlant,
+    derivatives=yaw_derivatives,
+    coefficients=yaw_coefficients,
+    state_names=YAW_STATE_NAMES,
+    output_index=2,
+    output_unit="rad",
+    envelope=(5.0, 5.0, 2.0 * math.pi, 1000.0, 1000.0),
+    target_range=(-math.radians(45.0), math.radians(45.0)),
+    error_scale=0.05,
+    default_fin_set="sec3.3",
+    default_d_cg={"sec3.3": D_CG_BY_CHAPTER[3], "sec6.4": D_CG_BY_CHAPTER[3]},
+)
+
+
+def _positive(name: str, value: float) -> float:
+    value = float(value)
+    if not math.isfinite(value) or value <= 0.0:
+        raise ValueError(f"{name}={value!r} is not valid; it must be a finite number > 0")
+    return value
+
+
+def _choice(name: str, value: str, valid: tuple[str, ...]) -> str:
+    if value not in valid:
+        raise ValueError(f"{name}={value!r} is not valid; choose one of {valid}")
+    return value
+
+
+class BAUVEnv(gym.Env):
+    """Common adapter; see BAUVDiveEnv and BAUVYawEnv for the documentation."""
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 30}
+    spec_plane: ClassVar[PlaneSpec]
+
+    def __init__(
+        self,
+        fin_frequency: float = 8.0,
+        control_period: float | None = None,
+        substeps: int = DEFAULT_SUBSTEPS,
+        fin_uncertainty: float = 0.25,
+        randomization: str = "scalar",
+        observation: str = "output",
+        fin_set: str | None = None,
+        d_cg: float | None = None,
+        reference: str = "filter",
+        target_range: tuple[float, float] | None = None,
+        episode_duration: float = 60.0,
+        max_bias_angle: float = math.radians(70.0),
+        render_mode: str | None = None,
+    ):
+        plane = self.spec_plane
+        self.fin_frequency = _positive("fin_frequency", fin_frequency)
+        fin_period = 1.0 / self.fin_frequency
+        default_period = fin_period / DEFAULT_STEPS_PER_FIN_PERIOD
+        self.control_period = default_period if control_period is None else _positive("control_period", control_period)
+        if int(substeps) != substeps or substeps < 1:
+            raise ValueError(f"substeps={substeps!r} is not valid; it must be an integer >= 1")
+        self.substeps = int(substeps)
+        self.fin_uncertainty = float(fin_uncertainty)
+        if not 0.0 <= self.fin_uncertainty < 1.0:
+            raise ValueError(f"fin_uncertainty={fin_uncertainty!r} is not valid; it must lie in [0, 1)")
+        self.randomization = _choice("randomization", randomization, RANDOMIZATION_MODES)
+        self.observation_mode = _choice("observation", observation, OBSERVATION_MODES)
+        fin_set = plane.default_fin_set if fin_set is None else fin_set
+        self.fin_set = _choice("fin_set", fin_set, tuple(FIN_SETS))
+        self.d_cg = plane.default_d_cg[self.fin_set] if d_cg is None else float(d_cg)
+        if not math.isfinite(self.d_cg):
+            raise ValueError(f"d_cg={d_cg!r} is not valid; it must be a finite number (m)")
+        self.reference = Reference(_choice("reference", reference, REFERENCE_KINDS))
+        low, high = plane.target_range if target_range is None else (float(target_range[0]), float(target_range[1]))
+        if not (math.isfinite(low) and math.isfinite(high) and low <= high):
+            raise ValueError(f"target_range={target_range!r} is not valid; it must be finite (low, high), low <= high")
+        self.target_range = (low, high)
+        self.episode_duration = _positive("episode_duration", episode_duration)
+        self.max_bias_angle = _positive("max_bias_angle", max_bias_angle)
+        self.render_mode = _choice("render_mode", render_mode, (None, "rgb_array"))  # type: ignore[arg-type]
+
+        # Nominal (design) plant: what controllers may read. The true plant is drawn at reset.
+        self.nominal_plant = plane.plant_type(
+            fins=FIN_SETS[self.fin_set], d_cg=self.d_cg, fin_frequency=self.fin_frequency, env=Environment()
+        )
+        self._coefficients = plane.coefficients(self.nominal_plant)
+        self._h = self.control_period / self.substeps
+        ratio = fin_period / self.control_period
+        # Control steps per fin period when the control period divides it (fin tables repeat).
+        self._steps_per_fin_period = round(ratio) if abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1 else None
+        self.max_episode_steps = int(math.ceil(self.episode_duration / self.control_period - 1e-9))
+
+        n_state = len(plane.state_names)
+        self._envelope = np.array(plane.envelope)
+        self.action_space = spaces.Box(-self.max_bias_angle, self.max_bias_angle, shape=(1,), dtype=np.float32)
+        y_lim = plane.envelope[plane.output_index]
+        out_low = np.array([-y_lim, -y_lim, -2 * y_lim, -1.0, -1.0])
+        if self.observation_mode == "state":
+            out_low = np.concatenate([out_low, -self._envelope])
+        self.observation_space = spaces.Box(out_low.astype(np.float32), -out_low.astype(np.float32), dtype=np.float32)
+
+        self._true_plant = self.nominal_plant
+        self.fin_scale: float | np.ndarray = 1.0
+        self.target = 0.0
+        self._x = np.zeros(n_state)
+        self._step_index = 0
+        self._clipped_actions = 0
+        self._history: list[tuple[float, float, float, float]] = []
+        self._loads = np.zeros((0, 2 * self.substeps + 1, 4))
+
+    # ----- public read-only views ------------------------------------------------
+    @property
+    def state(self) -> np.ndarray:
+        """Copy of the plant state, order `spec_plane.state_names`."""
+        return self._x.copy()
+
+    @property
+    def time(self) -> float:
+        return self._step_index * self.control_period
+
+    @property
+    def true_plant(self):
+        """The randomised plant of this episode (for analysis; controllers must not read it)."""
+        return self._true_plant
+
+    # ----- Gymnasium API -----------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        options = {} if options is None else dict(options)
+        unknown = set(options) - set(RESET_OPTIONS)
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; valid keys are {RESET_OPTIONS}")
+        # Draw in a fixed order so that fixing one option does not shift the other draws.
+        drawn_target = self.np_random.uniform(*self.target_range)
+        u = self.fin_uncertainty
+        if self.randomization == "scalar":
+            drawn_scale: float | np.ndarray = float(self.np_random.uniform(1.0 - u, 1.0 + u))
+        else:
+            drawn_scale = self.np_random.uniform(1.0 - u, 1.0 + u, size=(NUM_FOURIER, 4))
+        self.target = float(options.get("target", drawn_target))
+        if not math.isfinite(self.target):
+            raise ValueError(f"target={self.target!r} is not valid; it must be finite")
+        self.fin_scale = self._validated_scale(options["fin_scale"]) if "fin_scale" in options else drawn_scale
+        self._true_plant = self.nominal_plant.with_fins(self.nominal_plant.fins.scaled(self.fin_scale))
+        self._loads = self._fin_tables(self._true_plant.fins)  # sets self._true_fins
+        n_state = len(self.spec_plane.state_names)
+        if "initial_state" in options:
+            x0 = np.asarray(options["initial_state"], dtype=float)
+            if x0.shape != (n_state,) or not np.all(np.isfinite(x0)):
+                raise ValueError(f"initial_state must be {n_state} finite numbers {self.spec_plane.state_names}; got {x0!r}")
+            self._x = x0.copy()
+        else:
+            self._x = np.zeros(n_state)  # thesis: x(0) = 0
+        self._step_index = 0
+        self._clipped_actions = 0
+        self._history = []
+        return self._observation(), self._info(0.0, *self._net_fin_load(self._stage_loads(0)[0], 0.0))
+
+    def step(self, action):
+        bias_angle = self._checked_action(action)
+        loads = self._stage_loads(self._step_index)
+        self._x = rk4_control_step(self.spec_plane.derivatives, self._x, bias_angle, loads, self._h, self._coefficients)
+        self._step_index += 1
+        t = self.time
+        error = self._tracking_error()
+        finite = bool(np.all(np.isfinite(self._x)))
+        inside = finite and bool(np.all(np.abs(self._x) <= self._envelope))
+        terminated = not inside
+        truncated = (not terminated) and self._step_index >= self.max_episode_steps
+        cost = min((error / self.spec_plane.error_scale) ** 2, COST_CAP) if finite else COST_CAP
+        cost += EFFORT_WEIGHT * (bias_angle / self.max_bias_angle) ** 2
+        reward = -cost * self.control_period
+        if terminated:
+            reward -= COST_CAP * max(self.episode_duration - t, 0.0)
+        if not finite:  # keep the last observation finite; the episode ends here
+            self._x = np.nan_to_num(self._x, nan=0.0, posinf=1e6, neginf=-1e6)
+        self._history.append((t, float(self._x[self.spec_plane.output_index]), self._ref(t), bias_angle))
+        info = self._info(bias_angle, *self._net_fin_load(loads[-1], bias_angle))
+        return self._observation(), float(reward), terminated, truncated, info
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        from .render import plot_history
+
+        return plot_history(self._history, self.spec_plane.name, self.spec_plane.output_unit)
+
+    # ----- helpers -------------------------------------------------------------
+    def _validated_scale(self, scale) -> float | np.ndarray:
+        arr = np.asarray(scale, dtype=float)
+        if arr.shape not in ((), (NUM_FOURIER, 4)) or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+            raise ValueError(f"fin_scale must be a positive number or a ({NUM_FOURIER}, 4) array of them; got {scale!r}")
+        return float(arr) if arr.shape == () else arr
+
+    def _checked_action(self, action) -> float:
+        arr = np.asarray(action, dtype=float).reshape(-1)
+        if arr.size != 1:
+            raise ValueError(f"action must hold one bias angle (rad); got shape {np.shape(action)}")
+        beta = float(arr[0])
+        if not math.isfinite(beta):
+            raise ValueError(f"action {beta!r} is not finite; the bias angle must lie in [-{self.max_bias_angle}, {self.max_bias_angle}] rad")
+        if abs(beta) > self.max_bias_angle:
+            self._clipped_actions += 1
+            beta = math.copysign(self.max_bias_angle, beta)
+        return beta
+
+    def _fin_tables(self, fins: FinCoefficients) -> np.ndarray:
+        """Fin load tables at the RK4 stage times, one row block per control step of a fin period."""
+        n_rows = self._steps_per_fin_period or 0
+        offsets = np.arange(2 * self.substeps + 1) * (self._h / 2.0)
+        starts = np.arange(n_rows) * self.control_period
+        self._true_fins = fins
+        return fin_load_table(fins, self.nominal_plant.fin_omega, starts[:, None] + offsets[None, :])
+
+    def _stage_loads(self, step_index: int) -> np.ndarray:
+        if self._steps_per_fin_period is not None:
+            return self._loads[step_index % self._steps_per_fin_period]
+        t0 = step_index * self.control_period
+        times = t0 + np.arange(2 * self.substeps + 1) * (self._h / 2.0)
+        return fin_load_table(self._true_fins, self.nominal_plant.fin_omega, times)
+
+    def _net_fin_load(self, loads_row: np.ndarray, bias_angle: float) -> tuple[float, float]:
+        """Net fin force (N) and moment (N m) of both fins for one row of a load table."""
+        f_p, m_p = net_fin_load(*fin_load(loads_row, bias_angle), self.d_cg)
+        return float(f_p), float(m_p)
+
+    def _ref(self, t: float) -> float:
+        return float(self.reference(t, self.target))
+
+    def _tracking_error(self) -> float:
+        return float(self._x[self.spec_plane.output_index]) - self._ref(self.time)
+
+    def _observation(self) -> np.ndarray:
+        t = self.time
+        y = float(self._x[self.spec_plane.output_index])
+        ref = self._ref(t)
+        phase = self.nominal_plant.fin_omega * t
+        obs = [y, ref, y - ref, math.sin(phase), math.cos(phase)]
+        if self.observation_mode == "state":
+            obs.extend(self._x.tolist())
+        out = np.asarray(obs, dtype=np.float32)
+        return np.clip(out, self.observation_space.low, self.observation_space.high)
+
+    def _info(self, bias_angle: float, fin_force: float, fin_moment: float) -> dict[str, Any]:
+        return {
+            "time": self.time,
+            "reference": self._ref(self.time),
+            "tracking_error": self._tracking_error(),
+            "bias_angle": bias_angle,
+            "fin_scale": self.fin_scale,
+            "fin_force": fin_force,
+            "fin_moment": fin_moment,
+            "clipped_actions": self._clipped_actions,
+            "target": self.target,
+        }
+
+
+_COMMON_ARGUMENTS = """
+    ## Arguments
+
+    | kwarg | default | meaning |
+    |---|---|---|
+    | `fin_frequency` | 8.0 | fin oscillation frequency f (Hz); w_f = 2 pi f |
+    | `control_period` | 1 / (16 f) | seconds per step; the default divides the fin period (ch. 6 runs on it) |
+    | `substeps` | 4 | RK4 sub-steps per control step |
+    | `fin_uncertainty` | 0.25 | u: fin coefficients scaled by c ~ U[1 - u, 1 + u] at each reset, u in [0, 1) |
+    | `randomization` | "scalar" | "scalar": one c for f_a, f_b, m_a, m_b (thesis); "per-coefficient": 36 independent draws |
+    | `observation` | "output" | "output" or "state" (adds the plant state) |
+    | `fin_set` | "sec3.3" | Fourier coefficients: "sec3.3" (ch. 3-5) or "sec6.4" (ch. 6 dive set) |
+    | `d_cg` | per chapter | fin moment arm (m) |
+    | `reference` | "filter" | "filter": step through G_c(s) of sec. 3.3; "exponential"/"sinusoidal": sec. 6.4 cases I/II |
+    | `target_range` | see above | set point drawn per episode from U[low, high] |
+    | `episode_duration` | 60.0 | seconds before truncation |
+    | `max_bias_angle` | 70 deg | action limit (rad); the thesis's largest reported bias angle is 60 deg (sec. 6.4) |
+
+    `reset(options=...)` accepts `target` (set point), `fin_scale` (a number, or a (9, 4) array of
+    per-coefficient factors for columns f_a, f_b, m_a, m_b) and `initial_state`.
+
+    ## Rewards
+
+    One reward for every controller and agent, a time integral so it does not depend on the
+    control rate: `r = -T_c [min((e / e_s)^2, 100) + 0.01 (beta / beta_max)^2]`, with e the
+    tracking error (output minus reference), e_s the error scale, T_c the control period.
+    Leaving the safe envelope ends the episode with an extra `-100 (t_end - t)`, the largest
+    tracking cost the remaining time could have cost, so ending early never pays.
+
+    ## Episode End
+
+    Truncation at `episode_duration` (60 s). Termination when any state leaves the safe envelope
+    (or is not finite); the last observation is then clipped to the observation bounds.
+
+    ## Info
+
+    `time`, `reference`, `tracking_error`, `bias_angle` (applied, rad), `fin_scale`, `fin_force`
+    and `fin_moment` (net of both fins at the end of the step, N and N m), `clipped_actions`
+    (out-of-range actions this episode), `target`.
+"""
+
+
+class BAUVDiveEnv(BAUVEnv):
+    __doc__ = """Depth control of a BAUV with two pectoral fins (thesis ch. 2, eq. 2.3-2.7).
+
+    ## Description
+
+    The nonlinear dive-plane model (eq. 2.3) at constant forward speed U = 0.8 m/s, driven by
+    two fins oscillating at f Hz whose force and moment are Fourier series in time, affine in the
+    pitch bias angle beta (eq. 2.7). The task: track a depth reference. Depth is positive down.
+
+    ## Action Space
+
+    `Box(-beta_max, beta_max, (1,), float32)`: the fin pitch bias angle beta (rad), beta_max = 70 deg.
+    Out-of-range actions are clipped (counted in `info`); NaN or inf raises `ValueError`.
+
+    ## Observation Space
+
+    | index | observation | unit | bounds |
+    |---|---|---|---|
+    | 0 | depth z | m | +-100 |
+    | 1 | reference z_r | m | +-100 |
+    | 2 | tracking error z - z_r | m | +-200 |
+    | 3, 4 | sin(w_f t), cos(w_f t): fin phase | - | +-1 |
+    | 5-8 | (`observation="state"`) w (m/s), q (rad/s), z (m), theta (rad) | | +-5, +-5, +-100, +-80 deg |
+
+    ## Starting State
+
+    x(0) = 0 (thesis). Set point drawn from U[-10, 10] m; fin scale drawn as in Arguments.
+    Error scale e_s = 0.5 m. Safe envelope |w| <= 5 m/s, |q| <= 5 rad/s, |z| <= 100 m, |theta| <= 80 deg.
+    """ + _COMMON_ARGUMENTS + """
+    ## Version History
+
+    * v0: initial version.
+    """
+    spec_plane = DIVE
+
+
+class BAUVYawEnv(BAUVEnv):
+    __doc__ = """Heading control of a BAUV with two pectoral fins (thesis ch. 2, eq. 2.9-2.11).
+
+    ## Description
+
+    The yaw-plane model (eq. 2.9) with the position kinematics (eq. 2.10) at U = 0.8 m/s; two fins
+    oscillating in sway and yaw give a Fourier-series lateral force and moment, affine in the yaw
+    bias angle beta (eq. 2.11). The task: track a heading reference.
+
+    ## Action Space
+
+    `Box(-beta_max, beta_max, (1,), float32)`: the fin yaw bias angle beta (rad), beta_max = 70 deg.
+
+    ## Observation Space
+
+    | index | observation | unit | bounds |
+    |---|---|---|---|
+    | 0 | yaw psi | rad | +-2 pi |
+    | 1 | reference psi_r | rad | +-2 pi |
+    | 2 | tracking error psi - psi_r | rad | +-4 pi |
+    | 3, 4 | sin(w_f t), cos(w_f t): fin phase | - | +-1 |
+    | 5-9 | (`observation="state"`) v (m/s), r (rad/s), psi (rad), X (m), Y (m) | | +-5, +-5, +-2 pi, +-1000, +-1000 |
+
+    ## Starting State
+
+    x(0) = 0 (thesis). Set point drawn from U[-45, 45] deg; fin scale drawn as in Arguments.
+    Error scale e_s = 0.05 rad. Safe envelope |v| <= 5 m/s, |r| <= 5 rad/s, |psi| <= 2 pi, |X|, |Y| <= 1000 m.
+    """ + _COMMON_ARGUMENTS + """
+    ## Version History
+
+    * v0: initial version.
+    """
+    spec_plane = YAW
