@@ -32,7 +32,6 @@ RANDOMIZATION_MODES = ("scalar", "per-coefficient")
 RESET_OPTIONS = ("target", "fin_scale", "initial_state")
 
 DEFAULT_STEPS_PER_FIN_PERIOD = 16  # control period = fin period / 16 (128 Hz at 8 Hz)
-DEFAULT_SUBSTEPS = 4  # RK4 sub-steps per control step (h = fin period / 64)
 EFFORT_WEIGHT = 0.01  # weight of (beta / max_bias_angle)^2 in the cost
 COST_CAP = 100.0  # per-second tracking cost is capped at this value; see Rewards
 
@@ -53,6 +52,7 @@ class PlaneSpec:
     error_scale: float  # tracking error giving unit cost per second
     default_fin_set: str
     default_d_cg: dict[str, float]
+    default_substeps: int  # RK4 sub-steps per default control step: 10 s open loop within 1e-6 of solve_ivp
 
 
 DIVE = PlaneSpec(
@@ -68,6 +68,7 @@ DIVE = PlaneSpec(
     error_scale=0.5,
     default_fin_set="sec3.3",
     default_d_cg={"sec3.3": D_CG_BY_CHAPTER[4], "sec6.4": D_CG_BY_CHAPTER[6]},
+    default_substeps=4,
 )
 
 YAW = PlaneSpec(
@@ -83,6 +84,7 @@ YAW = PlaneSpec(
     error_scale=0.05,
     default_fin_set="sec3.3",
     default_d_cg={"sec3.3": D_CG_BY_CHAPTER[3], "sec6.4": D_CG_BY_CHAPTER[3]},
+    default_substeps=8,
 )
 
 
@@ -109,7 +111,7 @@ class BAUVEnv(gym.Env):
         self,
         fin_frequency: float = 8.0,
         control_period: float | None = None,
-        substeps: int = DEFAULT_SUBSTEPS,
+        substeps: int | None = None,
         fin_uncertainty: float = 0.25,
         randomization: str = "scalar",
         observation: str = "output",
@@ -126,6 +128,9 @@ class BAUVEnv(gym.Env):
         fin_period = 1.0 / self.fin_frequency
         default_period = fin_period / DEFAULT_STEPS_PER_FIN_PERIOD
         self.control_period = default_period if control_period is None else _positive("control_period", control_period)
+        if substeps is None:  # keep the default sub-step length for any control period
+            max_h = default_period / plane.default_substeps
+            substeps = max(1, math.ceil(self.control_period / max_h - 1e-9))
         if int(substeps) != substeps or substeps < 1:
             raise ValueError(f"substeps={substeps!r} is not valid; it must be an integer >= 1")
         self.substeps = int(substeps)
@@ -331,7 +336,7 @@ _COMMON_ARGUMENTS = """
     |---|---|---|
     | `fin_frequency` | 8.0 | fin oscillation frequency f (Hz); w_f = 2 pi f |
     | `control_period` | 1 / (16 f) | seconds per step; the default divides the fin period (ch. 6 runs on it) |
-    | `substeps` | 4 | RK4 sub-steps per control step |
+    | `substeps` | see text | RK4 sub-steps per control step; default: sub-step <= fin period / 64 (dive) or / 128 (yaw) |
     | `fin_uncertainty` | 0.25 | u: fin coefficients scaled by c ~ U[1 - u, 1 + u] at each reset, u in [0, 1) |
     | `randomization` | "scalar" | "scalar": one c for f_a, f_b, m_a, m_b (thesis); "per-coefficient": 36 independent draws |
     | `observation` | "output" | "output" or "state" (adds the plant state) |

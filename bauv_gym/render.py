@@ -6,12 +6,11 @@ import numpy as np
 
 
 def plot_history(history, plane: str, unit: str) -> np.ndarray:
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(6, 4), dpi=80)
+    canvas = FigureCanvasAgg(fig)  # off-screen, independent of the pyplot backend
     ax_y, ax_b = fig.subplots(2, 1, sharex=True)
     if history:
         t, y, ref, beta = np.asarray(history).T
@@ -23,6 +22,6 @@ def plot_history(history, plane: str, unit: str) -> np.ndarray:
     ax_b.set_ylabel("bias angle (deg)")
     ax_b.set_xlabel("time (s)")
     fig.tight_layout()
-    fig.canvas.draw()
-    image = np.asarray(fig.canvas.buffer_rgba())[..., :3]
+    canvas.draw()
+    image = np.asarray(canvas.buffer_rgba())[..., :3]
     return image.copy()
