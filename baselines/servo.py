@@ -1,0 +1,165 @@
+"""Ch. 4 / 5: k-th order robust servoregulator (internal model of the k-fold exosystem + LQR).
+
+Internal model (eq. 4.18-4.20):  x_s_dot = G1 x_s + G2 e,
+    G1 = diag(0, [0 -w; w 0], ..., [0 -k w; k w 0]),   G2 = (b, 0, b, 0, b, ...)^T.
+Stabiliser (eq. 4.22-4.27): LQR on the augmented linearised plant [[A, 0], [G2 H1, G1]], [B; 0],
+    u = beta = -K1 x - K2 x_s (eq. 4.24).
+
+Digital implementation at the env's control period T (docs/controllers.md): the internal model is
+discretised exactly with the tracking error held over each period, the plant by zero-order hold,
+and K comes from discrete LQR (`control.dlqr`) on that augmented ZOH model with the same Q and r.
+With the thesis weights the continuous LQR puts a closed-loop pole near -4000 rad/s, 30 times
+faster than the 128 Hz control rate, so emulating the continuous gain is not an option.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, NamedTuple
+
+import control
+import numpy as np
+import scipy.linalg
+
+from bauv_gym.linearize import linear_model, sampled_model
+
+from . import register_controller
+from ._design import check_design_keys, non_negative_int, positive_float
+from .base import Controller
+
+# Thesis weights (sec. 4.6: Q = I, r = 1e-4, G2 entries 0.5; sec. 5.3: Q = I, r = 1e-3, same G2).
+THESIS_DESIGN = {
+    "dive": {"r": 1e-4, "q_plant": 1.0, "q_internal": 1.0, "b": 0.5},
+    "yaw": {"r": 1e-3, "q_plant": 1.0, "q_internal": 1.0, "b": 0.5},
+}
+# Defaults of this package: the thesis weights except a heavier weight on the internal-model
+# states, so that the harmonic modes settle within a 60 s run (docs/controllers.md, trap 2).
+# Dive: q_internal = 5e3 already makes the loop unstable at fin scale 1.25 through the
+# beta x harmonic terms (Floquet radius 1.67 at 8 Hz), so 2e3 keeps a 2.5x margin.
+DEFAULT_DESIGN = {
+    "dive": {"r": 1e-4, "q_plant": 1.0, "q_internal": 2e3, "b": 0.5},
+    "yaw": {"r": 1e-3, "q_plant": 1.0, "q_internal": 1e5, "b": 0.5},
+}
+DESIGN_ARGUMENTS = {
+    "k": "order of the k-fold exosystem, integer >= 0 below the control Nyquist rate",
+    "r": "LQR weight on beta^2, > 0",
+    "q_plant": "LQR weight on each plant state, > 0",
+    "q_internal": "LQR weight on each internal-model state, > 0",
+    "b": "nonzero entries b_i of G2, > 0",
+}
+
+
+class ServoDesign(NamedTuple):
+    """Continuous and digital design of the k-th order servoregulator."""
+
+    G1: np.ndarray  # (c, c), eq. 4.19
+    G2: np.ndarray  # (c,), eq. 4.20
+    A_aug: np.ndarray  # continuous augmented design model, eq. 4.22
+    B_aug: np.ndarray
+    Phi_aug: np.ndarray  # its digital counterpart (ZOH plant + held-error internal model)
+    Gamma_aug: np.ndarray
+    Phi_s: np.ndarray  # internal model over one control period: x_s+ = Phi_s x_s + Gamma_s e
+    Gamma_s: np.ndarray
+    K: np.ndarray  # (n + c,), beta = -K [x; x_s]
+    Q: np.ndarray
+    r: float
+    closed_loop_poles: np.ndarray  # eigenvalues (z-plane) of Phi_aug - Gamma_aug K
+
+
+def internal_model(k: int, omega: float, b: float) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 4.19 / 4.20: G1 = diag(0, n w J, n = 1..k), G2 = (b, 0, b, ..., 0, b)."""
+    size = 2 * k + 1
+    G1 = np.zeros((size, size))
+    G2 = np.zeros(size)
+    G2[0] = b
+    for n in range(1, k + 1):
+        G1[2 * n - 1, 2 * n] = -n * omega
+        G1[2 * n, 2 * n - 1] = n * omega
+        G2[2 * n] = b
+    return G1, G2
+
+
+def design_servo(plant, control_period: float, k: int, r: float, q_plant: float, q_internal: float, b: float) -> ServoDesign:
+    """Augmented model (eq. 4.22), its ZOH discretisation at `control_period`, and the discrete LQR gain."""
+    lin = linear_model(plant)
+    n = lin.A.shape[0]
+    G1, G2 = internal_model(k, plant.fin_omega, b)
+    c = G1.shape[0]
+    A_aug = np.block([[lin.A, np.zeros((n, c))], [np.outer(G2, lin.C), G1]])  # eq. 4.22
+    B_aug = np.concatenate([lin.B, np.zeros(c)])
+    plant_zoh = control.c2d(control.ss(lin.A, lin.B.reshape(-1, 1), np.eye(n), np.zeros((n, 1))), control_period, "zoh")
+    # Internal model with e held over the period: one matrix exponential of [[G1, G2], [0, 0]].
+    block = np.zeros((c + 1, c + 1))
+    block[:c, :c] = G1
+    block[:c, c] = G2
+    transition = scipy.linalg.expm(block * control_period)
+    Phi_s, Gamma_s = transition[:c, :c], transition[:c, c]
+    Phi_aug = np.block([[plant_zoh.A, np.zeros((n, c))], [np.outer(Gamma_s, lin.C), Phi_s]])
+    Gamma_aug = np.concatenate([plant_zoh.B.ravel(), np.zeros(c)])
+    Q = np.diag([q_plant] * n + [q_internal] * c)  # eq. 4.25
+    K, _, poles = control.dlqr(Phi_aug, Gamma_aug.reshape(-1, 1), Q, r)
+    return ServoDesign(G1, G2, A_aug, B_aug, Phi_aug, Gamma_aug, Phi_s, Gamma_s, np.asarray(K).ravel(), Q, r, poles)
+
+
+def max_order(omega: float, control_period: float) -> int:
+    """Largest k whose top harmonic k w stays below the control Nyquist rate (k w T < pi)."""
+    return max(int(math.ceil(math.pi / (omega * control_period))) - 1, 0)
+
+
+@register_controller
+class ServoRegulator(Controller):
+    """k-th order robust servoregulator of ch. 4 (dive) and ch. 5 (yaw), full-state feedback."""
+
+    name = "servo"
+    planes = ("dive", "yaw")
+    observation_mode = "state"
+    observes = "full plant state (dive: w, q, z, theta; yaw: v, r, psi) and the tracking error"
+
+    def _design(self, **design: Any) -> None:
+        check_design_keys(self.name, design, DESIGN_ARGUMENTS)
+        defaults = DEFAULT_DESIGN[self.plane]
+        k_max = max_order(self.nominal_plant.fin_omega, self.control_period)
+        self.k = non_negative_int("k", design.get("k", 2), k_max)
+        self.r = positive_float("r", design.get("r", defaults["r"]))
+        self.q_plant = positive_float("q_plant", design.get("q_plant", defaults["q_plant"]))
+        self.q_internal = positive_float("q_internal", design.get("q_internal", defaults["q_internal"]))
+        self.b = positive_float("b", design.get("b", defaults["b"]))
+        self.servo = design_servo(self.nominal_plant, self.control_period, self.k, self.r, self.q_plant, self.q_internal, self.b)
+        self.n_plant = len(linear_model(self.nominal_plant).C)  # yaw: (v, r, psi); X, Y do not feed back
+
+    def _reset(self) -> None:
+        self.x_s = np.zeros(len(self.servo.G2))  # thesis: x_s(0) = 0
+
+    def _act(self, obs: np.ndarray) -> float:
+        x = obs[5 : 5 + self.n_plant]
+        tracking_error = obs[2]
+        K = self.servo.K
+        bias_angle = -K[: self.n_plant] @ x - K[self.n_plant :] @ self.x_s  # eq. 4.24
+        self.x_s = self.servo.Phi_s @ self.x_s + self.servo.Gamma_s * tracking_error  # eq. 4.18, held e
+        return float(bias_angle)
+
+
+def periodic_loop_radius(plant, control_period: float, servo: ServoDesign) -> float:
+    """Spectral radius of the one-fin-period monodromy of the digital loop on the linearised
+    *time-periodic* plant (all harmonics of f_b, m_b kept: the beta x harmonic terms).
+
+    Each control step uses the exact sampled model from its start phase (`sampled_model`);
+    < 1 means the sampled-data loop is exponentially stable including the fin harmonics.
+    """
+    steps = 1.0 / (plant.fin_frequency * control_period)
+    if abs(steps - round(steps)) > 1e-9:
+        raise ValueError("the control period must divide the fin period for a one-period monodromy")
+    n = servo.Phi_aug.shape[0] - len(servo.G2)
+    K1, K2 = servo.K[:n], servo.K[n:]
+    C = linear_model(plant).C
+    monodromy = np.eye(servo.Phi_aug.shape[0])
+    for j in range(int(round(steps))):
+        step = sampled_model(plant, control_period, start_time=j * control_period)
+        closed = np.block(
+            [
+                [step.A_d - np.outer(step.B_d, K1), -np.outer(step.B_d, K2)],
+                [np.outer(servo.Gamma_s, C), servo.Phi_s],
+            ]
+        )
+        monodromy = closed @ monodromy
+    return float(np.max(np.abs(np.linalg.eigvals(monodromy))))
