@@ -1,0 +1,176 @@
+"""Train PPO (stable-baselines3) on a randomised BAUV env.
+
+    python -m agents.train --env-id BAUVDive-v0 --total-timesteps 300000 --out agents/models/dive
+
+Writes `<out>/model.zip` (the policy), `<out>/train.json` (command, settings, wall time),
+`<out>/curve.png` (evaluation return against steps), TensorBoard logs and checkpoints under
+`<out>/runs/`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class Args:
+    env_id: str = "BAUVDive-v0"
+    total_timesteps: int = 300_000
+    seed: int = 0
+    n_envs: int = 2
+    subproc: bool = True  # SubprocVecEnv (one process per env) instead of DummyVecEnv
+    out: str = "agents/models/dive"
+    # agent view (agents/features.py, agents/wrappers.py)
+    repeat: int = 4  # env steps per agent step: 32 Hz decisions at the default 8 Hz fin rate
+    bias_limit: float = 0.35  # rad, |beta| the agent can command
+    reward_scale: float = 0.1
+    terminal_penalty: float = -100.0
+    fin_uncertainty: float = 0.25
+    fin_frequencies: tuple[float, ...] = (6.0, 8.0)  # each training env is given one of these
+    # PPO
+    learning_rate: float = 3e-4
+    n_steps: int = 1024
+    batch_size: int = 256
+    n_epochs: int = 10
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    ent_coef: float = 0.0
+    log_std_init: float = -1.0
+    net_arch: tuple[int, ...] = (64, 64)
+    eval_freq: int = 20_000  # learner steps between evaluations (all envs together)
+    n_eval_episodes: int = 4
+    checkpoint_freq: int = 100_000
+    progress_bar: bool = True
+
+
+def parse_args(argv: list[str] | None = None) -> Args:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    for f in dataclasses.fields(Args):
+        flag = "--" + f.name.replace("_", "-")
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        if isinstance(default, bool):
+            parser.add_argument(flag, type=lambda s: s.lower() in ("1", "true", "yes"), default=default)
+        elif isinstance(default, tuple):
+            parser.add_argument(flag, type=type(default[0]), nargs="+", default=default)
+        else:
+            parser.add_argument(flag, type=type(default), default=default)
+    ns = parser.parse_args(argv)
+    values = {f.name: getattr(ns, f.name) for f in dataclasses.fields(Args)}
+    values = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
+    return Args(**values)
+
+
+def make_agent_env(env_id: str, args: Args, fin_frequency: float, **env_kwargs):
+    import gymnasium as gym
+
+    import bauv_gym  # noqa: F401  (registers the ids in subprocesses)
+
+    from .wrappers import AgentEnv
+
+    env = gym.make(env_id, observation="state", fin_frequency=fin_frequency, fin_uncertainty=args.fin_uncertainty,
+                   **env_kwargs)
+    return AgentEnv(env, repeat=args.repeat, bias_limit=args.bias_limit, reward_scale=args.reward_scale,
+                    terminal_penalty=args.terminal_penalty)
+
+
+def _env_factory(env_id: str, args: Args, fin_frequency: float):
+    def thunk():
+        from stable_baselines3.common.monitor import Monitor
+
+        return Monitor(make_agent_env(env_id, args, fin_frequency))
+
+    return thunk
+
+
+def _write_json_atomic(path: str, data: dict) -> None:
+    tmp = path + ".tmp"
+    with open(tmp, "w") as fh:
+        json.dump(data, fh, indent=2)
+    os.replace(tmp, path)
+
+
+def plot_curve(evaluations_npz: str, png: str, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    data = np.load(evaluations_npz)
+    steps, results = data["timesteps"], data["results"]
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    ax.plot(steps, results.mean(axis=1), marker="o")
+    ax.fill_between(steps, results.min(axis=1), results.max(axis=1), alpha=0.3)
+    ax.set_xlabel("learner steps")
+    ax.set_ylabel("evaluation return (learner reward)")
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(png, dpi=100)
+    plt.close(fig)
+
+
+def train(args: Args) -> dict:
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    os.makedirs(args.out, exist_ok=True)
+    torch.set_num_threads(1)
+    thunks = [_env_factory(args.env_id, args, args.fin_frequencies[i % len(args.fin_frequencies)])
+              for i in range(args.n_envs)]
+    vec_cls = SubprocVecEnv if (args.subproc and args.n_envs > 1) else DummyVecEnv
+    venv = vec_cls(thunks)
+    venv.seed(args.seed)
+    eval_env = DummyVecEnv([_env_factory(args.env_id, args, args.fin_frequencies[-1])])
+    eval_env.seed(args.seed + 10_000)
+    runs = os.path.join(args.out, "runs")
+    callbacks = [
+        EvalCallback(eval_env, n_eval_episodes=args.n_eval_episodes, eval_freq=max(args.eval_freq // args.n_envs, 1),
+                     log_path=runs, best_model_save_path=None, deterministic=True, verbose=0),
+        CheckpointCallback(save_freq=max(args.checkpoint_freq // args.n_envs, 1), save_path=os.path.join(runs, "checkpoints"),
+                           name_prefix="ppo"),
+    ]
+    model = PPO(
+        "MlpPolicy", venv, learning_rate=args.learning_rate, n_steps=args.n_steps, batch_size=args.batch_size,
+        n_epochs=args.n_epochs, gamma=args.gamma, gae_lambda=args.gae_lambda, clip_range=args.clip_range,
+        ent_coef=args.ent_coef, seed=args.seed, verbose=0, tensorboard_log=runs, device="cpu",
+        policy_kwargs={"net_arch": list(args.net_arch), "log_std_init": args.log_std_init},
+    )
+    start = time.perf_counter()
+    model.learn(total_timesteps=args.total_timesteps, callback=callbacks, progress_bar=args.progress_bar)
+    wall = time.perf_counter() - start
+    model.save(os.path.join(args.out, "model.zip"))
+    venv.close()
+    record = {
+        "command": "python -m agents.train " + " ".join(sys.argv[1:]),
+        "args": dataclasses.asdict(args),
+        "wall_time_s": wall,
+        "timesteps": int(model.num_timesteps),
+    }
+    evaluations = os.path.join(runs, "evaluations.npz")
+    if os.path.exists(evaluations):
+        plot_curve(evaluations, os.path.join(args.out, "curve.png"), f"PPO on {args.env_id}")
+        data = np.load(evaluations)
+        record["eval_curve"] = {"timesteps": data["timesteps"].tolist(), "mean_return": data["results"].mean(axis=1).tolist()}
+    _write_json_atomic(os.path.join(args.out, "train.json"), record)
+    return record
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = parse_args(argv)
+    record = train(args)
+    print(f"trained {record['timesteps']} steps in {record['wall_time_s']:.1f} s -> {args.out}/model.zip")
+
+
+if __name__ == "__main__":
+    main()
