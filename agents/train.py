@@ -33,7 +33,9 @@ class Args:
     bias_limit: float = 0.35  # rad, |beta| the agent can command
     reward_scale: float = 0.1
     terminal_penalty: float = -100.0
+    reward_kind: str = "env"  # "env": the env's cost rate; "sqrt": its square root (agents/wrappers.py)
     fin_uncertainty: float = 0.25
+    episode_duration: float = 60.0  # s (shorter only for smoke tests)
     fin_frequencies: tuple[float, ...] = (6.0, 8.0)  # each training env is given one of these
     # PPO
     learning_rate: float = 3e-4
@@ -77,9 +79,9 @@ def make_agent_env(env_id: str, args: Args, fin_frequency: float, **env_kwargs):
     from .wrappers import AgentEnv
 
     env = gym.make(env_id, observation="state", fin_frequency=fin_frequency, fin_uncertainty=args.fin_uncertainty,
-                   **env_kwargs)
+                   episode_duration=args.episode_duration, **env_kwargs)
     return AgentEnv(env, repeat=args.repeat, bias_limit=args.bias_limit, reward_scale=args.reward_scale,
-                    terminal_penalty=args.terminal_penalty)
+                    terminal_penalty=args.terminal_penalty, reward_kind=args.reward_kind)
 
 
 def _env_factory(env_id: str, args: Args, fin_frequency: float):

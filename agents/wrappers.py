@@ -14,13 +14,15 @@ class AgentEnv(gym.Wrapper):
 
     Action a in [-1, 1] -> bias angle a * bias_limit, held for `repeat` env steps. The reward handed
     to the learner is the env's (a time integral) divided by the agent step length, i.e. minus the
-    mean cost rate over the step, times `reward_scale`; termination adds `terminal_penalty`
+    mean cost rate over the step, times `reward_scale` (`reward_kind="sqrt"`: minus the square root of
+    that cost rate, which is |error| / error_scale when the effort term is small, so small steady
+    errors still pull on the gradient); termination gives `terminal_penalty`
     (in place of the env's time-integral penalty, which is on a different scale). The env reward is
     kept in `info["env_reward"]`.
     """
 
     def __init__(self, env: gym.Env, repeat: int = 4, bias_limit: float = 0.35, reward_scale: float = 0.1,
-                 terminal_penalty: float = -100.0):
+                 terminal_penalty: float = -100.0, reward_kind: str = "env"):
         super().__init__(env)
         base = env.unwrapped
         if base.observation_mode != "state":
@@ -29,6 +31,9 @@ class AgentEnv(gym.Wrapper):
             raise ValueError(f"repeat={repeat!r} is not valid; it must be >= 1")
         if not 0 < bias_limit <= base.max_bias_angle:
             raise ValueError(f"bias_limit={bias_limit!r} is not valid; it must lie in (0, {base.max_bias_angle}]")
+        if reward_kind not in ("env", "sqrt"):
+            raise ValueError(f"reward_kind={reward_kind!r} is not valid; choose 'env' or 'sqrt'")
+        self.reward_kind = reward_kind
         self.repeat = int(repeat)
         self.bias_limit = float(bias_limit)
         self.reward_scale = float(reward_scale)
@@ -56,5 +61,6 @@ class AgentEnv(gym.Wrapper):
         if terminated:
             learner_reward = self.terminal_penalty
         else:
-            learner_reward = self.reward_scale * env_reward / (self.repeat * self.dt)
+            cost_rate = max(-env_reward / (self.repeat * self.dt), 0.0)
+            learner_reward = -self.reward_scale * (cost_rate if self.reward_kind == "env" else np.sqrt(cost_rate))
         return self.features.vector(obs), float(learner_reward), terminated, truncated, info

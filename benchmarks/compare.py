@@ -31,7 +31,7 @@ from .evaluate import episode_metrics, run_episode
 ENV_IDS = ("BAUVDive-v0", "BAUVYaw-v0")
 FIXED_TARGETS = {"BAUVDive-v0": 2.0, "BAUVYaw-v0": math.radians(25.0)}  # sec. 6.4 depth, sec. 3.3/5.3 heading
 FIXED_SCALES = (0.75, 1.0, 1.25)
-MODEL_PATHS = {"BAUVDive-v0": "agents/models/dive/model.zip", "BAUVYaw-v0": "agents/models/yaw/model.zip"}
+MODEL_DIRS = {"BAUVDive-v0": "dive", "BAUVYaw-v0": "yaw"}  # under --models
 METRICS = ("return", "rms_error", "rms_error_steady", "max_abs_error_steady", "settling_time_2pct", "overshoot_pct",
            "max_abs_beta", "integral_beta_sq", "failed", "reached_5pct")
 
@@ -61,24 +61,26 @@ class Case:
     name: str
     seed: int
     options: tuple[tuple[str, float], ...]
+    env_kwargs: tuple[tuple[str, float], ...] = ()
 
 
-def build_cases(draws: int, frequencies: tuple[float, ...], seed: int) -> list[Case]:
+def build_cases(draws: int, frequencies: tuple[float, ...], seed: int, env_kwargs: dict | None = None) -> list[Case]:
+    extra = tuple(sorted((env_kwargs or {}).items()))
     cases = []
     for env_id in ENV_IDS:
         for f in frequencies:
             for i, scale in enumerate(FIXED_SCALES):
                 cases.append(Case(env_id, f, f"scale {scale}", seed + i,
-                                  (("target", FIXED_TARGETS[env_id]), ("fin_scale", scale))))
+                                  (("target", FIXED_TARGETS[env_id]), ("fin_scale", scale)), extra))
             for i in range(draws):
-                cases.append(Case(env_id, f, f"draw {i}", seed + 100 + i, ()))
+                cases.append(Case(env_id, f, f"draw {i}", seed + 100 + i, (), extra))
     return cases
 
 
 _POLICY_CACHE: dict = {}
 
 
-def make_policy(spec: PolicySpec, env):
+def make_policy(spec: PolicySpec, env, models_dir: str):
     """The policy for `env` (cached per process); raises ValueError when not available."""
     base = env.unwrapped
     key = (spec, base.spec.id if base.spec else base.spec_plane.name, base.fin_frequency)
@@ -86,7 +88,7 @@ def make_policy(spec: PolicySpec, env):
         if spec.controller == "ppo":
             from agents.policy import PPOPolicy
 
-            path = MODEL_PATHS[key[1]]
+            path = os.path.join(models_dir, MODEL_DIRS[key[1]], "model.zip")
             _POLICY_CACHE[key] = PPOPolicy(env, model_path=path)
         else:
             from baselines import make_controller
@@ -106,17 +108,18 @@ def observation_mode(spec: PolicySpec) -> str:
     return _REGISTRY[spec.controller].observation_mode
 
 
-def run_job(job: tuple[PolicySpec, Case, bool]) -> dict:
+def run_job(job: tuple[PolicySpec, Case, bool, str]) -> dict:
     import gymnasium as gym
 
     import bauv_gym  # noqa: F401
 
-    spec, case, keep = job
+    spec, case, keep, models_dir = job
     row = {"env_id": case.env_id, "fin_frequency": case.fin_frequency, "case": case.name, "seed": case.seed,
            "policy": spec.label}
     try:
-        env = gym.make(case.env_id, fin_frequency=case.fin_frequency, observation=observation_mode(spec))
-        policy = make_policy(spec, env)
+        env = gym.make(case.env_id, fin_frequency=case.fin_frequency, observation=observation_mode(spec),
+                       **dict(case.env_kwargs))
+        policy = make_policy(spec, env, models_dir)
     except (ValueError, FileNotFoundError, ImportError) as err:
         return dict(row, unavailable=str(err))
     traj = run_episode(env, policy, seed=case.seed, options=dict(case.options) or None)
@@ -269,14 +272,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=2009)
     parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
     parser.add_argument("--policies", nargs="+", default=None, help="subset of policy labels")
-    parser.add_argument("--episode-duration", type=float, default=None, help=argparse.SUPPRESS)
+    parser.add_argument("--models", default="agents/models", help="folder with dive/ and yaw/ PPO models")
+    parser.add_argument("--episode-duration", type=float, default=None, help="seconds (default: the env's 60 s)")
     args = parser.parse_args(argv)
     if args.draws < 0:
         parser.error(f"--draws={args.draws} must be >= 0")
     os.makedirs(args.out, exist_ok=True)
     specs = [p for p in POLICIES if args.policies is None or p.label in args.policies or p.controller in args.policies]
-    cases = build_cases(args.draws, tuple(args.fin_frequencies), args.seed)
-    jobs = [(s, c, (c.fin_frequency == max(args.fin_frequencies) and c.name == "scale 1.0"))
+    env_kwargs = {} if args.episode_duration is None else {"episode_duration": args.episode_duration}
+    cases = build_cases(args.draws, tuple(args.fin_frequencies), args.seed, env_kwargs)
+    jobs = [(s, c, (c.fin_frequency == max(args.fin_frequencies) and c.name == "scale 1.0"), args.models)
             for c in cases for s in specs if c.env_id in s.env_ids]
     from tqdm import tqdm
 
@@ -290,7 +295,7 @@ def main(argv: list[str] | None = None) -> int:
     rows.sort(key=lambda r: (r["env_id"], r["fin_frequency"], r["seed"], [p.label for p in POLICIES].index(r["policy"])))
     aggs = aggregate(rows)
     settings = {"git_commit": git_commit(), "draws": args.draws, "fin_frequencies": args.fin_frequencies,
-                "seed": args.seed, "fixed_scales": FIXED_SCALES, "fixed_targets": FIXED_TARGETS,
+                "seed": args.seed, "env_kwargs": env_kwargs, "models": args.models, "fixed_scales": FIXED_SCALES, "fixed_targets": FIXED_TARGETS,
                 "policies": [dataclasses.asdict(s) for s in specs], "wall_time_s": wall,
                 "command": "python -m benchmarks.compare " + " ".join(argv if argv is not None else sys.argv[1:])}
     text = markdown(aggs, rows, settings)

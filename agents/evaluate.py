@@ -1,0 +1,50 @@
+"""Evaluate a saved PPO model on its env with the benchmark's evaluator.
+
+    python -m agents.evaluate agents/models/dive/model.zip --episodes 10 --fin-frequency 8
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+
+import numpy as np
+
+
+def main(argv: list[str] | None = None) -> int:
+    import gymnasium as gym
+
+    import bauv_gym  # noqa: F401
+    from benchmarks.evaluate import episode_metrics, run_episode
+
+    from .policy import PPOPolicy
+
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("model_path")
+    parser.add_argument("--episodes", type=int, default=10)
+    parser.add_argument("--fin-frequency", type=float, default=8.0)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    if args.episodes < 1:
+        parser.error(f"--episodes={args.episodes} must be >= 1")
+    with open(os.path.join(os.path.dirname(args.model_path), "train.json")) as fh:
+        env_id = json.load(fh)["args"]["env_id"]
+    env = gym.make(env_id, observation="state", fin_frequency=args.fin_frequency)
+    policy = PPOPolicy(env, model_path=args.model_path)
+    base = env.unwrapped
+    rows = []
+    for i in range(args.episodes):
+        traj = run_episode(env, policy, seed=args.seed + i)
+        m = episode_metrics(traj, base.spec_plane.name, base.control_period, base.episode_duration)
+        rows.append(m)
+        print(f"episode {i}: target {traj.target:+.3f}, fin scale {np.mean(traj.fin_scale):.3f}, return {m['return']:.3f}, "
+              f"steady RMS error {m['rms_error_steady']:.4g}, reached 5 % {bool(m['reached_5pct'])}, failed {bool(m['failed'])}")
+    for key in ("return", "rms_error_steady", "reached_5pct", "failed"):
+        vals = np.array([r[key] for r in rows], dtype=float)
+        print(f"{key}: mean {np.nanmean(vals):.4g}, std {np.nanstd(vals):.4g}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
