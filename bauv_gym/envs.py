@@ -5,22 +5,25 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NamedTuple
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from .accel import control_step_kernel, net_fin_load_kernel
 from .dynamics import DIVE_STATE_NAMES, YAW_STATE_NAMES, dive_derivatives, yaw_derivatives
-from .fins import fin_load, fin_load_table, net_fin_load
-from .integrate import rk4_control_step
+from .fins import fin_load, fin_load_table, fourier_basis, net_fin_load
+from .linearize import HoldTransition, exosystem_hold, harmonic_generator, linear_model
 from .params import (
     D_CG_BY_CHAPTER,
+    DiveCoefficients,
     FIN_SETS,
     NUM_FOURIER,
     DivePlant,
     Environment,
     FinCoefficients,
+    YawCoefficients,
     YawPlant,
     dive_coefficients,
     yaw_coefficients,
@@ -30,6 +33,7 @@ from .references import REFERENCE_KINDS, Reference
 OBSERVATION_MODES = ("output", "state")
 RANDOMIZATION_MODES = ("scalar", "per-coefficient")
 RESET_OPTIONS = ("target", "fin_scale", "initial_state")
+MODELS = ("nonlinear", "linear")
 
 DEFAULT_STEPS_PER_FIN_PERIOD = 16  # control period = fin period / 16 (128 Hz at 8 Hz)
 EFFORT_WEIGHT = 0.01  # weight of (beta / max_bias_angle)^2 in the cost
@@ -44,6 +48,7 @@ class PlaneSpec:
     plant_type: type
     derivatives: Any
     coefficients: Any
+    coefficient_type: type
     state_names: tuple[str, ...]
     output_index: int
     output_unit: str
@@ -60,6 +65,7 @@ DIVE = PlaneSpec(
     plant_type=DivePlant,
     derivatives=dive_derivatives,
     coefficients=dive_coefficients,
+    coefficient_type=DiveCoefficients,
     state_names=DIVE_STATE_NAMES,
     output_index=2,
     output_unit="m",
@@ -76,6 +82,7 @@ YAW = PlaneSpec(
     plant_type=YawPlant,
     derivatives=yaw_derivatives,
     coefficients=yaw_coefficients,
+    coefficient_type=YawCoefficients,
     state_names=YAW_STATE_NAMES,
     output_index=2,
     output_unit="rad",
@@ -101,6 +108,116 @@ def _choice(name: str, value: str, valid: tuple[str, ...]) -> str:
     return value
 
 
+# ----- pure task functions, shared by the single env and the vector env (scalars or arrays) -----
+class RewardParams(NamedTuple):
+    """What the reward needs besides the step's values (see Rewards)."""
+
+    error_scale: float
+    max_bias_angle: float
+    control_period: float
+    episode_duration: float
+
+
+def draw_episode(rng: np.random.Generator, target_range, fin_uncertainty: float, randomization: str):
+    """Reset draws in a fixed order, so that fixing one option does not shift the other draws.
+
+    Returns (target, fin_scale): a float and a float or a (9, 4) array.
+    """
+    target = rng.uniform(*target_range)
+    u = fin_uncertainty
+    if randomization == "scalar":
+        return target, float(rng.uniform(1.0 - u, 1.0 + u))
+    return target, rng.uniform(1.0 - u, 1.0 + u, size=(NUM_FOURIER, 4))
+
+
+class ScalarOps:
+    """The numpy functions the task functions use, for Python floats: numpy's per-call overhead
+    on a scalar costs more than the whole RK4 step (pass `xp=ScalarOps` from the single env)."""
+
+    minimum = staticmethod(min)
+    maximum = staticmethod(max)
+
+    @staticmethod
+    def where(condition, a, b):
+        return a if condition else b
+
+
+def outside_envelope(x: np.ndarray, envelope: np.ndarray):
+    """True where any state leaves the safe envelope or is not finite; x has its components on axis 0."""
+    return ~(np.abs(x) <= envelope).all(axis=0)  # NaN compares False, so it counts as outside
+
+
+def step_reward(error, finite, terminated, bias_angle, time, p: RewardParams, xp=np):
+    """r = -T_c [min((e / e_s)^2, 100) + 0.01 (beta / beta_max)^2], minus 100 (t_end - t) on termination."""
+    tracking = xp.where(finite, xp.minimum((error / p.error_scale) ** 2, COST_CAP), COST_CAP)
+    cost = tracking + EFFORT_WEIGHT * (bias_angle / p.max_bias_angle) ** 2
+    penalty = xp.where(terminated, COST_CAP * xp.maximum(p.episode_duration - time, 0.0), 0.0)
+    return -cost * p.control_period - penalty
+
+
+def fin_phase_table(omega: float, control_period: float, n_steps: int, first: int = 0) -> np.ndarray:
+    """(sin, cos) of the fin phase w_f t at the step times t = k T_c, first <= k < n_steps, shape (2, n_steps - first)."""
+    phase = omega * (np.arange(first, n_steps) * control_period)
+    return np.stack([np.sin(phase), np.cos(phase)])
+
+
+def observation_entries(y, reference, sin_phase, cos_phase, x=None) -> list:
+    """Observation entries (float64) before the float32 cast and clip: y, r, y - r, fin phase[, x]."""
+    entries = [y, reference, y - reference, sin_phase, cos_phase]
+    if x is not None:
+        entries.extend(x)
+    return entries
+
+
+def linear_state_model(plant: DivePlant | YawPlant) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(A, B_v, e) of x_dot = A x + B_v (f, m) + e on the env's state, linearised at x = 0.
+
+    The (w, q, z, theta) / (v, r, psi) rows are `linearize.linear_model`; for yaw, X and Y
+    follow eq. 2.10 linearised at psi = v = 0: X_dot = U, Y_dot = v + U psi.
+    """
+    lin = linear_model(plant)
+    if isinstance(plant, DivePlant):
+        return lin.A, lin.B_v, np.zeros(lin.A.shape[0])
+    u = plant.env.forward_speed
+    A = np.zeros((5, 5))
+    A[:3, :3] = lin.A
+    A[4, 0], A[4, 2] = 1.0, u
+    B_v = np.zeros((5, 2))
+    B_v[:3] = lin.B_v
+    return A, B_v, np.array([0.0, 0.0, 0.0, u, 0.0])
+
+
+def linear_hold(plant: DivePlant | YawPlant, fins_matrix: np.ndarray, control_period: float) -> HoldTransition:
+    """Exact control step of the linear model with beta held (Van Loan, `linearize.exosystem_hold`).
+
+    x(t0 + T_c) = A_d x(t0) + (G_a + beta G_b) phi(t0). fins_matrix (..., 9, 4) (columns f_a, f_b,
+    m_a, m_b of the true fins) may carry batch axes, one fin set per vehicle.
+    """
+    A, B_v, affine = linear_state_model(plant)
+    S = harmonic_generator(plant.fin_omega)
+    forcing_a = B_v @ np.swapaxes(fins_matrix[..., [0, 2]], -1, -2)  # (..., n, 9)
+    forcing_b = B_v @ np.swapaxes(fins_matrix[..., [1, 3]], -1, -2)
+    forcing_a = forcing_a + np.outer(affine, np.eye(S.shape[0])[0])  # a constant rides on phi_0 = 1
+    return exosystem_hold(A, forcing_a, forcing_b, S, control_period)
+
+
+def hold_phase_tables(hold: HoldTransition, omega: float, start_times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(B_d, D_d), shape (..., P, n): x' = A_d x + B_d[k] beta + D_d[k] for a step starting at start_times[k]."""
+    phi = fourier_basis(omega, start_times)  # (P, 9)
+    return np.einsum("...ij,pj->...pi", hold.G_b, phi), np.einsum("...ij,pj->...pi", hold.G_a, phi)
+
+
+class Episode(NamedTuple):
+    """What one reset draws (see BAUVEnv._draw_episode)."""
+
+    target: float
+    fin_scale: float | np.ndarray
+    true_plant: DivePlant | YawPlant
+    loads: np.ndarray  # (P, 2 substeps + 1, 4) fin load tables, P control steps per fin period
+    linear_tables: tuple[HoldTransition, tuple[np.ndarray, np.ndarray] | None] | None  # model="linear"
+    initial_state: np.ndarray
+
+
 class BAUVEnv(gym.Env):
     """Common adapter; see BAUVDiveEnv and BAUVYawEnv for the documentation."""
 
@@ -122,6 +239,7 @@ class BAUVEnv(gym.Env):
         episode_duration: float = 60.0,
         max_bias_angle: float = math.radians(70.0),
         render_mode: str | None = None,
+        model: str = "nonlinear",
     ):
         plane = self.spec_plane
         self.fin_frequency = _positive("fin_frequency", fin_frequency)
@@ -152,6 +270,7 @@ class BAUVEnv(gym.Env):
         self.episode_duration = _positive("episode_duration", episode_duration)
         self.max_bias_angle = _positive("max_bias_angle", max_bias_angle)
         self.render_mode = _choice("render_mode", render_mode, (None, "rgb_array"))  # type: ignore[arg-type]
+        self.model = _choice("model", model, MODELS)
 
         # Nominal (design) plant: what controllers may read. The true plant is drawn at reset.
         self.nominal_plant = plane.plant_type(
@@ -163,6 +282,13 @@ class BAUVEnv(gym.Env):
         # Control steps per fin period when the control period divides it (fin tables repeat).
         self._steps_per_fin_period = round(ratio) if abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1 else None
         self.max_episode_steps = int(math.ceil(self.episode_duration / self.control_period - 1e-9))
+        self._reward_params = RewardParams(plane.error_scale, self.max_bias_angle, self.control_period, self.episode_duration)
+        # r(t) / target at every step time of an episode (the reference is target * shape(t)).
+        self._reference_shape = np.asarray(self.reference(np.arange(self.max_episode_steps + 1) * self.control_period, 1.0))
+        self._phase_table = fin_phase_table(self.nominal_plant.fin_omega, self.control_period, self.max_episode_steps + 1)
+        self._coefficient_array = np.array(self._coefficients, dtype=float)
+        self._rk4_step = control_step_kernel(plane.derivatives, plane.coefficient_type)
+        self._net_fin_load_of_row = net_fin_load_kernel()
 
         n_state = len(plane.state_names)
         self._envelope = np.array(plane.envelope)
@@ -181,6 +307,8 @@ class BAUVEnv(gym.Env):
         self._clipped_actions = 0
         self._history: list[tuple[float, float, float, float]] = []
         self._loads = np.zeros((0, 2 * self.substeps + 1, 4))
+        self._true_fins = self.nominal_plant.fins
+        self._linear_tables: tuple[HoldTransition, tuple[np.ndarray, np.ndarray] | None] | None = None
 
     # ----- public read-only views ------------------------------------------------
     @property
@@ -200,57 +328,38 @@ class BAUVEnv(gym.Env):
     # ----- Gymnasium API -----------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        options = {} if options is None else dict(options)
-        unknown = set(options) - set(RESET_OPTIONS)
-        if unknown:
-            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; valid keys are {RESET_OPTIONS}")
-        # Draw in a fixed order so that fixing one option does not shift the other draws.
-        drawn_target = self.np_random.uniform(*self.target_range)
-        u = self.fin_uncertainty
-        if self.randomization == "scalar":
-            drawn_scale: float | np.ndarray = float(self.np_random.uniform(1.0 - u, 1.0 + u))
-        else:
-            drawn_scale = self.np_random.uniform(1.0 - u, 1.0 + u, size=(NUM_FOURIER, 4))
-        self.target = float(options.get("target", drawn_target))
-        if not math.isfinite(self.target):
-            raise ValueError(f"target={self.target!r} is not valid; it must be finite")
-        self.fin_scale = self._validated_scale(options["fin_scale"]) if "fin_scale" in options else drawn_scale
-        self._true_plant = self.nominal_plant.with_fins(self.nominal_plant.fins.scaled(self.fin_scale))
-        self._loads = self._fin_tables(self._true_plant.fins)  # sets self._true_fins
-        n_state = len(self.spec_plane.state_names)
-        if "initial_state" in options:
-            x0 = np.asarray(options["initial_state"], dtype=float)
-            if x0.shape != (n_state,) or not np.all(np.isfinite(x0)):
-                raise ValueError(f"initial_state must be {n_state} finite numbers {self.spec_plane.state_names}; got {x0!r}")
-            self._x = x0.copy()
-        else:
-            self._x = np.zeros(n_state)  # thesis: x(0) = 0
+        episode = self._draw_episode(self.np_random, options)
+        self.target, self.fin_scale, self._true_plant = episode.target, episode.fin_scale, episode.true_plant
+        self._true_fins, self._loads, self._linear_tables = episode.true_plant.fins, episode.loads, episode.linear_tables
+        self._x = episode.initial_state
         self._step_index = 0
         self._clipped_actions = 0
         self._history = []
-        return self._observation(), self._info(0.0, *self._net_fin_load(self._stage_loads(0)[0], 0.0))
+        ref = self._ref_at(0)
+        y = float(self._x[self.spec_plane.output_index])
+        info = self._info(0.0, *self._net_fin_load(self._stage_loads(0)[0], 0.0), ref=ref, y=y)
+        return self._observation(y, ref), info
 
     def step(self, action):
         bias_angle = self._checked_action(action)
-        loads = self._stage_loads(self._step_index)
-        self._x = rk4_control_step(self.spec_plane.derivatives, self._x, bias_angle, loads, self._h, self._coefficients)
-        self._step_index += 1
-        t = self.time
-        error = self._tracking_error()
-        finite = bool(np.all(np.isfinite(self._x)))
-        inside = finite and bool(np.all(np.abs(self._x) <= self._envelope))
-        terminated = not inside
-        truncated = (not terminated) and self._step_index >= self.max_episode_steps
-        cost = min((error / self.spec_plane.error_scale) ** 2, COST_CAP) if finite else COST_CAP
-        cost += EFFORT_WEIGHT * (bias_angle / self.max_bias_angle) ** 2
-        reward = -cost * self.control_period
-        if terminated:
-            reward -= COST_CAP * max(self.episode_duration - t, 0.0)
+        k = self._step_index
+        loads = self._stage_loads(k)
+        x = self._advance(self._x, bias_angle, loads, k)
+        self._step_index = k = k + 1
+        t = k * self.control_period
+        ref = self._ref_at(k)
+        out = self.spec_plane.output_index
+        terminated = bool(outside_envelope(x, self._envelope))
+        truncated = (not terminated) and k >= self.max_episode_steps
+        finite = (not terminated) or bool(np.all(np.isfinite(x)))
+        reward = float(step_reward(float(x[out]) - ref, finite, terminated, bias_angle, t, self._reward_params, ScalarOps))
         if not finite:  # keep the last observation finite; the episode ends here
-            self._x = np.nan_to_num(self._x, nan=0.0, posinf=1e6, neginf=-1e6)
-        self._history.append((t, float(self._x[self.spec_plane.output_index]), self._ref(t), bias_angle))
-        info = self._info(bias_angle, *self._net_fin_load(loads[-1], bias_angle))
-        return self._observation(), float(reward), terminated, truncated, info
+            x = np.nan_to_num(x, nan=0.0, posinf=1e6, neginf=-1e6)
+        self._x = x
+        y = float(x[out])
+        self._history.append((t, y, ref, bias_angle))
+        info = self._info(bias_angle, *self._net_fin_load(loads[-1], bias_angle), ref=ref, y=y)
+        return self._observation(y, ref), reward, terminated, truncated, info
 
     def render(self):
         if self.render_mode != "rgb_array":
@@ -260,6 +369,37 @@ class BAUVEnv(gym.Env):
         return plot_history(self._history, self.spec_plane.name, self.spec_plane.output_unit)
 
     # ----- helpers -------------------------------------------------------------
+    def _draw_episode(self, rng: np.random.Generator, options: dict[str, Any] | None) -> "Episode":
+        """Everything a reset decides, from `rng` and the reset options; the env itself is not changed."""
+        options = {} if options is None else dict(options)
+        unknown = set(options) - set(RESET_OPTIONS)
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; valid keys are {RESET_OPTIONS}")
+        drawn_target, drawn_scale = draw_episode(rng, self.target_range, self.fin_uncertainty, self.randomization)
+        target = float(options.get("target", drawn_target))
+        if not math.isfinite(target):
+            raise ValueError(f"target={target!r} is not valid; it must be finite")
+        fin_scale = self._validated_scale(options["fin_scale"]) if "fin_scale" in options else drawn_scale
+        true_plant = self.nominal_plant.with_fins(self.nominal_plant.fins.scaled(fin_scale))
+        loads = self._fin_tables(true_plant.fins)
+        linear_tables = None
+        if self.model == "linear":
+            hold = linear_hold(self.nominal_plant, true_plant.fins.as_matrix(), self.control_period)
+            phase_tables = None
+            if self._steps_per_fin_period is not None:
+                starts = np.arange(self._steps_per_fin_period) * self.control_period
+                phase_tables = hold_phase_tables(hold, self.nominal_plant.fin_omega, starts)
+            linear_tables = (hold, phase_tables)
+        n_state = len(self.spec_plane.state_names)
+        if "initial_state" in options:
+            x0 = np.asarray(options["initial_state"], dtype=float)
+            if x0.shape != (n_state,) or not np.all(np.isfinite(x0)):
+                raise ValueError(f"initial_state must be {n_state} finite numbers {self.spec_plane.state_names}; got {x0!r}")
+            x0 = x0.copy()
+        else:
+            x0 = np.zeros(n_state)  # thesis: x(0) = 0
+        return Episode(target, fin_scale, true_plant, loads, linear_tables, x0)
+
     def _validated_scale(self, scale) -> float | np.ndarray:
         arr = np.asarray(scale, dtype=float)
         if arr.shape not in ((), (NUM_FOURIER, 4)) or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
@@ -283,7 +423,6 @@ class BAUVEnv(gym.Env):
         n_rows = self._steps_per_fin_period or 0
         offsets = np.arange(2 * self.substeps + 1) * (self._h / 2.0)
         starts = np.arange(n_rows) * self.control_period
-        self._true_fins = fins
         return fin_load_table(fins, self.nominal_plant.fin_omega, starts[:, None] + offsets[None, :])
 
     def _stage_loads(self, step_index: int) -> np.ndarray:
@@ -295,31 +434,51 @@ class BAUVEnv(gym.Env):
 
     def _net_fin_load(self, loads_row: np.ndarray, bias_angle: float) -> tuple[float, float]:
         """Net fin force (N) and moment (N m) of both fins for one row of a load table."""
-        f_p, m_p = net_fin_load(*fin_load(loads_row, bias_angle), self.d_cg)
+        f_p, m_p = self._net_fin_load_of_row(loads_row, bias_angle, self.d_cg)  # fins.fin_load, fins.net_fin_load
         return float(f_p), float(m_p)
+
+    def _advance(self, x: np.ndarray, bias_angle: float, loads: np.ndarray, step_index: int) -> np.ndarray:
+        """One control step of the plant: RK4 sub-steps (nonlinear) or the exact hold update (linear)."""
+        if self.model == "nonlinear":
+            return self._rk4_step(x, bias_angle, loads, self._h, self._coefficient_array)
+        hold, phase_tables = self._linear_tables
+        if phase_tables is None:  # the control period does not divide the fin period: phi(t0) for this step
+            B_d, D_d = hold_phase_tables(hold, self.nominal_plant.fin_omega, np.array([step_index * self.control_period]))
+            return hold.A_d @ x + B_d[0] * bias_angle + D_d[0]
+        B_d, D_d = phase_tables
+        phase = step_index % self._steps_per_fin_period
+        return hold.A_d @ x + B_d[phase] * bias_angle + D_d[phase]
 
     def _ref(self, t: float) -> float:
         return float(self.reference(t, self.target))
 
+    def _ref_at(self, step_index: int) -> float:
+        """Reference at step `step_index` (from the per-episode table while it lasts)."""
+        if step_index < self._reference_shape.shape[0]:
+            return self.target * float(self._reference_shape[step_index])
+        return self._ref(step_index * self.control_period)
+
     def _tracking_error(self) -> float:
-        return float(self._x[self.spec_plane.output_index]) - self._ref(self.time)
+        return float(self._x[self.spec_plane.output_index]) - self._ref_at(self._step_index)
 
-    def _observation(self) -> np.ndarray:
-        t = self.time
-        y = float(self._x[self.spec_plane.output_index])
-        ref = self._ref(t)
-        phase = self.nominal_plant.fin_omega * t
-        obs = [y, ref, y - ref, math.sin(phase), math.cos(phase)]
-        if self.observation_mode == "state":
-            obs.extend(self._x.tolist())
-        out = np.asarray(obs, dtype=np.float32)
-        return np.clip(out, self.observation_space.low, self.observation_space.high)
+    def _observation(self, y: float | None = None, ref: float | None = None) -> np.ndarray:
+        if y is None or ref is None:
+            y, ref = float(self._x[self.spec_plane.output_index]), self._ref_at(self._step_index)
+        k = self._step_index
+        if k < self._phase_table.shape[1]:
+            sin_phase, cos_phase = self._phase_table[:, k].tolist()
+        else:
+            sin_phase, cos_phase = fin_phase_table(self.nominal_plant.fin_omega, self.control_period, k + 1, first=k)[:, 0].tolist()
+        x = self._x.tolist() if self.observation_mode == "state" else None
+        out = np.array(observation_entries(y, ref, sin_phase, cos_phase, x), dtype=np.float32)
+        space = self.observation_space
+        return np.minimum(np.maximum(out, space.low, out=out), space.high, out=out)  # = np.clip, less overhead
 
-    def _info(self, bias_angle: float, fin_force: float, fin_moment: float) -> dict[str, Any]:
+    def _info(self, bias_angle: float, fin_force: float, fin_moment: float, ref: float, y: float) -> dict[str, Any]:
         return {
             "time": self.time,
-            "reference": self._ref(self.time),
-            "tracking_error": self._tracking_error(),
+            "reference": ref,
+            "tracking_error": y - ref,
             "bias_angle": bias_angle,
             "fin_scale": self.fin_scale,
             "fin_force": fin_force,
@@ -346,6 +505,7 @@ _COMMON_ARGUMENTS = """
     | `target_range` | see above | set point drawn per episode from U[low, high] |
     | `episode_duration` | 60.0 | seconds before truncation |
     | `max_bias_angle` | 70 deg | action limit (rad); the thesis's largest reported bias angle is 60 deg (sec. 6.4) |
+    | `model` | "nonlinear" | "nonlinear": eq. 2.3 / 2.9 by RK4; "linear": the plant linearised at x = 0 (sec. 2.1, 2.3; for yaw X, Y by eq. 2.10 at psi = 0), stepped exactly (Van Loan exponential, beta held; no sub-steps) |
 
     `reset(options=...)` accepts `target` (set point), `fin_scale` (a number, or a (9, 4) array of
     per-coefficient factors for columns f_a, f_b, m_a, m_b) and `initial_state`.

@@ -91,6 +91,32 @@ def harmonic_generator(omega: float) -> np.ndarray:
     return S
 
 
+class HoldTransition(NamedTuple):
+    """x(t0 + T) = A_d x(t0) + (G_a + beta G_b) phi(t0) for x_dot = A x + (F_a + beta F_b) phi(t)."""
+
+    A_d: np.ndarray  # (..., n, n)
+    G_a: np.ndarray  # (..., n, 2M+1)
+    G_b: np.ndarray  # (..., n, 2M+1)
+
+
+def exosystem_hold(A: np.ndarray, forcing_a: np.ndarray, forcing_b: np.ndarray, S: np.ndarray, period: float) -> HoldTransition:
+    """Van Loan's block exponential for a linear plant driven by the exosystem phi_dot = S phi, beta held.
+
+    forcing_a, forcing_b (shape (..., n, k)) may carry leading batch axes (one plant per vehicle).
+    """
+    forcing_a, forcing_b = np.asarray(forcing_a, dtype=float), np.asarray(forcing_b, dtype=float)
+    batch = np.broadcast_shapes(forcing_a.shape[:-2], forcing_b.shape[:-2])
+    n, k = A.shape[0], S.shape[0]
+    block = np.zeros(batch + (n + 2 * k, n + 2 * k))
+    block[..., :n, :n] = A
+    block[..., :n, n : n + k] = forcing_a
+    block[..., :n, n + k :] = forcing_b
+    block[..., n : n + k, n : n + k] = S
+    block[..., n + k :, n + k :] = S
+    transition = scipy.linalg.expm(block * period)
+    return HoldTransition(A_d=transition[..., :n, :n], G_a=transition[..., :n, n : n + k], G_b=transition[..., :n, n + k :])
+
+
 def sampled_model(plant: DivePlant | YawPlant, period: float | None = None, start_time: float = 0.0) -> SampledModel:
     """Exact zero-order-hold model of the linearised plant with the Fourier fin forcing (eq. 6.4).
 
@@ -102,21 +128,12 @@ def sampled_model(plant: DivePlant | YawPlant, period: float | None = None, star
     T = 1.0 / plant.fin_frequency if period is None else float(period)
     if T <= 0:
         raise ValueError(f"period must be > 0, got {T}")
-    n = lin.A.shape[0]
     S = harmonic_generator(plant.fin_omega)
-    k = S.shape[0]
     fins = plant.fins.as_matrix()  # (9, 4): f_a, f_b, m_a, m_b
     forcing_a = lin.B_v @ fins[:, [0, 2]].T  # (n, 9): x_dot contribution of phi . (f_a, m_a)
     forcing_b = lin.B_v @ fins[:, [1, 3]].T  # (n, 9): per unit beta
-    block = np.zeros((n + 2 * k, n + 2 * k))
-    block[:n, :n] = lin.A
-    block[:n, n : n + k] = forcing_a
-    block[:n, n + k :] = forcing_b
-    block[n : n + k, n : n + k] = S
-    block[n + k :, n + k :] = S
-    transition = scipy.linalg.expm(block * T)
+    A_d, G_a, G_b = exosystem_hold(lin.A, forcing_a, forcing_b, S, T)
     phi0 = fourier_basis(plant.fin_omega, start_time)
-    A_d = transition[:n, :n]
-    D_d = transition[:n, n : n + k] @ phi0
-    B_d = transition[:n, n + k :] @ phi0
+    D_d = G_a @ phi0
+    B_d = G_b @ phi0
     return SampledModel(A_d=A_d, B_d=B_d, D_d=D_d, C=lin.C, period=T)

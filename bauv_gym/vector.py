@@ -1,0 +1,280 @@
+"""Native vector envs: N vehicles stepped as arrays through the single env's own functions.
+
+``gym.make_vec("BAUVDive-v0", num_envs=N)`` gives :class:`BAUVDiveVectorEnv`. Each vehicle has
+its own random generator, seeded as ``SyncVectorEnv`` seeds N single envs (``seed + i``), its own
+randomised fins, reference and time, so that N single envs and one vector env given the same seeds
+and actions return the same numbers (tests/test_vector.py). The physics is the same compiled (or
+numpy) control step as the single env's, called on states of shape (n, N); rewards, terminations
+and observations are the pure task functions of :mod:`bauv_gym.envs`. Only the bookkeeping (which
+vehicle is at which step) lives here.
+
+Autoreset: ``AutoresetMode.NEXT_STEP`` (Gymnasium 1.x default). The step after a vehicle
+terminates or truncates resets it, ignores its action and returns its first observation with
+reward 0. Infos are dicts of arrays with ``_key`` masks, as ``SyncVectorEnv`` builds them.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from .envs import (
+    BAUVDiveEnv,
+    BAUVEnv,
+    BAUVYawEnv,
+    Episode,
+    observation_entries,
+    outside_envelope,
+    step_reward,
+)
+from .fins import fourier_basis
+
+RESET_MASK = "reset_mask"
+
+
+class BAUVVectorEnv(VectorEnv):
+    """N vehicles of one plane; keyword arguments as the single env (see BAUVDiveEnv / BAUVYawEnv)."""
+
+    metadata: ClassVar[dict[str, Any]] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    single_env_class: ClassVar[type[BAUVEnv]]
+
+    def __init__(self, num_envs: int = 1, **kwargs: Any):
+        if int(num_envs) != num_envs or num_envs < 1:
+            raise ValueError(f"num_envs={num_envs!r} is not valid; it must be an integer >= 1")
+        if kwargs.get("render_mode") is not None:
+            raise ValueError("the vector env does not render; make single envs with render_mode='rgb_array'")
+        kwargs.pop("render_mode", None)
+        # One single env holds the validated configuration and the per-episode draw; it is never stepped.
+        self.template = self.single_env_class(**kwargs)
+        self.num_envs = n = int(num_envs)
+        self.render_mode = None
+        self.single_action_space = self.template.action_space
+        self.single_observation_space = self.template.observation_space
+        self.action_space = batch_space(self.single_action_space, n)
+        self.observation_space = batch_space(self.single_observation_space, n)
+
+        t = self.template
+        plane = t.spec_plane
+        n_state = len(plane.state_names)
+        self._envelope = t._envelope[:, None]
+        self._rngs: list[np.random.Generator | None] = [None] * n
+        self._x = np.zeros((n_state, n))
+        self._step_index = np.zeros(n, dtype=np.int64)
+        self._target = np.zeros(n)
+        self._fin_scale: np.ndarray = np.ones(n) if t.randomization == "scalar" else np.ones((n, 9, 4))
+        self._fins_matrix = np.broadcast_to(t.nominal_plant.fins.as_matrix(), (n, 9, 4)).copy()
+        periods = t._steps_per_fin_period or 0
+        self._loads = np.zeros((n, periods, 2 * t.substeps + 1, 4))
+        self._clipped_actions = np.zeros(n, dtype=np.int64)
+        self._autoreset = np.zeros(n, dtype=bool)
+        self._needs_reset = True
+        if t.model == "linear":
+            n_lin = n_state
+            self._A_d = np.eye(n_lin)
+            self._G_a = np.zeros((n, n_lin, 9))
+            self._G_b = np.zeros((n, n_lin, 9))
+            self._B_table = np.zeros((n, periods, n_lin))
+            self._D_table = np.zeros((n, periods, n_lin))
+
+    # ----- read-only views ---------------------------------------------------------
+    @property
+    def state(self) -> np.ndarray:
+        """Plant states, shape (N, n), order `single_env_class.spec_plane.state_names`."""
+        return self._x.T.copy()
+
+    @property
+    def time(self) -> np.ndarray:
+        return self._step_index * self.template.control_period
+
+    @property
+    def target(self) -> np.ndarray:
+        return self._target.copy()
+
+    # ----- Gymnasium API -----------------------------------------------------------
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
+        n = self.num_envs
+        if seed is None:
+            seeds: list[int | None] = [None] * n
+        elif isinstance(seed, (int, np.integer)):
+            seeds = [int(seed) + i for i in range(n)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != n:
+                raise ValueError(f"seed list has {len(seeds)} entries; expected num_envs={n}")
+        options = {} if options is None else dict(options)
+        mask = options.pop(RESET_MASK, None)
+        if mask is None:
+            mask = np.ones(n, dtype=bool)
+        else:
+            mask = np.asarray(mask)
+            if mask.shape != (n,) or mask.dtype != np.bool_ or not mask.any():
+                raise ValueError(f"options['{RESET_MASK}'] must be a bool array of shape ({n},) with a True entry")
+        indices = np.flatnonzero(mask)
+        self._reset_envs(indices, [seeds[i] for i in indices], options)
+        self._autoreset[indices] = False
+        self._needs_reset = False
+        start_loads = self._fin_loads_at(np.zeros(n, dtype=np.int64), 0, np.zeros(n))
+        return self._observation(), self._infos(np.zeros(n), start_loads, mask)
+
+    def step(self, actions):
+        if self._needs_reset:
+            raise RuntimeError("call reset() before step()")
+        t = self.template
+        n = self.num_envs
+        resetting = self._autoreset
+        actions = np.asarray(actions, dtype=float).reshape(n, -1)
+        if actions.shape[1] != 1:
+            raise ValueError(f"actions must hold one bias angle (rad) per env, shape ({n}, 1); got {np.shape(actions)}")
+        beta = actions[:, 0].copy()
+        beta[resetting] = 0.0  # ignored, as SyncVectorEnv ignores the action of a resetting env
+        if not np.all(np.isfinite(beta)):
+            raise ValueError(f"actions must be finite; the bias angle must lie in [-{t.max_bias_angle}, {t.max_bias_angle}] rad")
+        clipped = np.abs(beta) > t.max_bias_angle
+        self._clipped_actions += clipped
+        beta = np.where(clipped, np.copysign(t.max_bias_angle, beta), beta)
+
+        k = self._step_index
+        loads = self._stage_loads(k)  # (2 substeps + 1, N, 4)
+        x = self._advance(self._x, beta, loads, k)
+        k = k + 1
+        time = k * t.control_period
+        # (a vehicle that autoresets below may be one step past its table; its values are discarded)
+        ref = self._target * t._reference_shape[np.minimum(k, t.max_episode_steps)]
+        out = t.spec_plane.output_index
+        terminated = outside_envelope(x, self._envelope)
+        truncated = ~terminated & (k >= t.max_episode_steps)
+        finite = ~terminated | np.isfinite(x).all(axis=0)
+        reward = step_reward(x[out] - ref, finite, terminated, beta, time, t._reward_params)
+        if not finite.all():  # keep the last observation finite; the episode ends here
+            x = np.where(finite, x, np.nan_to_num(x, nan=0.0, posinf=1e6, neginf=-1e6))
+        self._x, self._step_index = x, k
+        fin_loads = self._fin_loads_at(k - 1, -1, beta, loads[-1])
+
+        if resetting.any():
+            indices = np.flatnonzero(resetting)
+            self._reset_envs(indices, [None] * len(indices), {})
+            reward[indices] = 0.0
+            terminated[indices] = False
+            truncated[indices] = False
+            beta[indices] = 0.0
+            start_loads = self._fin_loads_at(np.zeros(len(indices), dtype=np.int64), 0, np.zeros(len(indices)), env_indices=indices)
+            fin_loads[0][indices], fin_loads[1][indices] = start_loads
+        self._autoreset = terminated | truncated
+        return self._observation(), reward, terminated, truncated, self._infos(beta, fin_loads)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        self.template.close()
+
+    # ----- helpers -------------------------------------------------------------
+    def _reset_envs(self, indices: np.ndarray, seeds: list[int | None], options: dict[str, Any]) -> None:
+        """Draw new episodes for `indices`, each from its own generator (as the single env's reset)."""
+        t = self.template
+        episodes: list[Episode] = []
+        for i, seed in zip(indices, seeds):
+            if seed is not None or self._rngs[i] is None:
+                self._rngs[i], _ = seeding.np_random(seed)
+            episodes.append(t._draw_episode(self._rngs[i], options))
+        for i, episode in zip(indices, episodes):
+            self._x[:, i] = episode.initial_state
+            self._target[i] = episode.target
+            self._fin_scale[i] = episode.fin_scale
+            self._fins_matrix[i] = episode.true_plant.fins.as_matrix()
+            self._loads[i] = episode.loads
+            if t.model == "linear":
+                hold, phase_tables = episode.linear_tables
+                self._A_d = hold.A_d  # the hull is not randomised: the same for every vehicle
+                self._G_a[i], self._G_b[i] = hold.G_a, hold.G_b
+                if phase_tables is not None:
+                    self._B_table[i], self._D_table[i] = phase_tables
+        self._step_index[indices] = 0
+        self._clipped_actions[indices] = 0
+
+    def _stage_loads(self, step_index: np.ndarray) -> np.ndarray:
+        """Fin load tables at the RK4 stage times of each vehicle's step, shape (2 substeps + 1, N, 4)."""
+        t = self.template
+        if t._steps_per_fin_period is not None:
+            phase = step_index % t._steps_per_fin_period
+            return self._loads[np.arange(self.num_envs), phase].transpose(1, 0, 2)
+        offsets = np.arange(2 * t.substeps + 1) * t._h / 2.0
+        phi = fourier_basis(t.nominal_plant.fin_omega, step_index[:, None] * t.control_period + offsets)
+        return np.matmul(phi, self._fins_matrix).transpose(1, 0, 2)  # = fin_load_table, one fin set per vehicle
+
+    def _advance(self, x: np.ndarray, bias_angle: np.ndarray, loads: np.ndarray, step_index: np.ndarray) -> np.ndarray:
+        t = self.template
+        if t.model == "nonlinear":
+            return t._rk4_step(x, bias_angle, loads, t._h, t._coefficient_array)
+        if t._steps_per_fin_period is None:
+            starts = step_index * t.control_period
+            phi = fourier_basis(t.nominal_plant.fin_omega, starts)  # (N, 9)
+            B_d, D_d = np.einsum("nij,nj->in", self._G_b, phi), np.einsum("nij,nj->in", self._G_a, phi)
+        else:
+            phase = step_index % t._steps_per_fin_period
+            envs = np.arange(self.num_envs)
+            B_d, D_d = self._B_table[envs, phase].T, self._D_table[envs, phase].T
+        return self._A_d @ x + B_d * bias_angle + D_d
+
+    def _fin_loads_at(self, step_index, row: int, bias_angle, table_rows=None, env_indices=None):
+        """Net fin force and moment (fins.fin_load, fins.net_fin_load) at one stage row of each vehicle's step."""
+        t = self.template
+        if table_rows is None:
+            envs = np.arange(self.num_envs) if env_indices is None else env_indices
+            if t._steps_per_fin_period is not None:
+                table_rows = self._loads[envs, step_index % t._steps_per_fin_period, row]
+            else:
+                offset = (2 * t.substeps if row == -1 else row) * t._h / 2.0
+                times = step_index * t.control_period + offset
+                table_rows = np.stack([fin_load_table_row(self._fins_matrix[i], t, tt) for i, tt in zip(envs, times)])
+        f_p, m_p = t._net_fin_load_of_row(np.ascontiguousarray(table_rows), np.ascontiguousarray(bias_angle, dtype=float), t.d_cg)
+        return np.array(f_p, dtype=float), np.array(m_p, dtype=float)
+
+    def _observation(self) -> np.ndarray:
+        t = self.template
+        k = self._step_index
+        y = self._x[t.spec_plane.output_index]
+        ref = self._target * t._reference_shape[k]
+        sin_phase, cos_phase = t._phase_table[:, k]
+        x = self._x if t.observation_mode == "state" else None
+        obs = np.stack(observation_entries(y, ref, sin_phase, cos_phase, x), axis=1).astype(np.float32)
+        space = self.single_observation_space
+        return np.minimum(np.maximum(obs, space.low, out=obs), space.high, out=obs)
+
+    def _infos(self, bias_angle: np.ndarray, fin_loads: tuple[np.ndarray, np.ndarray], mask: np.ndarray | None = None) -> dict[str, Any]:
+        t = self.template
+        k = self._step_index
+        ref = self._target * t._reference_shape[k]
+        values = {
+            "time": k * t.control_period,
+            "reference": ref,
+            "tracking_error": self._x[t.spec_plane.output_index] - ref,
+            "bias_angle": bias_angle,
+            "fin_scale": self._fin_scale.copy(),
+            "fin_force": fin_loads[0],
+            "fin_moment": fin_loads[1],
+            "clipped_actions": self._clipped_actions.copy(),
+            "target": self._target.copy(),
+        }
+        infos: dict[str, Any] = {}
+        mask = np.ones(self.num_envs, dtype=bool) if mask is None else mask
+        for key, value in values.items():
+            infos[key] = np.asarray(value)
+            infos[f"_{key}"] = mask.copy()
+        return infos
+
+
+def fin_load_table_row(fins_matrix: np.ndarray, template: BAUVEnv, time: float) -> np.ndarray:
+    """One row of fins.fin_load_table for a vehicle's true fin matrix."""
+    return fourier_basis(template.nominal_plant.fin_omega, time) @ fins_matrix
+
+
+class BAUVDiveVectorEnv(BAUVVectorEnv):
+    __doc__ = "N dive-plane vehicles stepped as arrays; see BAUVDiveEnv and the module docstring." + BAUVVectorEnv.__doc__
+    single_env_class = BAUVDiveEnv
+
+
+class BAUVYawVectorEnv(BAUVVectorEnv):
+    __doc__ = "N yaw-plane vehicles stepped as arrays; see BAUVYawEnv and the module docstring." + BAUVVectorEnv.__doc__
+    single_env_class = BAUVYawEnv

@@ -1,0 +1,165 @@
+"""Parity: N single envs (as SyncVectorEnv steps them) == the native vector env, to 1e-12."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+import bauv_gym  # noqa: F401  (registration)
+from bauv_gym import accel
+from bauv_gym.vector import BAUVDiveVectorEnv, BAUVYawVectorEnv
+
+INFO_KEYS = ("time", "reference", "tracking_error", "bias_angle", "fin_scale", "fin_force", "fin_moment", "clipped_actions", "target")
+
+
+def _sync(env_id: str, num_envs: int, **kwargs):
+    return gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="sync", **kwargs)
+
+
+def _assert_same(a, b, what: str) -> None:
+    np.testing.assert_allclose(np.asarray(a, dtype=float), np.asarray(b, dtype=float), rtol=0, atol=1e-12, err_msg=what)
+
+
+def _run_both(env_id: str, num_envs: int, steps: int, seed: int, action_scale: float = 1.4, **kwargs):
+    sync = _sync(env_id, num_envs, **kwargs)
+    native = gym.make_vec(env_id, num_envs=num_envs, **kwargs)
+    assert isinstance(native.unwrapped, (BAUVDiveVectorEnv, BAUVYawVectorEnv))
+    rng = np.random.default_rng(seed)
+    obs_s, info_s = sync.reset(seed=seed)
+    obs_n, info_n = native.reset(seed=seed)
+    _assert_same(obs_s, obs_n, "reset obs")
+    for key in INFO_KEYS:
+        _assert_same(info_s[key], info_n[key], f"reset info {key}")
+    ends = 0
+    for step in range(steps):
+        actions = rng.uniform(-action_scale, action_scale, size=(num_envs, 1)).astype(np.float32)
+        out_s, out_n = sync.step(actions), native.step(actions)
+        for name, a, b in zip(("obs", "reward", "terminated", "truncated"), out_s[:4], out_n[:4]):
+            _assert_same(a, b, f"step {step} {name}")
+        for key in INFO_KEYS:
+            _assert_same(out_s[4][key], out_n[4][key], f"step {step} info {key}")
+            np.testing.assert_array_equal(out_s[4][f"_{key}"], out_n[4][f"_{key}"])
+        ends += int(np.sum(out_n[2] | out_n[3]))
+    sync.close()
+    native.close()
+    return ends
+
+
+@pytest.mark.parametrize("env_id", ["BAUVDive-v0", "BAUVYaw-v0"])
+def test_parity_with_autoreset(env_id):
+    # Short episodes so that truncation and NEXT_STEP autoreset happen inside the test.
+    ends = _run_both(env_id, num_envs=5, steps=120, seed=11, episode_duration=0.3)
+    assert ends >= 5
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"observation": "state", "randomization": "per-coefficient", "episode_duration": 0.25},
+        {"control_period": 0.011, "reference": "sinusoidal", "episode_duration": 0.2},  # period does not divide the fin period
+        {"model": "linear", "observation": "state", "episode_duration": 0.25},
+        {"model": "linear", "control_period": 0.011, "episode_duration": 0.2},
+    ],
+)
+@pytest.mark.parametrize("env_id", ["BAUVDive-v0", "BAUVYaw-v0"])
+def test_parity_options(env_id, kwargs):
+    _run_both(env_id, num_envs=3, steps=50, seed=3, **kwargs)
+
+
+def test_parity_through_termination():
+    # Yaw bias at the limit spins the vehicle past |psi| = 2 pi: the envelope ends episodes.
+    ends = _run_both("BAUVYaw-v0", num_envs=3, steps=200, seed=5, action_scale=3.0, max_bias_angle=1.2, d_cg=0.3)
+    native = gym.make_vec("BAUVYaw-v0", num_envs=2, max_bias_angle=1.2, d_cg=0.3)
+    native.reset(seed=0)
+    terminated_any = False
+    for _ in range(400):
+        _, reward, terminated, _, _ = native.step(np.full((2, 1), 1.2, dtype=np.float32))
+        terminated_any |= bool(terminated.any())
+    assert ends >= 1 and terminated_any
+
+
+def test_metadata_spaces_and_default_entry_point():
+    env = gym.make_vec("BAUVDive-v0", num_envs=4)
+    assert isinstance(env.unwrapped, BAUVDiveVectorEnv)
+    assert env.metadata["autoreset_mode"] is AutoresetMode.NEXT_STEP
+    assert env.observation_space.shape == (4, 5) and env.action_space.shape == (4, 1)
+    obs, _ = env.reset(seed=0)
+    assert obs.dtype == np.float32 and env.observation_space.contains(obs)
+    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    assert reward.shape == (4,) and terminated.dtype == np.bool_ and info["_time"].all()
+
+
+def test_each_env_draws_its_own_episode():
+    env = gym.make_vec("BAUVDive-v0", num_envs=6)
+    _, info = env.reset(seed=0)
+    assert len(set(np.round(info["target"], 12))) == 6 and len(set(np.round(info["fin_scale"], 12))) == 6
+
+
+def test_reset_mask_resets_only_masked_envs():
+    env = gym.make_vec("BAUVDive-v0", num_envs=3).unwrapped
+    env.reset(seed=1)
+    for _ in range(10):
+        env.step(np.full((3, 1), 0.3))
+    before = env.state
+    env.reset(options={"reset_mask": np.array([False, True, False])})
+    after = env.state
+    np.testing.assert_array_equal(after[[0, 2]], before[[0, 2]])
+    np.testing.assert_array_equal(after[1], 0.0)
+    assert list(env.time) == [10 * env.template.control_period, 0.0, 10 * env.template.control_period]
+
+
+def test_invalid_actions_raise():
+    env = gym.make_vec("BAUVDive-v0", num_envs=2)
+    env.reset(seed=0)
+    with pytest.raises(ValueError):
+        env.step(np.array([[np.nan], [0.0]]))
+    with pytest.raises(ValueError):
+        gym.make_vec("BAUVDive-v0", num_envs=0)
+
+
+@pytest.mark.skipif(not accel.JIT_ENABLED, reason="numba not installed or disabled: only the numpy path exists")
+@pytest.mark.parametrize("plane", ["dive", "yaw"])
+def test_compiled_kernel_equals_numpy_kernel(plane):
+    from bauv_gym.envs import DIVE, YAW
+
+    spec = DIVE if plane == "dive" else YAW
+    env = BAUVDiveVectorEnv(num_envs=7) if plane == "dive" else BAUVYawVectorEnv(num_envs=7)
+    env.reset(seed=2)
+    t = env.template
+    rng = np.random.default_rng(0)
+    x = rng.normal(scale=0.3, size=(len(spec.state_names), 7))
+    beta = rng.uniform(-1, 1, size=7)
+    loads = env._stage_loads(env._step_index + 3)
+    fast = accel.control_step_kernel(spec.derivatives, spec.coefficient_type, jit=True)
+    reference = accel.control_step_kernel(spec.derivatives, spec.coefficient_type, jit=False)
+    np.testing.assert_allclose(fast(x, beta, loads, t._h, t._coefficient_array), reference(x, beta, loads, t._h, t._coefficient_array), rtol=0, atol=1e-13)
+    np.testing.assert_allclose(fast(x[:, 0].copy(), beta[0], loads[:, 0], t._h, t._coefficient_array), reference(x[:, 0], beta[0], loads[:, 0], t._h, t._coefficient_array), rtol=0, atol=1e-13)
+
+
+def test_works_without_numba():
+    """The package imports and steps with numba absent (import blocked) and with the jit disabled."""
+    code = (
+        "import sys; sys.modules['numba'] = None\n"
+        "import numpy as np, gymnasium as gym, bauv_gym\n"
+        "from bauv_gym import accel\n"
+        "assert accel.numba is None and not accel.JIT_ENABLED\n"
+        "e = gym.make('BAUVDive-v0'); e.reset(seed=0); r = [e.step(np.array([0.2], np.float32))[1] for _ in range(20)]\n"
+        "v = gym.make_vec('BAUVYaw-v0', num_envs=3); v.reset(seed=0); v.step(np.zeros((3, 1)))\n"
+        "print(repr(sum(r)))\n"
+    )
+    env = dict(os.environ)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env, check=True).stdout
+    disabled = subprocess.run(
+        [sys.executable, "-c", code.replace("sys.modules['numba'] = None", "pass").replace("accel.numba is None and ", "")],
+        capture_output=True, text=True, timeout=120, env=dict(env, BAUV_GYM_DISABLE_JIT="1"), check=True,
+    ).stdout
+    e = gym.make("BAUVDive-v0")
+    e.reset(seed=0)
+    expected = sum(e.step(np.array([0.2], np.float32))[1] for _ in range(20))
+    assert abs(float(out) - expected) < 1e-12 and abs(float(disabled) - expected) < 1e-12
