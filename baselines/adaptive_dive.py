@@ -467,33 +467,37 @@ def run_episode(reference: str = "exponential", fin_scale: float = 1.0, target: 
 
 THESIS_SETTING = {"f_star_roots": THESIS_F_STAR_ROOTS, "initial_estimate_scope": "theta"}
 
+REPORT_CASES: tuple[tuple[str, str, float, dict], ...] = (
+    # (label, reference, target m, design)
+    ("ours", "exponential", 2.0, {}),
+    ("thesis F*, thesis theta_p(0) = 1.2 theta_p*", "exponential", 2.0, THESIS_SETTING),
+    ("thesis F*, our theta_p(0)", "exponential", 2.0, {"f_star_roots": THESIS_F_STAR_ROOTS}),
+    ("thesis F*, theta_p(0) = theta_p*", "exponential", 2.0, {"f_star_roots": THESIS_F_STAR_ROOTS, "initial_estimate_factor": 1.0}),
+    ("our F*, thesis theta_p(0) = 1.2 theta_p*", "exponential", 2.0, {"initial_estimate_scope": "theta"}),
+    ("ours, beta regressor in mrad (identifier acts)", "exponential", 2.0, {"input_unit": 1e-3}),
+    ("ours, mrad and Gamma = 0.1 I", "exponential", 2.0, {"input_unit": 1e-3, "gamma_scale": 0.1}),
+    ("ours", "sinusoidal", 2.0, {}),
+    ("ours, case II at 0.25 m amplitude", "sinusoidal", 0.25, {}),
+)
 
-def report(cases: tuple[tuple[str, dict], ...] | None = None) -> str:
+
+def report(cases: tuple[tuple[str, str, float, dict], ...] = REPORT_CASES) -> str:
     """Markdown table of sec. 6.4 cases I (exponential) and II (sinusoidal) at fin scales 0.75 / 1 / 1.25."""
-    cases = cases or (
-        ("ours", {}),
-        ("thesis F* and theta_p(0) = 1.2 theta_p*", THESIS_SETTING),
-        ("thesis F*, our theta_p(0)", {"f_star_roots": THESIS_F_STAR_ROOTS}),
-        ("our F*, thesis theta_p(0) = 1.2 theta_p*", {"initial_estimate_scope": "theta"}),
-    )
     rows = [
-        "| design | reference | fin scale | settles (5 %) at s | ends early at s | max beta deg | max pitch deg "
-        "| max abs error m | steady error m (last 10 s) | guard hits | b drift |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| design | reference | z* m | fin scale | settles (5 %) at s | ends early at s | max beta deg | max pitch deg "
+        "| max abs error m | steady error m | guard hits | b drift |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     fmt = lambda v, spec: "-" if v is None else format(v, spec)  # noqa: E731
-    for reference in ("exponential", "sinusoidal"):
-        for label, design in cases:
-            if reference == "sinusoidal" and label != "ours":
-                continue
-            for scale in (0.75, 1.0, 1.25):
-                r = run_episode(reference, scale, label=label, **design)
-                settle = r.settle_time if reference == "exponential" else None
-                rows.append(
-                    f"| {label} | {reference} | {scale} | {fmt(settle, '.1f')} | {fmt(r.terminated_at, '.2f')} "
-                    f"| {r.max_bias_angle_deg:.2f} | {r.max_pitch_deg:.1f} | {r.max_tracking_error:.3f} "
-                    f"| {r.steady_error:.4f} | {r.guard_hits} | {r.parameter_drift:.1e} |"
-                )
+    for label, reference, target, design in cases:
+        for scale in (0.75, 1.0, 1.25):
+            r = run_episode(reference, scale, target=target, label=label, **design)
+            settle = r.settle_time if reference == "exponential" else None
+            rows.append(
+                f"| {label} | {reference} | {target} | {scale} | {fmt(settle, '.1f')} | {fmt(r.terminated_at, '.2f')} "
+                f"| {r.max_bias_angle_deg:.2f} | {r.max_pitch_deg:.1f} | {r.max_tracking_error:.3f} "
+                f"| {r.steady_error:.4f} | {r.guard_hits} | {r.parameter_drift:.1e} |"
+            )
     return "\n".join(rows)
 
 
