@@ -36,6 +36,7 @@ THESIS_DESIGN = {
 # states, so that the harmonic modes settle within a 60 s run (docs/controllers.md, trap 2).
 # Dive: q_internal = 5e3 already makes the loop unstable at fin scale 1.25 through the
 # beta x harmonic terms (Floquet radius 1.67 at 8 Hz), so 2e3 keeps a 2.5x margin.
+# For k = 0 the thesis weights work as printed (integral mode settles in ~2 s) and are kept.
 DEFAULT_DESIGN = {
     "dive": {"r": 1e-4, "q_plant": 1.0, "q_internal": 2e3, "b": 0.5},
     "yaw": {"r": 1e-3, "q_plant": 1.0, "q_internal": 1e5, "b": 0.5},
@@ -79,6 +80,12 @@ def internal_model(k: int, omega: float, b: float) -> tuple[np.ndarray, np.ndarr
     return G1, G2
 
 
+def discrete_lqr(Phi: np.ndarray, Gamma: np.ndarray, Q: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
+    """Gain K (beta = -K x) minimising sum x'Qx + r beta^2 on x+ = Phi x + Gamma beta, and the closed-loop poles."""
+    K, _, poles = control.dlqr(Phi, np.reshape(Gamma, (-1, 1)), Q, r)
+    return np.asarray(K).ravel(), np.asarray(poles)
+
+
 def design_servo(plant, control_period: float, k: int, r: float, q_plant: float, q_internal: float, b: float) -> ServoDesign:
     """Augmented model (eq. 4.22), its ZOH discretisation at `control_period`, and the discrete LQR gain."""
     lin = linear_model(plant)
@@ -97,8 +104,8 @@ def design_servo(plant, control_period: float, k: int, r: float, q_plant: float,
     Phi_aug = np.block([[plant_zoh.A, np.zeros((n, c))], [np.outer(Gamma_s, lin.C), Phi_s]])
     Gamma_aug = np.concatenate([plant_zoh.B.ravel(), np.zeros(c)])
     Q = np.diag([q_plant] * n + [q_internal] * c)  # eq. 4.25
-    K, _, poles = control.dlqr(Phi_aug, Gamma_aug.reshape(-1, 1), Q, r)
-    return ServoDesign(G1, G2, A_aug, B_aug, Phi_aug, Gamma_aug, Phi_s, Gamma_s, np.asarray(K).ravel(), Q, r, poles)
+    K, poles = discrete_lqr(Phi_aug, Gamma_aug, Q, r)
+    return ServoDesign(G1, G2, A_aug, B_aug, Phi_aug, Gamma_aug, Phi_s, Gamma_s, K, Q, r, poles)
 
 
 def max_order(omega: float, control_period: float) -> int:
@@ -122,7 +129,8 @@ class ServoRegulator(Controller):
         self.k = non_negative_int("k", design.get("k", 2), k_max)
         self.r = positive_float("r", design.get("r", defaults["r"]))
         self.q_plant = positive_float("q_plant", design.get("q_plant", defaults["q_plant"]))
-        self.q_internal = positive_float("q_internal", design.get("q_internal", defaults["q_internal"]))
+        default_q_internal = defaults["q_internal"] if self.k > 0 else THESIS_DESIGN[self.plane]["q_internal"]
+        self.q_internal = positive_float("q_internal", design.get("q_internal", default_q_internal))
         self.b = positive_float("b", design.get("b", defaults["b"]))
         self.servo = design_servo(self.nominal_plant, self.control_period, self.k, self.r, self.q_plant, self.q_internal, self.b)
         self.n_plant = len(linear_model(self.nominal_plant).C)  # yaw: (v, r, psi); X, Y do not feed back
