@@ -31,10 +31,12 @@ Q_M = np.array([1.0, -1.0])  # Q_m(z) = z - 1, eq. 6.21 (descending powers)
 
 # The thesis's closed-loop polynomial, sec. 6.4: F*(z) = z^4 (z^2 - 0.1^2)(z - 0.3)(z + 0.2).
 THESIS_F_STAR_ROOTS = (0.0, 0.0, 0.0, 0.0, 0.1, -0.1, 0.3, -0.2)
-# Ours (docs/controllers.md, "Chapter 6"): keep the nominal plant's two stable sampled poles
-# (0.7458, 0.9610; the "pole matching" sec. 6.4 mentions), put three roots at 0.96 (s = -0.33 rad/s,
-# below the non-minimum-phase zero z = 1.13, s = +0.97 rad/s) and three at 0.5.
-PLACED_F_STAR_ROOTS = (0.96, 0.96, 0.96, 0.5, 0.5, 0.5)
+# Ours (docs/controllers.md, "Chapter 6"): keep the nominal plant's stable sampled poles
+# (0.7458, 0.9610 in sec. 6.4; the "pole matching" the thesis mentions), three roots at 0.5 and
+# the rest (three here) at 0.96 (s = -0.33 rad/s, below the non-minimum-phase zero z = 1.13,
+# s = +0.97 rad/s).
+SLOW_F_STAR_ROOT = 0.96
+FAST_F_STAR_ROOTS = (0.5, 0.5, 0.5)
 
 MAX_SYLVESTER_CONDITION = 1e10  # above this the certainty-equivalence solve is not trusted
 
@@ -157,11 +159,13 @@ def diophantine_by_convolution(arx: ArxModel, f_star: np.ndarray) -> Stabilizer:
     return Stabilizer(c=x[:3], d=x[3:], condition=float(np.linalg.cond(M)))
 
 
-def default_f_star_roots(nominal: ArxModel, placed: tuple[float, ...] = PLACED_F_STAR_ROOTS) -> tuple[float, ...]:
-    """Our F*: the nominal plant's real stable sampled poles (|z| < 0.99) kept, then `placed` to degree 8."""
+def default_f_star_roots(nominal: ArxModel) -> tuple[float | complex, ...]:
+    """Our F*: the nominal plant's stable sampled poles (|z| < 0.99) kept, FAST_F_STAR_ROOTS, the rest slow."""
     poles = np.roots(np.concatenate([[1.0], nominal.a[::-1]]))
-    stable = sorted(float(np.real(p)) for p in poles if abs(p) < 0.99 and abs(np.imag(p)) < 1e-9)
-    return tuple(stable + list(placed))[: 2 * ORDER]
+    kept = [float(p.real) if abs(p.imag) < 1e-9 else complex(p) for p in poles if abs(p) < 0.99]
+    kept.sort(key=lambda p: (abs(p), np.imag(p)))
+    n_slow = 2 * ORDER - len(kept) - len(FAST_F_STAR_ROOTS)  # >= 1: at most 4 plant poles are kept
+    return tuple(kept) + (SLOW_F_STAR_ROOT,) * n_slow + FAST_F_STAR_ROOTS
 
 
 # ----- identifier (eq. 6.14-6.20) ---------------------------------------------------------
