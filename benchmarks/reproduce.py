@@ -65,6 +65,7 @@ class Case:
     d_cg: float | None = None
     thesis: ThesisFigures | None = None
     variant: str = ""  # "" = thesis setting; otherwise what we changed
+    steps_per_fin_period: int | None = None  # control period = fin period / this (None: env default, 16)
 
 
 def _thesis_cases() -> list[Case]:
@@ -81,6 +82,8 @@ def _thesis_cases() -> list[Case]:
         cases.append(Case(f"3.{roman}", 3, title, "yaw", "adaptive-yaw", dict(YAW_THESIS), 8.0, scale, 25.0, thesis=fig))
         cases.append(Case(f"3.{roman}/ours", 3, title, "yaw", "adaptive-yaw", {}, 8.0, scale, 25.0, thesis=fig,
                           variant="K_hat(0) = 4 instead of 20"))
+        cases.append(Case(f"3.{roman}/2 kHz", 3, title, "yaw", "adaptive-yaw", dict(YAW_THESIS), 8.0, scale, 25.0, thesis=fig,
+                          variant="thesis gains, control at 2048 Hz", steps_per_fin_period=256))
     # ---- ch. 4, sec. 4.6: servo, dive, z* = 25 m
     ch4 = {
         "I": (0, 6.0, 1.0, ThesisFigures("4.6 case I", 0.08, 8.0, 30.0, "force 12 N, moment 0.15 N m")),
@@ -164,6 +167,8 @@ def make_env(case: Case, episode_s: float, observation: str):
                                   reference=case.reference, episode_duration=episode_s)
     if case.d_cg is not None:
         kwargs["d_cg"] = case.d_cg
+    if case.steps_per_fin_period is not None:
+        kwargs["control_period"] = 1.0 / (case.fin_frequency * case.steps_per_fin_period)
     env_id = "BAUVDive-v0" if case.plane == "dive" else "BAUVYaw-v0"
     return gym.make(env_id, **kwargs)
 
@@ -292,7 +297,7 @@ def trap_evidence() -> str:
     lines.append(f"* Trap 3: the G_c reference to 25 m climbs at up to {rate:.2f} m/s, {rate / 0.8:.1f} times the forward "
                  f"speed U = 0.8 m/s; with z_G = 5.8e-9 m the hull has no pitch stiffness (open-loop eigenvalues "
                  f"{np.array2string(np.sort(np.linalg.eigvals(lin.A).real), precision=3)} 1/s), so following it needs |theta| far beyond "
-                 "small angles and every 25 m run leaves the 80 deg pitch envelope within 5 s; 2 m needs 0.28 m/s.")
+                 f"small angles and every 25 m run leaves the 80 deg pitch envelope within 5 s; 2 m needs {rate * 2 / 25:.2f} m/s.")
     lines.append(f"* Trap 1: continuous LQR, dive k=0, Q=I, r=1e-4, 8 Hz: fastest pole {poles.real.min():.0f} rad/s; "
                  f"one-fin-period monodromy radius {np.abs(np.linalg.eigvals(mean_only)).max():.3f} with the mean fin gain only, "
                  f"{np.abs(np.linalg.eigvals(monodromy)).max():.3f} with all harmonics of f_b, m_b (> 1: unstable).")
