@@ -209,9 +209,11 @@ def run_case(case: Case, episode_s: float) -> tuple[Result, Trajectory | None, A
     result = Result(status=status, ours_error=ours_error, error_ratio=_ratio(ours_error, fig.error), ours_bias_deg=ours_bias,
                     bias_ratio=_ratio(ours_bias, fig.bias_deg), ours_reach_s=ours_reach, reach_ratio=_ratio(ours_reach, fig.reach_s),
                     clipped_steps=clipped, **blank)
-    if hasattr(controller, "servo") and base._steps_per_fin_period is not None:
+    steps = 1.0 / (case.fin_frequency * base.control_period)
+    whole_periods = abs(steps - round(steps)) < 1e-9  # the control period divides the fin period
+    if hasattr(controller, "servo") and whole_periods:
         result.extra["floquet_radius"] = periodic_loop_radius(base.true_plant, base.control_period, controller.servo)
-    if complete and base._steps_per_fin_period is not None:
+    if complete and whole_periods:
         result.extra.update(harmonic_amplitudes(traj, case.fin_frequency, base.control_period, to_unit))
     if hasattr(controller, "k_hat"):
         result.extra["k_hat_end"] = float(controller.k_hat)
