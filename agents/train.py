@@ -32,7 +32,7 @@ class Args:
     repeat: int = 4  # env steps per agent step: 32 Hz decisions at the default 8 Hz fin rate
     bias_limit: float = 0.35  # rad, |beta| the agent can command
     reward_scale: float = 0.1
-    terminal_penalty: float = -100.0
+    terminal_penalty: float | None = None  # None: as bad as the largest cost forever, see terminal_penalty()
     reward_kind: str = "env"  # "env": the env's cost rate; "sqrt": its square root (agents/wrappers.py)
     fin_uncertainty: float = 0.25
     episode_duration: float = 60.0  # s (shorter only for smoke tests)
@@ -63,12 +63,26 @@ def parse_args(argv: list[str] | None = None) -> Args:
             parser.add_argument(flag, type=lambda s: s.lower() in ("1", "true", "yes"), default=default)
         elif isinstance(default, tuple):
             parser.add_argument(flag, type=type(default[0]), nargs="+", default=default)
+        elif default is None:
+            parser.add_argument(flag, type=float, default=None)
         else:
             parser.add_argument(flag, type=type(default), default=default)
     ns = parser.parse_args(argv)
     values = {f.name: getattr(ns, f.name) for f in dataclasses.fields(Args)}
     values = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
     return Args(**values)
+
+
+def terminal_penalty(args: Args) -> float:
+    """Learner reward on termination. Default: the discounted value of paying the env's largest
+    cost rate forever, so ending an episode never beats staying in it (a fixed small penalty taught
+    early agents to crash on purpose)."""
+    if args.terminal_penalty is not None:
+        return float(args.terminal_penalty)
+    from bauv_gym.envs import COST_CAP
+
+    worst_rate = COST_CAP if args.reward_kind == "env" else float(np.sqrt(COST_CAP))
+    return -args.reward_scale * worst_rate / (1.0 - args.gamma)
 
 
 def make_agent_env(env_id: str, args: Args, fin_frequency: float, **env_kwargs):
@@ -81,7 +95,7 @@ def make_agent_env(env_id: str, args: Args, fin_frequency: float, **env_kwargs):
     env = gym.make(env_id, observation="state", fin_frequency=fin_frequency, fin_uncertainty=args.fin_uncertainty,
                    episode_duration=args.episode_duration, **env_kwargs)
     return AgentEnv(env, repeat=args.repeat, bias_limit=args.bias_limit, reward_scale=args.reward_scale,
-                    terminal_penalty=args.terminal_penalty, reward_kind=args.reward_kind)
+                    terminal_penalty=terminal_penalty(args), reward_kind=args.reward_kind)
 
 
 def _env_factory(env_id: str, args: Args, fin_frequency: float):
