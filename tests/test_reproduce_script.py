@@ -30,10 +30,12 @@ def test_quick_run_writes_markdown_csv_json_figures_and_trajectories(tmp_path, c
     for name in ("reproduce.md", "reproduce.csv", "reproduce.json"):
         assert os.path.getsize(os.path.join(out, name)) > 0
     assert not [f for f in os.listdir(out) if ".tmp" in f]  # atomic writes leave no temporaries
-    data = json.load(open(os.path.join(out, "reproduce.json")))
+    with open(os.path.join(out, "reproduce.json")) as handle:
+        data = json.load(handle)
     assert [c["case_id"] for c in data["cases"]] == ids
     assert data["thesis"]["4.VII/ours"]["error"] == 0.004  # sec. 4.6 case VII
-    rows = list(csv.DictReader(open(os.path.join(out, "reproduce.csv"))))
+    with open(os.path.join(out, "reproduce.csv"), newline="") as handle:
+        rows = list(csv.DictReader(handle))
     assert [r["case_id"] for r in rows] == ids
     for r in results:
         if r.status.startswith("not available"):
