@@ -275,7 +275,7 @@ def trap_evidence() -> str:
     from bauv_gym.linearize import linear_model
     from baselines.servo import internal_model
 
-    lines = ["## Design checks (linearised, nominal plant)", ""]
+    lines = ["## Design checks: the traps of issue 3 (nominal plant unless a fin scale is named)", ""]
     env = gym.make("BAUVDive-v0", fin_frequency=8.0)
     plant = env.unwrapped.nominal_plant
     lin = linear_model(plant)
@@ -303,6 +303,8 @@ def trap_evidence() -> str:
     lines.append(f"* Trap 1: continuous LQR, dive k=0, Q=I, r=1e-4, 8 Hz: fastest pole {poles.real.min():.0f} rad/s; "
                  f"one-fin-period monodromy radius {np.abs(np.linalg.eigvals(mean_only)).max():.3f} with the mean fin gain only, "
                  f"{np.abs(np.linalg.eigvals(monodromy)).max():.3f} with all harmonics of f_b, m_b (> 1: unstable).")
+    lines.append("* Trap 1 in simulation (same continuous gain applied every 1/16384 s, 3 s, 2 m step, 8 Hz): "
+                 + "; ".join(_continuous_gain_run(K, label, scale) for label, scale in _TRAP1_FINS) + ".")
     for plane, freq in (("dive", 6.0), ("dive", 8.0), ("yaw", 6.0), ("yaw", 8.0)):
         env = gym.make("BAUVDive-v0" if plane == "dive" else "BAUVYaw-v0", fin_frequency=freq)
         base = env.unwrapped
@@ -321,6 +323,36 @@ def trap_evidence() -> str:
                          f"scale 0.75/1/1.25 = {radii[0]:.5f}/{radii[1]:.5f}/{radii[2]:.5f} (slowest time constant "
                          f"{floquet_tau:.0f} s with the beta x harmonic terms)")
     return "\n".join(lines) + "\n"
+
+
+_MEAN_ONLY = np.full((9, 4), 1e-9)  # per-coefficient fin scale: keep the mean (c0) terms only
+_MEAN_ONLY[0, :] = 1.0
+_TRAP1_FINS = (("fin harmonics zeroed", _MEAN_ONLY), ("literal fins", 1.0))
+
+
+def _continuous_gain_run(K: np.ndarray, label: str, fin_scale) -> str:
+    """Apply the continuous k = 0 LQR gain nearly continuously; count the steps beta hits its limit."""
+    import warnings
+
+    env = gym.make("BAUVDive-v0", fin_frequency=8.0, observation="state", control_period=1.0 / (8.0 * 2048), episode_duration=3.0)
+    base = env.unwrapped
+    with warnings.catch_warnings():  # gymnasium's checker: info["fin_scale"] is one array object every step
+        warnings.filterwarnings("ignore", message=".*share an object.*")
+        return _continuous_gain_episode(env, base, K, label, fin_scale)
+
+
+def _continuous_gain_episode(env, base, K: np.ndarray, label: str, fin_scale) -> str:
+    obs, _ = env.reset(options={"target": 2.0, "fin_scale": fin_scale})
+    integral, steps, info, terminated = 0.0, 0, {}, False
+    while True:
+        beta = -K[:4] @ base.state - K[4] * integral
+        integral += base.control_period * 0.5 * obs[2]  # x_s_dot = G2 e, G2 = 0.5
+        obs, _, terminated, truncated, info = env.step([beta])
+        steps += 1
+        if terminated or truncated:
+            break
+    end = "left the envelope" if terminated else "ran 3 s"
+    return f"{label}: {info['clipped_actions']} of {steps} steps clipped at +-70 deg, {end}"
 
 
 def save_figure(path: str, case: Case, traj: Trajectory, base) -> None:
