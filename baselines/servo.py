@@ -8,8 +8,8 @@ Stabiliser (eq. 4.22-4.27): LQR on the augmented linearised plant [[A, 0], [G2 H
 Digital implementation at the env's control period T (docs/controllers.md): the internal model is
 discretised exactly with the tracking error held over each period, the plant by zero-order hold,
 and K comes from discrete LQR (`control.dlqr`) on that augmented ZOH model with the same Q and r.
-With the thesis weights the continuous LQR puts a closed-loop pole near -4000 rad/s, 30 times
-faster than the 128 Hz control rate, so emulating the continuous gain is not an option.
+With the thesis weights the continuous LQR puts a closed-loop pole near -4000 rad/s (|s| T = 32 at
+128 Hz), so emulating the continuous gain is not an option (emulated loop: max |z| = 31).
 """
 
 from __future__ import annotations
