@@ -70,7 +70,7 @@ DIVE = PlaneSpec(
     output_index=2,
     output_unit="m",
     envelope=(5.0, 5.0, 100.0, math.radians(80.0)),
-    target_range=(-10.0, 10.0),
+    target_range=(-3.0, 3.0),
     error_scale=0.5,
     default_fin_set="sec3.3",
     default_d_cg={"sec3.3": D_CG_BY_CHAPTER[4], "sec6.4": D_CG_BY_CHAPTER[6]},
@@ -557,7 +557,7 @@ class BAUVDiveEnv(BAUVEnv):
 
     ## Starting State
 
-    x(0) = 0 (thesis). Set point drawn from U[-10, 10] m; fin scale drawn as in Arguments.
+    x(0) = 0 (thesis). Set point drawn from U[-3, 3] m; fin scale drawn as in Arguments.
     Error scale e_s = 0.5 m. Safe envelope |w| <= 5 m/s, |q| <= 5 rad/s, |z| <= 100 m, |theta| <= 80 deg.
     """ + _COMMON_ARGUMENTS + """
     ## Version History
