@@ -68,7 +68,11 @@ class BAUVVectorEnv(VectorEnv):
         self._fin_scale: np.ndarray = np.ones(n) if t.randomization == "scalar" else np.ones((n, 9, 4))
         self._fins_matrix = np.broadcast_to(t.nominal_plant.fins.as_matrix(), (n, 9, 4)).copy()
         periods = t._steps_per_fin_period or 0
-        self._loads = np.zeros((n, periods, 2 * t.substeps + 1, 4))
+        # Per-vehicle fin tables, stored rolled so that column `clock % P` holds every vehicle's table
+        # for the step about to be taken (vehicle i at step k_i): a step reads one slice, no gather.
+        # Layout (stage, phase, vehicle, column), so the slice is (stage, N, 4) as rk4_control_step wants.
+        self._clock = 0
+        self._loads = np.zeros((2 * t.substeps + 1, periods, n, 4))
         self._clipped_actions = np.zeros(n, dtype=np.int64)
         self._autoreset = np.zeros(n, dtype=bool)
         self._needs_reset = True
@@ -77,8 +81,8 @@ class BAUVVectorEnv(VectorEnv):
             self._A_d = np.eye(n_lin)
             self._G_a = np.zeros((n, n_lin, 9))
             self._G_b = np.zeros((n, n_lin, 9))
-            self._B_table = np.zeros((n, periods, n_lin))
-            self._D_table = np.zeros((n, periods, n_lin))
+            self._B_table = np.zeros((periods, n_lin, n))  # rolled like self._loads
+            self._D_table = np.zeros((periods, n_lin, n))
 
     # ----- read-only views ---------------------------------------------------------
     @property
@@ -117,8 +121,7 @@ class BAUVVectorEnv(VectorEnv):
         self._reset_envs(indices, [seeds[i] for i in indices], options)
         self._autoreset[indices] = False
         self._needs_reset = False
-        start_loads = self._fin_loads_at(np.zeros(n, dtype=np.int64), 0, np.zeros(n))
-        return self._observation(), self._infos(np.zeros(n), start_loads, mask)
+        return self._observation(), self._infos(np.zeros(n), self._start_fin_loads(np.arange(n)), mask)
 
     def step(self, actions):
         if self._needs_reset:
@@ -152,7 +155,8 @@ class BAUVVectorEnv(VectorEnv):
         if not finite.all():  # keep the last observation finite; the episode ends here
             x = np.where(finite, x, np.nan_to_num(x, nan=0.0, posinf=1e6, neginf=-1e6))
         self._x, self._step_index = x, k
-        fin_loads = self._fin_loads_at(k - 1, -1, beta, loads[-1])
+        self._clock += 1
+        fin_loads = self._fin_loads(loads[-1], beta)  # at the end of the step, as the single env's info
 
         if resetting.any():
             indices = np.flatnonzero(resetting)
@@ -161,8 +165,7 @@ class BAUVVectorEnv(VectorEnv):
             terminated[indices] = False
             truncated[indices] = False
             beta[indices] = 0.0
-            start_loads = self._fin_loads_at(np.zeros(len(indices), dtype=np.int64), 0, np.zeros(len(indices)), env_indices=indices)
-            fin_loads[0][indices], fin_loads[1][indices] = start_loads
+            fin_loads[0][indices], fin_loads[1][indices] = self._start_fin_loads(indices)
         self._autoreset = terminated | truncated
         return self._observation(), reward, terminated, truncated, self._infos(beta, fin_loads)
 
@@ -173,6 +176,7 @@ class BAUVVectorEnv(VectorEnv):
     def _reset_envs(self, indices: np.ndarray, seeds: list[int | None], options: dict[str, Any]) -> None:
         """Draw new episodes for `indices`, each from its own generator (as the single env's reset)."""
         t = self.template
+        shift = self._clock % t._steps_per_fin_period if t._steps_per_fin_period else 0
         episodes: list[Episode] = []
         for i, seed in zip(indices, seeds):
             if seed is not None or self._rngs[i] is None:
@@ -183,13 +187,13 @@ class BAUVVectorEnv(VectorEnv):
             self._target[i] = episode.target
             self._fin_scale[i] = episode.fin_scale
             self._fins_matrix[i] = episode.true_plant.fins.as_matrix()
-            self._loads[i] = episode.loads
+            self._loads[:, :, i] = np.roll(episode.loads, shift, axis=0).swapaxes(0, 1)
             if t.model == "linear":
                 hold, phase_tables = episode.linear_tables
                 self._A_d = hold.A_d  # the hull is not randomised: the same for every vehicle
                 self._G_a[i], self._G_b[i] = hold.G_a, hold.G_b
                 if phase_tables is not None:
-                    self._B_table[i], self._D_table[i] = phase_tables
+                    self._B_table[:, :, i], self._D_table[:, :, i] = (np.roll(table, shift, axis=0) for table in phase_tables)
         self._step_index[indices] = 0
         self._clipped_actions[indices] = 0
 
@@ -197,11 +201,10 @@ class BAUVVectorEnv(VectorEnv):
         """Fin load tables at the RK4 stage times of each vehicle's step, shape (2 substeps + 1, N, 4)."""
         t = self.template
         if t._steps_per_fin_period is not None:
-            phase = step_index % t._steps_per_fin_period
-            return self._loads[np.arange(self.num_envs), phase].transpose(1, 0, 2)
+            return np.ascontiguousarray(self._loads[:, self._clock % t._steps_per_fin_period])  # one layout: one compile
         offsets = np.arange(2 * t.substeps + 1) * t._h / 2.0
         phi = fourier_basis(t.nominal_plant.fin_omega, step_index[:, None] * t.control_period + offsets)
-        return np.matmul(phi, self._fins_matrix).transpose(1, 0, 2)  # = fin_load_table, one fin set per vehicle
+        return np.ascontiguousarray(np.matmul(phi, self._fins_matrix).transpose(1, 0, 2))  # = fin_load_table per vehicle
 
     def _advance(self, x: np.ndarray, bias_angle: np.ndarray, loads: np.ndarray, step_index: np.ndarray) -> np.ndarray:
         t = self.template
@@ -212,24 +215,24 @@ class BAUVVectorEnv(VectorEnv):
             phi = fourier_basis(t.nominal_plant.fin_omega, starts)  # (N, 9)
             B_d, D_d = np.einsum("nij,nj->in", self._G_b, phi), np.einsum("nij,nj->in", self._G_a, phi)
         else:
-            phase = step_index % t._steps_per_fin_period
-            envs = np.arange(self.num_envs)
-            B_d, D_d = self._B_table[envs, phase].T, self._D_table[envs, phase].T
+            column = self._clock % t._steps_per_fin_period
+            B_d, D_d = self._B_table[column], self._D_table[column]
         return self._A_d @ x + B_d * bias_angle + D_d
 
-    def _fin_loads_at(self, step_index, row: int, bias_angle, table_rows=None, env_indices=None):
-        """Net fin force and moment (fins.fin_load, fins.net_fin_load) at one stage row of each vehicle's step."""
+    def _fin_loads(self, table_rows: np.ndarray, bias_angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Net fin force and moment of each vehicle (fins.fin_load, fins.net_fin_load) for one load-table row each."""
         t = self.template
-        if table_rows is None:
-            envs = np.arange(self.num_envs) if env_indices is None else env_indices
-            if t._steps_per_fin_period is not None:
-                table_rows = self._loads[envs, step_index % t._steps_per_fin_period, row]
-            else:
-                offset = (2 * t.substeps if row == -1 else row) * t._h / 2.0
-                times = step_index * t.control_period + offset
-                table_rows = np.stack([fin_load_table_row(self._fins_matrix[i], t, tt) for i, tt in zip(envs, times)])
         f_p, m_p = t._net_fin_load_of_row(np.ascontiguousarray(table_rows), np.ascontiguousarray(bias_angle, dtype=float), t.d_cg)
         return np.array(f_p, dtype=float), np.array(m_p, dtype=float)
+
+    def _start_fin_loads(self, envs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The reset info's fin load: first stage row of step 0, beta = 0 (as the single env's reset)."""
+        t = self.template
+        if t._steps_per_fin_period is not None:
+            rows = self._loads[0, self._clock % t._steps_per_fin_period, envs]  # the step about to be taken
+        else:
+            rows = np.stack([fin_load_table_row(self._fins_matrix[i], t, 0.0) for i in envs])
+        return self._fin_loads(rows, np.zeros(len(envs)))
 
     def _observation(self) -> np.ndarray:
         t = self.template

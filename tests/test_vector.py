@@ -38,6 +38,14 @@ def _run_both(env_id: str, num_envs: int, steps: int, seed: int, action_scale: f
         _assert_same(info_s[key], info_n[key], f"reset info {key}")
     ends = 0
     for step in range(steps):
+        if step == steps // 2:  # desynchronise the vehicles' clocks: reset one of them mid-episode
+            mask = np.zeros(num_envs, dtype=bool)
+            mask[num_envs // 2] = True
+            obs_s, info_s = sync.reset(options={"reset_mask": mask})
+            obs_n, info_n = native.reset(options={"reset_mask": mask})
+            _assert_same(obs_s, obs_n, "masked reset obs")
+            for key in INFO_KEYS:
+                _assert_same(info_s[key][mask], info_n[key][mask], f"masked reset info {key}")
         actions = rng.uniform(-action_scale, action_scale, size=(num_envs, 1)).astype(np.float32)
         out_s, out_n = sync.step(actions), native.step(actions)
         for name, a, b in zip(("obs", "reward", "terminated", "truncated"), out_s[:4], out_n[:4]):

@@ -1,0 +1,311 @@
+"""Simulation speed, measured side by side in one process, against Gymnasium's Pendulum-v1.
+
+    python -m benchmarks.speed --out results/speed.json          # full run, about 2-4 min on 2 cores
+    python -m benchmarks.speed --quick --out /tmp/speed.json      # tiny budget (smoke test)
+
+Measures (all with a fixed action, episodes reset when they end, as a training loop would):
+  * single-env steps/s through gym.make: BAUVDive-v0 / BAUVYaw-v0 (nonlinear, linear, and the
+    nonlinear env on the pure-numpy path, i.e. without numba) and Pendulum-v1;
+  * native vector env-steps/s at N = 1, 64, 1024, 4096, 16384 (and N = 4096 for yaw, linear and the
+    numpy path), and SyncVectorEnv of Pendulum-v1 at N = 64;
+  * stable-baselines3 PPO frames/s on BAUVDive-v0 and Pendulum-v1 with identical settings;
+  * step cost against the number of RK4 sub-steps (single env and vector env).
+Single-env and PPO rates are the best of `--repeats` interleaved rounds, so that load from other
+processes on a shared machine hits both sides of a ratio alike. Prints the ratios against the targets
+of issue 5 and writes everything as JSON (atomically: a temporary file, then os.replace).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import gymnasium as gym
+import numpy as np
+
+import bauv_gym
+from bauv_gym import accel
+
+TARGETS = {
+    "single_nonlinear_vs_pendulum": 0.5,  # BAUVDive-v0 steps/s / Pendulum-v1 steps/s
+    "vector_nonlinear_n4096_env_steps_per_s": 1_000_000.0,
+    "ppo_dive_vs_pendulum": 0.9,  # frames/s ratio
+}
+
+
+@dataclass(frozen=True)
+class Args:
+    out: str = "results/speed.json"
+    quick: bool = False  # tiny budget: checks the script, the figures mean little
+    seed: int = 0
+    repeats: int = 3  # interleaved rounds; the best of each is kept
+    single_steps: int = 20_000  # steps per single-env round
+    vector_seconds: float = 0.6  # stepping time per vector-env size
+    ppo_timesteps: int = 8192
+
+    @classmethod
+    def parse(cls, argv: list[str] | None = None) -> "Args":
+        parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+        for field in dataclasses.fields(cls):
+            if field.type in (bool, "bool"):
+                parser.add_argument(f"--{field.name.replace('_', '-')}", action="store_true")
+            else:
+                kind = {"int": int, "float": float, "str": str}[field.type if isinstance(field.type, str) else field.type.__name__]
+                parser.add_argument(f"--{field.name.replace('_', '-')}", type=kind, default=field.default)
+        args = cls(**vars(parser.parse_args(argv)))
+        if args.quick:
+            args = dataclasses.replace(args, repeats=1, single_steps=300, vector_seconds=0.02, ppo_timesteps=256)
+        return args
+
+
+# ----- measurements ---------------------------------------------------------------------
+def _timed_steps(env, action, steps: int) -> tuple[float, int]:
+    """Steps/s of `env` (single or vector) under a fixed action; resets single envs when episodes end."""
+    episodes = 0
+    vector = isinstance(env.unwrapped, gym.vector.VectorEnv) or hasattr(env, "num_envs")
+    start = time.perf_counter()
+    for _ in range(steps):
+        _, _, terminated, truncated, _ = env.step(action)
+        if not vector and (terminated or truncated):
+            env.reset()
+            episodes += 1
+    return steps / (time.perf_counter() - start), episodes
+
+
+def _single_env(env_id: str, numpy_path: bool = False, **kwargs):
+    env = gym.make(env_id, **kwargs)
+    if numpy_path:  # the pure-numpy reference path of the same functions
+        base = env.unwrapped
+        base._rk4_step = accel.control_step_kernel(base.spec_plane.derivatives, base.spec_plane.coefficient_type, jit=False)
+        base._net_fin_load_of_row = accel.net_fin_load_kernel(jit=False)
+    return env
+
+
+def single_env_rates(args: Args) -> dict[str, Any]:
+    configs: dict[str, Callable[[], Any]] = {
+        "Pendulum-v1": lambda: gym.make("Pendulum-v1"),
+        "BAUVDive-v0": lambda: _single_env("BAUVDive-v0"),
+        "BAUVYaw-v0": lambda: _single_env("BAUVYaw-v0"),
+        "BAUVDive-v0 linear": lambda: _single_env("BAUVDive-v0", model="linear"),
+        "BAUVYaw-v0 linear": lambda: _single_env("BAUVYaw-v0", model="linear"),
+        "BAUVDive-v0 numpy path": lambda: _single_env("BAUVDive-v0", numpy_path=True),
+    }
+    envs = {}
+    for name, make in configs.items():
+        env = make()
+        env.reset(seed=args.seed)
+        action = np.zeros(env.action_space.shape, dtype=np.float32)
+        env.step(action)  # compiles the kernel on first use
+        envs[name] = (env, action)
+    best = {name: 0.0 for name in configs}
+    episodes = {name: 0 for name in configs}
+    for _ in range(args.repeats):  # interleaved: the same load hits every config
+        for name, (env, action) in envs.items():
+            steps = args.single_steps if "numpy" not in name else max(args.single_steps // 10, 50)
+            rate, ends = _timed_steps(env, action, steps)
+            best[name] = max(best[name], rate)
+            episodes[name] += ends
+    return {"steps_per_s": best, "episodes_ended": episodes, "action": 0.0}
+
+
+def vector_rate(env_id: str, num_envs: int, seconds: float, seed: int, numpy_path: bool = False, **kwargs) -> dict[str, float]:
+    env = gym.make_vec(env_id, num_envs=num_envs, **kwargs)
+    start = time.perf_counter()
+    env.reset(seed=seed)
+    reset_s = time.perf_counter() - start
+    if numpy_path:
+        base = env.unwrapped.template
+        base._rk4_step = accel.control_step_kernel(base.spec_plane.derivatives, base.spec_plane.coefficient_type, jit=False)
+        base._net_fin_load_of_row = accel.net_fin_load_kernel(jit=False)
+    action = np.zeros(env.action_space.shape, dtype=np.float32)
+    env.step(action)
+    start = time.perf_counter()
+    probe = 0
+    while time.perf_counter() - start < min(seconds / 5, 0.2) or probe < 2:  # size the timed run
+        env.step(action)
+        probe += 1
+    per_step = (time.perf_counter() - start) / probe
+    steps = max(3, int(seconds / per_step))
+    rate, _ = _timed_steps(env, action, steps)
+    env.close()
+    return {"env_steps_per_s": rate * num_envs, "steps": steps, "reset_s": reset_s}
+
+
+def vector_rates(args: Args) -> dict[str, Any]:
+    sizes = (1, 64, 1024, 4096, 16384) if not args.quick else (1, 64)
+    big = 4096 if not args.quick else 64
+    out: dict[str, Any] = {"BAUVDive-v0": {}, "extra": {}}
+    for n in sizes:
+        out["BAUVDive-v0"][str(n)] = vector_rate("BAUVDive-v0", n, args.vector_seconds, args.seed)
+    out["extra"][f"BAUVYaw-v0 N={big}"] = vector_rate("BAUVYaw-v0", big, args.vector_seconds, args.seed)
+    out["extra"][f"BAUVDive-v0 linear N={big}"] = vector_rate("BAUVDive-v0", big, args.vector_seconds, args.seed, model="linear")
+    out["extra"][f"BAUVDive-v0 numpy path N={big}"] = vector_rate("BAUVDive-v0", big, args.vector_seconds, args.seed, numpy_path=True)
+    pendulum = gym.make_vec("Pendulum-v1", num_envs=64, vectorization_mode="sync")
+    pendulum.reset(seed=args.seed)
+    action = np.zeros(pendulum.action_space.shape, dtype=np.float32)
+    pendulum.step(action)
+    rate, _ = _timed_steps(pendulum, action, max(3, int(args.vector_seconds * 1500)))
+    out["Pendulum-v1 SyncVectorEnv N=64"] = {"env_steps_per_s": rate * 64}
+    return out
+
+
+def substep_costs(args: Args) -> dict[str, Any]:
+    counts = (1, 2, 4, 8, 16) if not args.quick else (1, 4)
+    single, vector = {}, {}
+    big = 1024 if not args.quick else 16
+    for substeps in counts:
+        env = _single_env("BAUVDive-v0", substeps=substeps)
+        env.reset(seed=args.seed)
+        action = np.zeros(1, dtype=np.float32)
+        env.step(action)
+        rate = max(_timed_steps(env, action, max(args.single_steps // 4, 50))[0] for _ in range(args.repeats))
+        single[str(substeps)] = {"us_per_step": 1e6 / rate}
+        result = vector_rate("BAUVDive-v0", big, args.vector_seconds / 2, args.seed, substeps=substeps)
+        vector[str(substeps)] = {"us_per_env_step": 1e6 / result["env_steps_per_s"]}
+    return {"single_env": single, f"vector_N={big}": vector}
+
+
+def _ppo_frames_per_s(env_id: str, timesteps: int, settings: dict[str, Any], seed: int) -> float:
+    from stable_baselines3 import PPO
+
+    model = PPO("MlpPolicy", gym.make(env_id), seed=seed, **settings)
+    start = time.perf_counter()
+    model.learn(total_timesteps=timesteps)
+    return model.num_timesteps / (time.perf_counter() - start)
+
+
+def ppo_rates(args: Args) -> dict[str, Any]:
+    """PPO frames/s, identical settings on both envs, interleaved rounds, best of each.
+
+    torch runs on one thread: on a small shared machine two intra-op threads stall whenever one
+    is descheduled, which makes the figure measure the neighbours rather than the env.
+    """
+    import torch
+
+    settings = dict(n_steps=1024 if not args.quick else 128, batch_size=64, n_epochs=10, learning_rate=3e-4, device="cpu", verbose=0)
+    env_ids = ("BAUVDive-v0", "Pendulum-v1")
+    threads_before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    torch.manual_seed(args.seed)
+    try:
+        for env_id in env_ids:  # torch's first-call set-up and the env kernels' compilation stay outside the timed runs
+            _ppo_frames_per_s(env_id, 64, dict(settings, n_steps=64), args.seed)
+        best = {env_id: 0.0 for env_id in env_ids}
+        for _ in range(max(1, args.repeats - 1)):
+            for env_id in env_ids:
+                best[env_id] = max(best[env_id], _ppo_frames_per_s(env_id, args.ppo_timesteps, settings, args.seed))
+    finally:
+        torch.set_num_threads(threads_before)
+    return {"frames_per_s": best, "timesteps": args.ppo_timesteps, "settings": settings, "torch_threads": 1}
+
+
+# ----- report -------------------------------------------------------------------------------
+def _git_commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10, check=True).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def write_json_atomically(path: str, payload: dict[str, Any]) -> None:
+    directory = os.path.dirname(os.path.abspath(path))
+    os.makedirs(directory, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=".speed-", suffix=".json", dir=directory)
+    try:
+        with os.fdopen(fd, "w") as handle:
+            json.dump(payload, handle, indent=2, sort_keys=False)
+            handle.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    args = Args.parse(argv)
+    started = time.perf_counter()
+    sections: dict[str, float] = {}
+
+    def timed(name: str, fn: Callable[[Args], dict[str, Any]]) -> dict[str, Any]:
+        start = time.perf_counter()
+        result = fn(args)
+        sections[name] = time.perf_counter() - start
+        print(f"[{name}: {sections[name]:.0f} s]", flush=True)
+        return result
+
+    single = timed("single_env", single_env_rates)
+    vector = timed("vector_env", vector_rates)
+    substeps = timed("substeps", substep_costs)
+    ppo = timed("ppo", ppo_rates)
+    rates = single["steps_per_s"]
+    big = "4096" if not args.quick else "64"
+    ratios = {
+        "single_nonlinear_vs_pendulum": rates["BAUVDive-v0"] / rates["Pendulum-v1"],
+        "single_yaw_nonlinear_vs_pendulum": rates["BAUVYaw-v0"] / rates["Pendulum-v1"],
+        "single_linear_vs_pendulum": rates["BAUVDive-v0 linear"] / rates["Pendulum-v1"],
+        "single_numba_vs_numpy_path": rates["BAUVDive-v0"] / rates["BAUVDive-v0 numpy path"] if accel.JIT_ENABLED else None,
+        "vector_nonlinear_n4096_env_steps_per_s": vector["BAUVDive-v0"][big]["env_steps_per_s"],
+        "vector_n4096_vs_pendulum_sync_n64": vector["BAUVDive-v0"][big]["env_steps_per_s"] / vector["Pendulum-v1 SyncVectorEnv N=64"]["env_steps_per_s"],
+        "ppo_dive_vs_pendulum": ppo["frames_per_s"]["BAUVDive-v0"] / ppo["frames_per_s"]["Pendulum-v1"],
+    }
+    payload = {
+        "command": "python -m benchmarks.speed " + " ".join(sys.argv[1:] if argv is None else argv),
+        "args": dataclasses.asdict(args),
+        "git_commit": _git_commit(),
+        "machine": {"platform": platform.platform(), "python": platform.python_version(), "cpus": os.cpu_count(),
+                    "numpy": np.__version__, "gymnasium": gym.__version__, "bauv_gym": bauv_gym.__version__,
+                    "numba_jit": accel.JIT_ENABLED},
+        "single_env": single,
+        "vector_env": vector,
+        "substeps": substeps,
+        "ppo": ppo,
+        "ratios": ratios,
+        "targets": {name: {"target": target, "measured": ratios[name], "met": ratios[name] >= target} for name, target in TARGETS.items()},
+        "section_s": sections,
+        "wall_s": time.perf_counter() - started,
+    }
+    write_json_atomically(args.out, payload)
+    _print_report(payload, big)
+    return payload
+
+
+def _print_report(p: dict[str, Any], big: str) -> None:
+    print(f"numba jit: {p['machine']['numba_jit']}   cpus: {p['machine']['cpus']}   wall: {p['wall_s']:.0f} s")
+    if p["args"]["quick"]:
+        print(f"--quick: tiny budget, largest vector N = {big}; these figures only show that the script runs")
+    print("single env, steps/s (gym.make, fixed action):")
+    for name, rate in p["single_env"]["steps_per_s"].items():
+        print(f"  {name:<24} {rate:>12,.0f}   {rate / p['single_env']['steps_per_s']['Pendulum-v1']:.2f}x Pendulum")
+    print("vector env, env-steps/s:")
+    for n, r in p["vector_env"]["BAUVDive-v0"].items():
+        print(f"  BAUVDive-v0 N={n:<6} {r['env_steps_per_s']:>14,.0f}   (reset {r['reset_s']:.2f} s)")
+    for name, r in p["vector_env"]["extra"].items():
+        print(f"  {name:<24} {r['env_steps_per_s']:>12,.0f}")
+    print(f"  Pendulum-v1 SyncVectorEnv N=64 {p['vector_env']['Pendulum-v1 SyncVectorEnv N=64']['env_steps_per_s']:>9,.0f}")
+    print("step cost vs RK4 sub-steps:")
+    vec_key = next(k for k in p["substeps"] if k.startswith("vector"))
+    for s, r in p["substeps"]["single_env"].items():
+        print(f"  substeps={s:<3} single {r['us_per_step']:7.1f} us/step   {vec_key} {p['substeps'][vec_key][s]['us_per_env_step']:6.3f} us/env-step")
+    print(f"PPO frames/s ({p['ppo']['timesteps']} steps, identical settings, 1 torch thread): "
+          + ", ".join(f"{k} {v:,.0f}" for k, v in p["ppo"]["frames_per_s"].items()))
+    print("ratios and targets:")
+    for name, value in p["ratios"].items():
+        if value is None:
+            continue
+        target = p["targets"].get(name)
+        mark = "" if target is None else f"   target >= {target['target']:,}: {'met' if target['met'] else 'NOT met'}"
+        print(f"  {name:<40} {value:>14,.2f}{mark}")
+
+
+if __name__ == "__main__":
+    main()

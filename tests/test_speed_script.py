@@ -1,0 +1,37 @@
+"""Smoke test of benchmarks/speed.py on its --quick budget: it runs and writes the JSON it promises."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_speed_quick_writes_json(tmp_path):
+    out = tmp_path / "nested" / "speed.json"
+    # The numpy path skips numba's compilation, which would dominate a run this short.
+    env = dict(os.environ, BAUV_GYM_DISABLE_JIT="1")
+    result = subprocess.run(
+        [sys.executable, "-m", "benchmarks.speed", "--quick", "--out", str(out)],
+        cwd=ROOT, env=env, capture_output=True, text=True, timeout=180,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "ratios and targets" in result.stdout
+    payload = json.loads(out.read_text())
+    assert sorted(p.name for p in out.parent.iterdir()) == ["speed.json"]  # no temporary file left behind
+    assert payload["args"]["quick"] is True and payload["machine"]["numba_jit"] is False
+    single = payload["single_env"]["steps_per_s"]
+    for name in ("Pendulum-v1", "BAUVDive-v0", "BAUVYaw-v0", "BAUVDive-v0 linear", "BAUVYaw-v0 linear"):
+        assert math.isfinite(single[name]) and single[name] > 0
+    assert set(payload["vector_env"]["BAUVDive-v0"]) == {"1", "64"}
+    assert payload["vector_env"]["Pendulum-v1 SyncVectorEnv N=64"]["env_steps_per_s"] > 0
+    assert all(v > 0 for v in payload["ppo"]["frames_per_s"].values())
+    ratios = payload["ratios"]
+    assert ratios["single_nonlinear_vs_pendulum"] == single["BAUVDive-v0"] / single["Pendulum-v1"]
+    for name, target in payload["targets"].items():
+        assert target["met"] == (target["measured"] >= target["target"])
