@@ -13,7 +13,7 @@ from gymnasium import spaces
 
 from .accel import control_step_kernel, net_fin_load_kernel
 from .dynamics import DIVE_STATE_NAMES, YAW_STATE_NAMES, dive_derivatives, yaw_derivatives
-from .fins import fin_load, fin_load_table, fourier_basis, net_fin_load
+from .fins import fin_load_table, fourier_basis
 from .linearize import HoldTransition, exosystem_hold, harmonic_generator, linear_model
 from .params import (
     D_CG_BY_CHAPTER,
@@ -457,9 +457,6 @@ class BAUVEnv(gym.Env):
         if step_index < self._reference_shape.shape[0]:
             return self.target * float(self._reference_shape[step_index])
         return self._ref(step_index * self.control_period)
-
-    def _tracking_error(self) -> float:
-        return float(self._x[self.spec_plane.output_index]) - self._ref_at(self._step_index)
 
     def _observation(self, y: float | None = None, ref: float | None = None) -> np.ndarray:
         if y is None or ref is None:
