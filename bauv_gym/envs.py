@@ -477,7 +477,7 @@ class BAUVEnv(gym.Env):
             "reference": ref,
             "tracking_error": y - ref,
             "bias_angle": bias_angle,
-            "fin_scale": self.fin_scale,
+            "fin_scale": self.fin_scale if isinstance(self.fin_scale, float) else self.fin_scale.copy(),
             "fin_force": fin_force,
             "fin_moment": fin_moment,
             "clipped_actions": self._clipped_actions,
