@@ -142,7 +142,8 @@ class BAUVVectorEnv(VectorEnv):
 
         k = self._step_index
         loads = self._stage_loads(k)  # (2 substeps + 1, N, 4)
-        x = self._advance(self._x, beta, loads, k)
+        with np.errstate(over="ignore", invalid="ignore"):  # a vehicle past its envelope may overflow; it ends here
+            x = self._advance(self._x, beta, loads, k)
         k = k + 1
         time = k * t.control_period
         # (a vehicle that autoresets below may be one step past its table; its values are discarded)
