@@ -234,6 +234,7 @@ def write_json_atomically(path: str, payload: dict[str, Any]) -> None:
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     args = Args.parse(argv)
     started = time.perf_counter()
+    load_start = os.getloadavg()  # other processes' load moves absolute figures; the ratios less
     sections: dict[str, float] = {}
 
     def timed(name: str, fn: Callable[[Args], dict[str, Any]]) -> dict[str, Any]:
@@ -264,7 +265,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "git_commit": _git_commit(),
         "machine": {"platform": platform.platform(), "python": platform.python_version(), "cpus": os.cpu_count(),
                     "numpy": np.__version__, "gymnasium": gym.__version__, "bauv_gym": bauv_gym.__version__,
-                    "numba_jit": accel.JIT_ENABLED},
+                    "numba_jit": accel.JIT_ENABLED,
+                    "thread_env": {k: os.environ.get(k) for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")},
+                    "load_average_start": load_start, "load_average_end": os.getloadavg()},
         "single_env": single,
         "vector_env": vector,
         "substeps": substeps,
@@ -280,7 +283,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
 
 
 def _print_report(p: dict[str, Any], big: str) -> None:
-    print(f"numba jit: {p['machine']['numba_jit']}   cpus: {p['machine']['cpus']}   wall: {p['wall_s']:.0f} s")
+    load = p["machine"]["load_average_start"][0], p["machine"]["load_average_end"][0]
+    print(f"numba jit: {p['machine']['numba_jit']}   cpus: {p['machine']['cpus']}   wall: {p['wall_s']:.0f} s   "
+          f"load average {load[0]:.1f} -> {load[1]:.1f}")
     if p["args"]["quick"]:
         print(f"--quick: tiny budget, largest vector N = {big}; these figures only show that the script runs")
     print("single env, steps/s (gym.make, fixed action):")
