@@ -11,6 +11,8 @@ vehicle is at which step) lives here.
 Autoreset: ``AutoresetMode.NEXT_STEP`` (Gymnasium 1.x default). The step after a vehicle
 terminates or truncates resets it, ignores its action and returns its first observation with
 reward 0. Infos are dicts of arrays with ``_key`` masks, as ``SyncVectorEnv`` builds them.
+``reset(options=...)`` takes ``reset_mask`` (bool, shape (N,)) and the single env's options, which
+then apply to every vehicle it resets.
 """
 
 from __future__ import annotations
