@@ -51,7 +51,9 @@ class Args:
     eval_freq: int = 20_000  # learner steps between evaluations (all envs together)
     n_eval_episodes: int = 4
     checkpoint_freq: int = 100_000
+    normalize_reward: bool = True  # VecNormalize on rewards only (training-side; the policy needs no stats)
     progress_bar: bool = True
+    init_model: str = ""  # continue training this saved model (its policy and optimiser), e.g. a second stage
 
 
 def parse_args(argv: list[str] | None = None) -> Args:
@@ -138,7 +140,7 @@ def train(args: Args) -> dict:
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
     os.makedirs(args.out, exist_ok=True)
     torch.set_num_threads(1)
@@ -147,8 +149,12 @@ def train(args: Args) -> dict:
     vec_cls = SubprocVecEnv if (args.subproc and args.n_envs > 1) else DummyVecEnv
     venv = vec_cls(thunks)
     venv.seed(args.seed)
+    if args.normalize_reward:
+        venv = VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=args.gamma)
     eval_env = DummyVecEnv([_env_factory(args.env_id, args, args.fin_frequencies[-1])])
     eval_env.seed(args.seed + 10_000)
+    if args.normalize_reward:  # EvalCallback syncs wrappers; the eval env reports raw learner rewards
+        eval_env = VecNormalize(eval_env, norm_obs=False, norm_reward=False, training=False)
     runs = os.path.join(args.out, "runs")
     callbacks = [
         EvalCallback(eval_env, n_eval_episodes=args.n_eval_episodes, eval_freq=max(args.eval_freq // args.n_envs, 1),
@@ -156,14 +162,20 @@ def train(args: Args) -> dict:
         CheckpointCallback(save_freq=max(args.checkpoint_freq // args.n_envs, 1), save_path=os.path.join(runs, "checkpoints"),
                            name_prefix="ppo"),
     ]
-    model = PPO(
-        "MlpPolicy", venv, learning_rate=args.learning_rate, n_steps=args.n_steps, batch_size=args.batch_size,
-        n_epochs=args.n_epochs, gamma=args.gamma, gae_lambda=args.gae_lambda, clip_range=args.clip_range,
-        ent_coef=args.ent_coef, seed=args.seed, verbose=0, tensorboard_log=runs, device="cpu",
-        policy_kwargs={"net_arch": list(args.net_arch), "log_std_init": args.log_std_init},
-    )
+    if args.init_model:
+        model = PPO.load(args.init_model, env=venv, device="cpu", tensorboard_log=runs,
+                         custom_objects={"learning_rate": args.learning_rate, "clip_range": args.clip_range,
+                                         "ent_coef": args.ent_coef, "gamma": args.gamma, "n_steps": args.n_steps})
+    else:
+        model = PPO(
+            "MlpPolicy", venv, learning_rate=args.learning_rate, n_steps=args.n_steps, batch_size=args.batch_size,
+            n_epochs=args.n_epochs, gamma=args.gamma, gae_lambda=args.gae_lambda, clip_range=args.clip_range,
+            ent_coef=args.ent_coef, seed=args.seed, verbose=0, tensorboard_log=runs, device="cpu",
+            policy_kwargs={"net_arch": list(args.net_arch), "log_std_init": args.log_std_init},
+        )
     start = time.perf_counter()
-    model.learn(total_timesteps=args.total_timesteps, callback=callbacks, progress_bar=args.progress_bar)
+    model.learn(total_timesteps=args.total_timesteps, callback=callbacks, progress_bar=args.progress_bar,
+                reset_num_timesteps=not args.init_model)
     wall = time.perf_counter() - start
     model.save(os.path.join(args.out, "model.zip"))
     venv.close()
