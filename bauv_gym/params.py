@@ -127,8 +127,20 @@ FIN_SETS: dict[str, FinCoefficients] = {"sec3.3": FINS_SEC_3_3, "sec6.4": FINS_S
 D_CG_BY_CHAPTER = {3: 0.02, 4: 0.15, 5: 0.02, 6: 0.02}
 
 
+class _FinDriven:
+    """What both plants share: the fin frequency in rad/s and a copy with other fins."""
+
+    @property
+    def fin_omega(self) -> float:
+        """rad/s, w_f = 2 pi f."""
+        return 2.0 * np.pi * self.fin_frequency
+
+    def with_fins(self, fins: FinCoefficients):
+        return dataclasses.replace(self, fins=fins)
+
+
 @dataclass(frozen=True)
-class DivePlant:
+class DivePlant(_FinDriven):
     """Everything the dive-plane model needs."""
 
     hull: DiveHull = DiveHull()
@@ -137,17 +149,9 @@ class DivePlant:
     fin_frequency: float = 8.0  # Hz, f, sec. 4.6
     env: Environment = Environment()
 
-    @property
-    def fin_omega(self) -> float:
-        """rad/s, w_f = 2 pi f."""
-        return 2.0 * np.pi * self.fin_frequency
-
-    def with_fins(self, fins: FinCoefficients) -> "DivePlant":
-        return dataclasses.replace(self, fins=fins)
-
 
 @dataclass(frozen=True)
-class YawPlant:
+class YawPlant(_FinDriven):
     """Everything the yaw-plane model needs."""
 
     hull: YawHull = YawHull()
@@ -155,13 +159,6 @@ class YawPlant:
     d_cg: float = D_CG_BY_CHAPTER[3]  # m, fin moment arm, sec. 3.3
     fin_frequency: float = 8.0  # Hz, f, sec. 3.3
     env: Environment = Environment()
-
-    @property
-    def fin_omega(self) -> float:
-        return 2.0 * np.pi * self.fin_frequency
-
-    def with_fins(self, fins: FinCoefficients) -> "YawPlant":
-        return dataclasses.replace(self, fins=fins)
 
 
 class DiveCoefficients(NamedTuple):
