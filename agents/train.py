@@ -47,6 +47,8 @@ class Args:
     clip_range: float = 0.2
     ent_coef: float = 0.0
     log_std_init: float = -1.0
+    use_sde: bool = False  # generalised state-dependent exploration: smooth, low-frequency action noise
+    sde_sample_freq: int = -1  # steps between noise-matrix resamples (-1: once per rollout)
     net_arch: tuple[int, ...] = (64, 64)
     eval_freq: int = 20_000  # learner steps between evaluations (all envs together)
     n_eval_episodes: int = 4
@@ -171,6 +173,7 @@ def train(args: Args) -> dict:
             "MlpPolicy", venv, learning_rate=args.learning_rate, n_steps=args.n_steps, batch_size=args.batch_size,
             n_epochs=args.n_epochs, gamma=args.gamma, gae_lambda=args.gae_lambda, clip_range=args.clip_range,
             ent_coef=args.ent_coef, seed=args.seed, verbose=0, tensorboard_log=runs, device="cpu",
+            use_sde=args.use_sde, sde_sample_freq=args.sde_sample_freq,
             policy_kwargs={"net_arch": list(args.net_arch), "log_std_init": args.log_std_init},
         )
     start = time.perf_counter()
