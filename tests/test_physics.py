@@ -1,11 +1,11 @@
 """Physics: linearisation vs finite differences, RK4 vs solve_ivp, fin model properties."""
 
-import gymnasium as gym
 import numpy as np
 import pytest
 import scipy.integrate
 import scipy.linalg
 
+from benchmarks.accuracy import CASES, rk4_vs_solve_ivp
 from bauv_gym.dynamics import dive_derivatives, yaw_derivatives
 from bauv_gym.fins import fin_load, fin_load_table
 from bauv_gym.integrate import rk4_control_step
@@ -89,32 +89,10 @@ def test_zero_fins_and_zero_state_stay_at_rest(plant, derivatives, coefficients,
     np.testing.assert_array_equal(x[:n], np.zeros(n))
 
 
-@pytest.mark.parametrize("env_id, amplitude", [("BAUVDive-v0", 0.01), ("BAUVYaw-v0", 0.002)])
+@pytest.mark.parametrize("env_id, amplitude", CASES)
 def test_rk4_matches_solve_ivp(env_id, amplitude):
     """10 s of open-loop excitation, beta held per control step; max relative error <= 1e-6."""
-    env = gym.make(env_id).unwrapped
-    env.reset(seed=1, options={"fin_scale": 1.0, "target": 0.0})
-    plane, c = env.spec_plane, env._coefficients
-    fins, omega = env.true_plant.fins, env.nominal_plant.fin_omega
-
-    def rhs(t, x, beta):
-        force, moment = fin_load(fin_load_table(fins, omega, t), beta)
-        return plane.derivatives(x, force, moment, c)
-
-    x_ref = env.state
-    ours, ref = [], []
-    dt = env.control_period
-    for k in range(int(round(10.0 / dt))):
-        beta = amplitude * np.sin(0.7 * k * dt)
-        env.step(np.array([beta]))
-        sol = scipy.integrate.solve_ivp(
-            rhs, (k * dt, (k + 1) * dt), x_ref, args=(beta,), rtol=1e-10, atol=1e-13, method="DOP853"
-        )
-        x_ref = sol.y[:, -1]
-        ours.append(env.state)
-        ref.append(x_ref)
-    ours, ref = np.array(ours), np.array(ref)
-    relative = np.max(np.abs(ours - ref), axis=0) / np.max(np.abs(ref), axis=0)
+    relative = rk4_vs_solve_ivp(env_id, amplitude)
     assert relative.max() <= 1e-6, relative
 
 
