@@ -126,9 +126,15 @@ def _thesis_cases() -> list[Case]:
         "I": ("exponential", ThesisFigures("6.4 case I", None, 40.0, 35.0, "pitch up to 1 deg; force 50 N, moment 0.3 N m")),
         "II": ("sinusoidal", ThesisFigures("6.4 case II", None, 60.0, None, "pitch about 2 deg; force 80 N, moment 0.5 N m")),
     }
+    from baselines.adaptive_dive import THESIS_SETTING as DIVE_THESIS  # F* and theta_p(0) = 1.2 theta_p* as printed
+
     for roman, (reference, fig) in ch6.items():
-        cases.append(Case(f"6.{roman}", 6, f"adaptive dive, {reference} reference, 8 Hz", "dive", "adaptive-dive", {}, 8.0, 1.0,
+        title = f"adaptive dive, {reference} reference, 8 Hz"
+        cases.append(Case(f"6.{roman}", 6, title, "dive", "adaptive-dive", dict(DIVE_THESIS), 8.0, 1.0,
                           2.0, reference=reference, fin_set="sec6.4", d_cg=0.02, thesis=fig))
+        cases.append(Case(f"6.{roman}/ours", 6, title, "dive", "adaptive-dive", {}, 8.0, 1.0, 2.0, reference=reference,
+                          fin_set="sec6.4", d_cg=0.02, thesis=fig,
+                          variant="F* keeps the plant's stable poles; 1.2 x fin-dependent estimates only"))
     return cases
 
 

@@ -26,7 +26,7 @@ def test_quick_run_writes_markdown_csv_json_figures_and_trajectories(tmp_path, c
     cases = "3.I/ours,4.VII/ours,5.I,6.I"
     results = reproduce.main(["--out", out, "--quick", "--cases", cases, "--save-trajectories"])
     ids = [r.case_id for r in results]
-    assert ids == ["3.I/ours", "4.VII/ours", "5.I", "6.I"]
+    assert ids == ["3.I/ours", "4.VII/ours", "5.I", "6.I", "6.I/ours"]  # a case id selects its variants
     for name in ("reproduce.md", "reproduce.csv", "reproduce.json"):
         assert os.path.getsize(os.path.join(out, name)) > 0
     assert not [f for f in os.listdir(out) if ".tmp" in f]  # atomic writes leave no temporaries
@@ -49,7 +49,7 @@ def test_quick_run_writes_markdown_csv_json_figures_and_trajectories(tmp_path, c
 def test_missing_controller_is_reported_not_faked(tmp_path, monkeypatch):
     monkeypatch.setattr(reproduce, "controller_names", lambda: ("adaptive-yaw", "servo"))
     results = reproduce.main(["--out", str(tmp_path), "--quick", "--cases", "6", "--no-figures"])
-    assert [r.case_id for r in results] == ["6.I", "6.II"]
+    assert [r.case_id for r in results] == ["6.I", "6.I/ours", "6.II", "6.II/ours"]
     assert all(r.status.startswith("not available") and r.ours_error is None for r in results)
 
 

@@ -1,0 +1,52 @@
+"""Training curve of a staged PPO run: every stage's evaluation returns on one axis.
+
+    python -m agents.curves agents/models/dive
+
+Reads `<dir>/stages/stage*.json` (each a copy of one stage's train.json, in order) and writes
+`<dir>/curve.png`. Stages may use different learner rewards (`reward_kind`), so each stage is drawn
+in its own colour and labelled with it; returns of different reward kinds are not comparable.
+"""
+
+from __future__ import annotations
+
+import glob
+import json
+import os
+import sys
+
+
+def plot_stages(folder: str) -> str:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths = sorted(glob.glob(os.path.join(folder, "stages", "stage*.json")))
+    if not paths:
+        raise ValueError(f"no stages/stage*.json under {folder!r}")
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for i, path in enumerate(paths, start=1):
+        with open(path) as fh:
+            rec = json.load(fh)
+        curve = rec["eval_curve"]
+        kind = rec["args"].get("reward_kind", "env")
+        ax.plot(curve["timesteps"], curve["mean_return"], marker=".",
+                label=f"stage {i}: reward {kind}, gamma {rec['args']['gamma']}, {rec['wall_time_s'] / 60:.0f} min")
+    ax.set_yscale("symlog", linthresh=10)
+    ax.set_xlabel("learner steps (cumulative)")
+    ax.set_ylabel("evaluation return (learner reward)")
+    ax.set_title(f"PPO on {rec['args']['env_id']}")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    out = os.path.join(folder, "curve.png")
+    tmp = out + ".tmp.png"
+    fig.savefig(tmp, dpi=100)
+    os.replace(tmp, out)
+    plt.close(fig)
+    return out
+
+
+if __name__ == "__main__":
+    for folder in sys.argv[1:] or ["agents/models/dive", "agents/models/yaw"]:
+        print(plot_stages(folder))
