@@ -89,3 +89,24 @@ def test_compare_writes_table_csv_json_and_plots(trained, tmp_path):
     for png in ("rms_steady.png", "trajectories.png"):
         assert (out / png).stat().st_size > 1000
     assert not [p for p in os.listdir(out) if ".tmp" in p]
+
+
+def test_staged_training_curve(trained, tmp_path):
+    """A second stage continues the first (--init-model) and the staged curve plots both."""
+    from agents.curves import plot_stages
+    from agents.train import main
+
+    first = trained / "yaw"
+    second = tmp_path / "yaw2"
+    main(["--env-id", "BAUVYaw-v0", "--total-timesteps", "512", "--n-envs", "1", "--n-steps", "256",
+          "--batch-size", "64", "--n-epochs", "1", "--eval-freq", "256", "--n-eval-episodes", "1",
+          "--episode-duration", "2.0", "--progress-bar", "false", "--reward-kind", "sqrt",
+          "--init-model", str(first / "model.zip"), "--out", str(second)])
+    rec1 = json.loads((first / "train.json").read_text())
+    rec2 = json.loads((second / "train.json").read_text())
+    assert rec2["timesteps"] > rec1["timesteps"]  # continued, not restarted
+    (second / "stages").mkdir()
+    shutil.copy(first / "train.json", second / "stages" / "stage1.json")
+    shutil.copy(second / "train.json", second / "stages" / "stage2.json")
+    png = plot_stages(str(second))
+    assert os.path.getsize(png) > 1000
