@@ -67,7 +67,8 @@ class BAUVVectorEnv(VectorEnv):
         self._x = np.zeros((n_state, n))
         self._step_index = np.zeros(n, dtype=np.int64)
         self._target = np.zeros(n)
-        self._fin_scale: np.ndarray = np.ones(n) if t.randomization == "scalar" else np.ones((n, 9, 4))
+        # each vehicle's fin scale as its episode drew or was given it: a float or a (9, 4) array
+        self._fin_scale: list[float | np.ndarray] = [1.0] * n
         self._fins_matrix = np.broadcast_to(t.nominal_plant.fins.as_matrix(), (n, 9, 4)).copy()
         periods = t._steps_per_fin_period or 0
         # Per-vehicle fin tables, stored rolled so that column `clock % P` holds every vehicle's table
@@ -248,6 +249,12 @@ class BAUVVectorEnv(VectorEnv):
         space = self.single_observation_space
         return np.minimum(np.maximum(obs, space.low, out=obs), space.high, out=obs)
 
+    def _fin_scale_info(self) -> np.ndarray:
+        """(N,) when every vehicle has a scalar fin scale, else (N, 9, 4) per-coefficient factors."""
+        if all(isinstance(c, float) for c in self._fin_scale):
+            return np.array(self._fin_scale)
+        return np.stack([np.broadcast_to(c, (9, 4)) for c in self._fin_scale]).astype(float)
+
     def _infos(self, bias_angle: np.ndarray, fin_loads: tuple[np.ndarray, np.ndarray], mask: np.ndarray | None = None) -> dict[str, Any]:
         t = self.template
         k = self._step_index
@@ -257,7 +264,7 @@ class BAUVVectorEnv(VectorEnv):
             "reference": ref,
             "tracking_error": self._x[t.spec_plane.output_index] - ref,
             "bias_angle": bias_angle,
-            "fin_scale": self._fin_scale.copy(),
+            "fin_scale": self._fin_scale_info(),
             "fin_force": fin_loads[0],
             "fin_moment": fin_loads[1],
             "clipped_actions": self._clipped_actions.copy(),

@@ -171,3 +171,23 @@ def test_works_without_numba():
     e.reset(seed=0)
     expected = sum(e.step(np.array([0.2], np.float32))[1] for _ in range(20))
     assert abs(float(out) - expected) < 1e-12 and abs(float(disabled) - expected) < 1e-12
+
+
+@pytest.mark.parametrize("randomization", ["scalar", "per-coefficient"])
+@pytest.mark.parametrize("fin_scale", [0.8, "array"])
+def test_parity_fin_scale_option(randomization, fin_scale):
+    """A fixed fin scale, scalar or per-coefficient, in either randomisation mode (as the single env)."""
+    scale = np.linspace(0.8, 1.2, 36).reshape(9, 4) if fin_scale == "array" else fin_scale
+    kwargs = {"randomization": randomization, "episode_duration": 0.2}
+    sync, native = _sync("BAUVDive-v0", 3, **kwargs), gym.make_vec("BAUVDive-v0", num_envs=3, **kwargs)
+    out_s = sync.reset(seed=2, options={"fin_scale": scale})
+    out_n = native.reset(seed=2, options={"fin_scale": scale})
+    _assert_same(out_s[0], out_n[0], "reset obs")
+    _assert_same(out_s[1]["fin_scale"], out_n[1]["fin_scale"], "reset fin_scale")
+    for _ in range(10):
+        actions = np.full((3, 1), 0.05, dtype=np.float32)
+        step_s, step_n = sync.step(actions), native.step(actions)
+        _assert_same(step_s[0], step_n[0], "obs")
+        _assert_same(step_s[4]["fin_scale"], step_n[4]["fin_scale"], "info fin_scale")
+    sync.close()
+    native.close()
