@@ -14,6 +14,8 @@ import json
 import os
 import sys
 
+from benchmarks import atomic
+
 
 def plot_stages(folder: str) -> str:
     import matplotlib
@@ -40,9 +42,7 @@ def plot_stages(folder: str) -> str:
     ax.legend(fontsize=8)
     fig.tight_layout()
     out = os.path.join(folder, "curve.png")
-    tmp = out + ".tmp.png"
-    fig.savefig(tmp, dpi=100)
-    os.replace(tmp, out)
+    atomic.save_figure(fig, out, dpi=100)
     plt.close(fig)
     return out
 

@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
+
+from benchmarks import atomic
 
 
 @dataclass
@@ -111,13 +112,6 @@ def _env_factory(env_id: str, args: Args, fin_frequency: float):
     return thunk
 
 
-def _write_json_atomic(path: str, data: dict) -> None:
-    tmp = path + ".tmp"
-    with open(tmp, "w") as fh:
-        json.dump(data, fh, indent=2)
-    os.replace(tmp, path)
-
-
 def plot_curve(evaluations_npz: str, png: str, title: str) -> None:
     import matplotlib
 
@@ -134,7 +128,7 @@ def plot_curve(evaluations_npz: str, png: str, title: str) -> None:
     ax.set_title(title)
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
-    fig.savefig(png, dpi=100)
+    atomic.save_figure(fig, png, dpi=100)
     plt.close(fig)
 
 
@@ -180,7 +174,8 @@ def train(args: Args) -> dict:
     model.learn(total_timesteps=args.total_timesteps, callback=callbacks, progress_bar=args.progress_bar,
                 reset_num_timesteps=not args.init_model)
     wall = time.perf_counter() - start
-    model.save(os.path.join(args.out, "model.zip"))
+    with atomic.atomic_path(os.path.join(args.out, "model.zip")) as tmp:
+        model.save(tmp)
     venv.close()
     record = {
         "command": "python -m agents.train " + " ".join(sys.argv[1:]),
@@ -193,7 +188,7 @@ def train(args: Args) -> dict:
         plot_curve(evaluations, os.path.join(args.out, "curve.png"), f"PPO on {args.env_id}")
         data = np.load(evaluations)
         record["eval_curve"] = {"timesteps": data["timesteps"].tolist(), "mean_return": data["results"].mean(axis=1).tolist()}
-    _write_json_atomic(os.path.join(args.out, "train.json"), record)
+    atomic.write_json(os.path.join(args.out, "train.json"), record)
     return record
 
 

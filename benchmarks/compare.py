@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import atomic
 from .evaluate import episode_metrics, run_episode
 
 ENV_IDS = ("BAUVDive-v0", "BAUVYaw-v0")
@@ -195,13 +196,6 @@ def markdown(aggs: list[dict], rows: list[dict], settings: dict) -> str:
     return buf.getvalue()
 
 
-def _atomic_write(path: str, text: str) -> None:
-    tmp = path + ".tmp"
-    with open(tmp, "w") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
-
-
 def plots(rows: list[dict], out: str) -> None:
     import matplotlib
 
@@ -227,9 +221,7 @@ def plots(rows: list[dict], out: str) -> None:
         ax.set_title(f"{env_id}: steady-state RMS error ({'m' if to_unit == 1 else 'deg'})")
         ax.grid(True, alpha=0.3)
     fig.tight_layout()
-    tmp = os.path.join(out, "rms_steady.tmp.png")
-    fig.savefig(tmp, dpi=100)
-    os.replace(tmp, os.path.join(out, "rms_steady.png"))
+    atomic.save_figure(fig, os.path.join(out, "rms_steady.png"), dpi=100)
     plt.close(fig)
 
     fig, axes = plt.subplots(2, 2, figsize=(12, 7), sharex=True)
@@ -251,9 +243,7 @@ def plots(rows: list[dict], out: str) -> None:
         axes[1, col].set_xlabel("time (s)")
         axes[0, col].legend(fontsize=7)
     fig.tight_layout()
-    tmp = os.path.join(out, "trajectories.tmp.png")
-    fig.savefig(tmp, dpi=100)
-    os.replace(tmp, os.path.join(out, "trajectories.png"))
+    atomic.save_figure(fig, os.path.join(out, "trajectories.png"), dpi=100)
     plt.close(fig)
 
 
@@ -299,16 +289,16 @@ def main(argv: list[str] | None = None) -> int:
                 "policies": [dataclasses.asdict(s) for s in specs], "wall_time_s": wall,
                 "command": "python -m benchmarks.compare " + " ".join(argv if argv is not None else sys.argv[1:])}
     text = markdown(aggs, rows, settings)
-    _atomic_write(os.path.join(args.out, "compare.md"), text)
+    atomic.write_text(os.path.join(args.out, "compare.md"), text)
     episodes = [{k: v for k, v in r.items() if k != "trajectory"} for r in rows]
-    _atomic_write(os.path.join(args.out, "compare.json"),
-                  json.dumps({"settings": settings, "aggregates": aggs, "episodes": episodes}, indent=1, default=float))
+    atomic.write_text(os.path.join(args.out, "compare.json"),
+                      json.dumps({"settings": settings, "aggregates": aggs, "episodes": episodes}, indent=1, default=float))
     buf = io.StringIO()
     fieldnames = sorted({k for r in episodes for k in r})
     writer = csv.DictWriter(buf, fieldnames=fieldnames)
     writer.writeheader()
     writer.writerows(episodes)
-    _atomic_write(os.path.join(args.out, "compare.csv"), buf.getvalue())
+    atomic.write_text(os.path.join(args.out, "compare.csv"), buf.getvalue())
     plots(rows, args.out)
     print(text)
     print(f"{len(rows)} episodes in {wall:.0f} s -> {args.out}/")

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
+
+from .atomic import atomic_path
 
 STEADY_WINDOW_S = 20.0  # the last 20 s of an episode count as steady state
 SETTLE_FLOOR = {"dive": 0.02, "yaw": math.radians(0.25)}  # band floor (m, rad) for small set points
@@ -34,9 +35,8 @@ class Trajectory:
         """Atomic .npz with every array field."""
         arrays = {f.name: np.asarray(getattr(self, f.name)) for f in fields(self) if f.name != "fin_scale"}
         arrays["fin_scale"] = np.asarray(self.fin_scale, dtype=float)
-        tmp = path + ".tmp.npz"
-        np.savez_compressed(tmp, **arrays)
-        os.replace(tmp, path)
+        with atomic_path(path) as tmp:
+            np.savez_compressed(tmp, **arrays)
 
 
 def run_episode(env, policy, seed: int, options: dict | None = None) -> Trajectory:

@@ -30,7 +30,8 @@ from baselines import controller_names, make_controller
 from baselines.servo import THESIS_DESIGN as SERVO_THESIS
 from baselines.servo import design_servo, periodic_loop_radius
 from baselines.adaptive_yaw import THESIS_DESIGN as YAW_THESIS
-from benchmarks.evaluate import Trajectory, run_episode
+from benchmarks import atomic
+from benchmarks.evaluate import Trajectory, run_episode, settling_time
 
 EPISODE_S = 60.0  # the thesis figures span 60 s (ch. 3-5); ch. 6 uses the same
 QUICK_EPISODE_S = 3.0
@@ -208,8 +209,7 @@ def run_case(case: Case, episode_s: float) -> tuple[Result, Trajectory | None, A
     ours_bias = math.degrees(float(np.max(np.abs(traj.beta))))
     ours_reach = None
     if case.reference != "sinusoidal" and complete:
-        outside = np.abs(traj.output - traj.target) > REACH_BAND * abs(traj.target)
-        ours_reach = float("nan") if outside[-1] else float(traj.t[np.nonzero(outside)[0][-1] + 1])
+        ours_reach = settling_time(traj, REACH_BAND * abs(traj.target))
     status = "ok" if complete else f"terminated at {traj.t[-1]:.2f} s ({_worst_state(traj, base)})"
     clipped = int(np.sum(np.abs(traj.beta) >= base.max_bias_angle - 1e-12))
     result = Result(status=status, ours_error=ours_error, error_ratio=_ratio(ours_error, fig.error), ours_bias_deg=ours_bias,
@@ -244,13 +244,6 @@ def _worst_state(traj: Trajectory, base) -> str:
 
 
 # ----- outputs ------------------------------------------------------------------------------------
-def _atomic_write(path: str, text: str) -> None:
-    tmp = path + ".tmp"
-    with open(tmp, "w", encoding="utf-8") as handle:
-        handle.write(text)
-    os.replace(tmp, path)
-
-
 def _fmt(value: float | None, digits: int = 3) -> str:
     if value is None:
         return "-"
@@ -393,10 +386,8 @@ def save_figure(path: str, case: Case, traj: Trajectory, base) -> None:
     axes.flat[7].axis("off")
     fig.suptitle(f"{case.case_id} {case.variant or 'thesis setting'}: {case.title}", fontsize=10)
     fig.tight_layout()
-    tmp = path + ".tmp.png"
-    fig.savefig(tmp, dpi=80)
+    atomic.save_figure(fig, path, dpi=80)
     plt.close(fig)
-    os.replace(tmp, path)
 
 
 def save_trajectory_csv(path: str, traj: Trajectory, state_names: tuple[str, ...]) -> None:
@@ -406,7 +397,7 @@ def save_trajectory_csv(path: str, traj: Trajectory, state_names: tuple[str, ...
     for i in range(len(traj.t)):
         writer.writerow([f"{traj.t[i]:.6f}", traj.output[i], traj.reference[i], traj.error[i], traj.beta[i], *traj.state[i],
                          traj.fin_force[i], traj.fin_moment[i]])
-    _atomic_write(path, buffer.getvalue())
+    atomic.write_text(path, buffer.getvalue())
 
 
 def _slug(case_id: str) -> str:
@@ -476,9 +467,9 @@ def main(argv: list[str] | None = None) -> list[Result]:
     floquet = "".join(f"* {r.case_id}: {', '.join(f'{k} = {v:.5g}' for k, v in r.extra.items())}\n" for r in results if r.extra)
     markdown = header + table + evidence + ("\n## Per-run extras\n\n" + floquet if floquet else "")
     markdown += f"\nWall time {time.time() - started:.0f} s.\n"
-    _atomic_write(os.path.join(args.out, "reproduce.md"), markdown)
+    atomic.write_text(os.path.join(args.out, "reproduce.md"), markdown)
     rows = [asdict(r) for r in results]
-    _atomic_write(os.path.join(args.out, "reproduce.json"), json.dumps(
+    atomic.write_text(os.path.join(args.out, "reproduce.json"), json.dumps(
         {"episode_s": episode_s, "cases": rows,
          "thesis": {c.case_id: asdict(c.thesis) for c in cases if c.thesis is not None}}, indent=2, default=float))
     buffer = io.StringIO()
@@ -486,7 +477,7 @@ def main(argv: list[str] | None = None) -> list[Result]:
     writer.writeheader()
     for row in rows:
         writer.writerow({**row, "extra": json.dumps(row["extra"])})
-    _atomic_write(os.path.join(args.out, "reproduce.csv"), buffer.getvalue())
+    atomic.write_text(os.path.join(args.out, "reproduce.csv"), buffer.getvalue())
     print(table)
     if evidence:
         print(evidence)

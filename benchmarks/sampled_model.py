@@ -58,7 +58,7 @@ def main() -> None:
     poles, zeros = poles_and_zeros(plant)
     eig = np.linalg.eigvals(linear_model(plant).A)
     print("Sampled dive model, eq. 6.4: T = 1/f = 0.125 s, fins sec. 6.4, d_cg = 0.02 m, literal App. I.1 hull")
-    print(f"| | ours | thesis (sec. 6.4) |\n|---|---|---|")
+    print("| | ours | thesis (sec. 6.4) |\n|---|---|---|")
     print(f"| poles | {_fmt(poles)} | {_fmt(THESIS_POLES)} |")
     print(f"| zeros | {_fmt(zeros)} | {_fmt(THESIS_ZEROS)} |")
     print(f"| continuous eigenvalues of A (1/s) | {_fmt(np.sort(eig.real))} | "

@@ -19,12 +19,10 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
 import platform
 import subprocess
 import sys
-import tempfile
 import time
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -34,6 +32,7 @@ import numpy as np
 
 import bauv_gym
 from bauv_gym import accel
+from benchmarks import atomic
 
 TARGETS = {
     "single_nonlinear_vs_pendulum": 0.5,  # BAUVDive-v0 steps/s / Pendulum-v1 steps/s
@@ -216,21 +215,6 @@ def _git_commit() -> str:
         return "unknown"
 
 
-def write_json_atomically(path: str, payload: dict[str, Any]) -> None:
-    directory = os.path.dirname(os.path.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".speed-", suffix=".json", dir=directory)
-    try:
-        with os.fdopen(fd, "w") as handle:
-            json.dump(payload, handle, indent=2, sort_keys=False)
-            handle.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     args = Args.parse(argv)
     started = time.perf_counter()
@@ -277,7 +261,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "section_s": sections,
         "wall_s": time.perf_counter() - started,
     }
-    write_json_atomically(args.out, payload)
+    atomic.write_json(args.out, payload)
     _print_report(payload, big)
     return payload
 

@@ -8,7 +8,7 @@ import pytest
 
 import bauv_gym  # noqa: F401  (registration)
 from bauv_gym.envs import BAUVDiveEnv, BAUVYawEnv, linear_state_model
-from bauv_gym.fins import fin_load, fin_load_table
+from bauv_gym.fins import fin_load_table
 from bauv_gym.integrate import rk4_control_step
 from bauv_gym.linearize import sampled_model
 
