@@ -50,10 +50,11 @@ class AgentEnv(gym.Wrapper):
 
     def step(self, action):
         beta = float(np.clip(np.asarray(action, dtype=float).reshape(-1)[0], -1.0, 1.0)) * self.bias_limit
-        env_reward = 0.0
+        env_reward, taken = 0.0, 0
         for _ in range(self.repeat):
             obs, reward, terminated, truncated, info = self.env.step(np.array([beta], dtype=np.float32))
             env_reward += reward
+            taken += 1
             self.features.step(obs, self.dt)
             if terminated or truncated:
                 break
@@ -61,6 +62,6 @@ class AgentEnv(gym.Wrapper):
         if terminated:
             learner_reward = self.terminal_penalty
         else:
-            cost_rate = max(-env_reward / (self.repeat * self.dt), 0.0)
+            cost_rate = max(-env_reward / (taken * self.dt), 0.0)
             learner_reward = -self.reward_scale * (cost_rate if self.reward_kind == "env" else np.sqrt(cost_rate))
         return self.features.vector(obs), float(learner_reward), terminated, truncated, info

@@ -19,12 +19,17 @@ def controller_names() -> tuple[str, ...]:
     return tuple(sorted(_REGISTRY))
 
 
-def make_controller(name: str, env, **design: Any) -> Controller:
-    """Build the named controller for `env`, designed from its nominal parameters only."""
+def controller_class(name: str) -> type[Controller]:
+    """The registered class (its `observation_mode`, `planes`, `observes`), without building it."""
     _load_all()
     if name not in _REGISTRY:
         raise ValueError(f"unknown controller {name!r}; valid names are {tuple(sorted(_REGISTRY))}")
-    return _REGISTRY[name](env, **design)
+    return _REGISTRY[name]
+
+
+def make_controller(name: str, env, **design: Any) -> Controller:
+    """Build the named controller for `env`, designed from its nominal parameters only."""
+    return controller_class(name)(env, **design)
 
 
 def _load_all() -> None:
@@ -37,4 +42,4 @@ def _load_all() -> None:
             importlib.import_module(f"{__name__}.{module.name}")
 
 
-__all__ = ["Controller", "make_controller", "controller_names", "register_controller"]
+__all__ = ["Controller", "make_controller", "controller_class", "controller_names", "register_controller"]

@@ -356,7 +356,8 @@ class BAUVEnv(gym.Env):
             x = np.nan_to_num(x, nan=0.0, posinf=1e6, neginf=-1e6)
         self._x = x
         y = float(x[out])
-        self._history.append((t, y, ref, bias_angle))
+        if self.render_mode == "rgb_array":  # only what render() draws; nothing kept otherwise
+            self._history.append((t, y, ref, bias_angle))
         info = self._info(bias_angle, *self._net_fin_load(loads[-1], bias_angle), ref=ref, y=y)
         return self._observation(y, ref), reward, terminated, truncated, info
 

@@ -101,12 +101,9 @@ def make_policy(spec: PolicySpec, env, models_dir: str):
 def observation_mode(spec: PolicySpec) -> str:
     if spec.controller == "ppo":
         return "state"
-    from baselines import _REGISTRY, _load_all
+    from baselines import controller_class
 
-    _load_all()
-    if spec.controller not in _REGISTRY:
-        raise ValueError(f"controller {spec.controller!r} is not available")
-    return _REGISTRY[spec.controller].observation_mode
+    return controller_class(spec.controller).observation_mode
 
 
 def run_job(job: tuple[PolicySpec, Case, bool, str]) -> dict:

@@ -44,13 +44,14 @@ def run_episode(env, policy, seed: int, options: dict | None = None) -> Trajecto
     obs, info = env.reset(seed=seed, options=options)
     policy.reset()
     base = env.unwrapped
-    rows = [(info["time"], obs[0], info["reference"], info["tracking_error"], 0.0, info["fin_force"], info["fin_moment"])]
+    out = base.spec_plane.output_index
+    rows = [(info["time"], float(base.state[out]), info["reference"], info["tracking_error"], 0.0, info["fin_force"], info["fin_moment"])]
     states = [base.state]
     total, terminated = 0.0, False
     while True:
         obs, reward, terminated, truncated, info = env.step(policy.act(obs))
         total += reward
-        rows.append((info["time"], float(base.state[base.spec_plane.output_index]), info["reference"],
+        rows.append((info["time"], float(base.state[out]), info["reference"],
                      info["tracking_error"], info["bias_angle"], info["fin_force"], info["fin_moment"]))
         states.append(base.state)
         if terminated or truncated:

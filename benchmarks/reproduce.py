@@ -26,7 +26,7 @@ import gymnasium as gym
 import numpy as np
 
 import bauv_gym  # noqa: F401  (registers the envs)
-from baselines import controller_names, make_controller
+from baselines import controller_class, controller_names, make_controller
 from baselines.servo import THESIS_DESIGN as SERVO_THESIS
 from baselines.servo import design_servo, periodic_loop_radius
 from baselines.adaptive_yaw import THESIS_DESIGN as YAW_THESIS
@@ -189,16 +189,8 @@ def run_case(case: Case, episode_s: float) -> tuple[Result, Trajectory | None, A
         status = f"not available: controller {case.controller!r} is not registered (valid: {controller_names()})"
         return Result(status=status, ours_error=None, error_ratio=None, ours_bias_deg=None, bias_ratio=None,
                       ours_reach_s=None, reach_ratio=None, **blank), None, None
-    controller, env = None, None
-    for observation in ("state", "output"):  # the controller says which one it needs
-        env = make_env(case, episode_s, observation)
-        try:
-            controller = make_controller(case.controller, env, **case.design)
-            break
-        except ValueError as exc:
-            if "observation" not in str(exc):
-                raise
-    assert controller is not None and env is not None
+    env = make_env(case, episode_s, controller_class(case.controller).observation_mode)
+    controller = make_controller(case.controller, env, **case.design)
     target = case.target if case.plane == "dive" else math.radians(case.target)
     traj = run_episode(env, controller, seed=0, options={"target": target, "fin_scale": case.fin_scale})
     base = env.unwrapped
