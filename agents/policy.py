@@ -34,7 +34,6 @@ class PPOPolicy(Controller):
         self.model = PPO.load(model_path, device="cpu")
         self.repeat = int(args["repeat"])
         self.bias_limit = float(args["bias_limit"])
-        self.features = AgentFeatures(self.plane)
         self.model_path = model_path
 
     def _reset(self) -> None:

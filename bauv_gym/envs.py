@@ -458,9 +458,7 @@ class BAUVEnv(gym.Env):
             return self.target * float(self._reference_shape[step_index])
         return self._ref(step_index * self.control_period)
 
-    def _observation(self, y: float | None = None, ref: float | None = None) -> np.ndarray:
-        if y is None or ref is None:
-            y, ref = float(self._x[self.spec_plane.output_index]), self._ref_at(self._step_index)
+    def _observation(self, y: float, ref: float) -> np.ndarray:
         k = self._step_index
         if k < self._phase_table.shape[1]:
             sin_phase, cos_phase = self._phase_table[:, k].tolist()
