@@ -7,6 +7,12 @@ Every policy runs on the same env configuration, seeds and randomisation draws: 
 1.25 at the set point of `FIXED_TARGETS`) and `--draws` random cases (set point and fin scale
 drawn by the env from the seed). Writes compare.md, compare.csv (one row per episode),
 compare.json (settings, git commit, aggregates, episodes), rms_steady.png and trajectories.png.
+
+The run is written into a new folder beside --out and swapped in whole once complete: an
+interrupted run leaves the previous one untouched, never new tables next to old figures. The
+default folder (results/compare, the target of `make benchmark`) is replaced on every run; any
+other non-empty --out needs --force. Arguments are checked before any episode (exit status 2),
+and a run in which no episode could run writes nothing and exits 1.
 """
 
 from __future__ import annotations
@@ -26,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import atomic
+from . import atomic, cli
 from .evaluate import episode_metrics, run_episode
 
 ENV_IDS = ("BAUVDive-v0", "BAUVYaw-v0")
@@ -251,20 +257,59 @@ def git_commit() -> str:
         return "unknown"
 
 
-def main(argv: list[str] | None = None) -> int:
+DEFAULT_OUT = "results/compare"
+MAX_FIN_FREQUENCY = 20.0  # Hz; the thesis runs 6 and 8 Hz: a CLI sanity bound, not a model limit
+
+
+def _policy_name(text: str) -> str:
+    valid = list(dict.fromkeys([p.label for p in POLICIES] + [p.controller for p in POLICIES]))
+    if text not in valid:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a policy; choose labels or controllers from {valid}")
+    return text
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--out", default="results/compare")
-    parser.add_argument("--draws", type=int, default=20, help="random cases per env and frequency")
-    parser.add_argument("--fin-frequencies", type=float, nargs="+", default=[6.0, 8.0])
-    parser.add_argument("--seed", type=int, default=2009)
-    parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
-    parser.add_argument("--policies", nargs="+", default=None, help="subset of policy labels")
+    parser.add_argument("--out", default=DEFAULT_OUT,
+                        help=f"results folder (default {DEFAULT_OUT}). The run is written to a new folder beside it "
+                             "and swapped in when complete, so an interrupted run leaves the previous one whole. "
+                             f"A non-empty folder other than {DEFAULT_OUT} (which `make benchmark` re-writes) is "
+                             "replaced only with --force")
+    parser.add_argument("--force", action="store_true", help="replace a non-empty --out folder")
+    parser.add_argument("--draws", type=cli.number(0, integer=True), default=20, help="random cases per env and frequency, >= 0")
+    parser.add_argument("--fin-frequencies", type=cli.number(0, MAX_FIN_FREQUENCY, low_open=True), nargs="+",
+                        default=[6.0, 8.0], help=f"Hz, each in (0, {MAX_FIN_FREQUENCY:g}]")
+    parser.add_argument("--seed", type=cli.number(0, 2**31 - 1, integer=True), default=2009)
+    parser.add_argument("--workers", type=cli.number(1, integer=True), default=min(2, os.cpu_count() or 1))
+    parser.add_argument("--policies", type=_policy_name, nargs="+", default=None, help="subset of policy labels or controller names")
     parser.add_argument("--models", default="agents/models", help="folder with dive/ and yaw/ PPO models")
-    parser.add_argument("--episode-duration", type=float, default=None, help="seconds (default: the env's 60 s)")
+    parser.add_argument("--episode-duration", type=cli.number(0, low_open=True), default=None,
+                        help="seconds, > 0 (default: the env's 60 s)")
     args = parser.parse_args(argv)
-    if args.draws < 0:
-        parser.error(f"--draws={args.draws} must be >= 0")
-    os.makedirs(args.out, exist_ok=True)
+    cli.check_out_folder(parser, args.out, args.force, default=DEFAULT_OUT)
+    _check_env_settings(parser, args)
+    return args
+
+
+def _check_env_settings(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Build each env configuration once here, so that a setting the env refuses fails before any episode."""
+    import gymnasium as gym
+
+    import bauv_gym  # noqa: F401
+
+    kwargs = {} if args.episode_duration is None else {"episode_duration": args.episode_duration}
+    for env_id in ENV_IDS:
+        for f in args.fin_frequencies:
+            try:
+                gym.make(env_id, fin_frequency=f, **kwargs).close()
+            except ValueError as err:
+                parser.error(f"{env_id} with --fin-frequencies {f:g}"
+                             + ("" if args.episode_duration is None else f" --episode-duration {args.episode_duration:g}")
+                             + f": {err}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
     specs = [p for p in POLICIES if args.policies is None or p.label in args.policies or p.controller in args.policies]
     env_kwargs = {} if args.episode_duration is None else {"episode_duration": args.episode_duration}
     cases = build_cases(args.draws, tuple(args.fin_frequencies), args.seed, env_kwargs)
@@ -279,6 +324,10 @@ def main(argv: list[str] | None = None) -> int:
         for row in tqdm(pool.imap_unordered(run_job, jobs, chunksize=1), total=len(jobs), desc="episodes"):
             rows.append(row)
     wall = time.perf_counter() - start
+    if not any("unavailable" not in r for r in rows):
+        why = sorted({f"{r['policy']} on {r['env_id']}: {r['unavailable']}" for r in rows})
+        print("benchmarks.compare: no episode ran, nothing written (" + "; ".join(why) + ")", file=sys.stderr)
+        return 1
     rows.sort(key=lambda r: (r["env_id"], r["fin_frequency"], r["seed"], [p.label for p in POLICIES].index(r["policy"])))
     aggs = aggregate(rows)
     settings = {"git_commit": git_commit(), "draws": args.draws, "fin_frequencies": args.fin_frequencies,
@@ -286,17 +335,18 @@ def main(argv: list[str] | None = None) -> int:
                 "policies": [dataclasses.asdict(s) for s in specs], "wall_time_s": wall,
                 "command": "python -m benchmarks.compare " + " ".join(argv if argv is not None else sys.argv[1:])}
     text = markdown(aggs, rows, settings)
-    atomic.write_text(os.path.join(args.out, "compare.md"), text)
-    episodes = [{k: v for k, v in r.items() if k != "trajectory"} for r in rows]
-    atomic.write_text(os.path.join(args.out, "compare.json"),
-                      json.dumps({"settings": settings, "aggregates": aggs, "episodes": episodes}, indent=1, default=float))
-    buf = io.StringIO()
-    fieldnames = sorted({k for r in episodes for k in r})
-    writer = csv.DictWriter(buf, fieldnames=fieldnames)
-    writer.writeheader()
-    writer.writerows(episodes)
-    atomic.write_text(os.path.join(args.out, "compare.csv"), buf.getvalue())
-    plots(rows, args.out)
+    with atomic.atomic_folder(args.out) as work:  # tables and figures of one run, swapped in together
+        with open(os.path.join(work, "compare.md"), "w") as fh:
+            fh.write(text)
+        episodes = [{k: v for k, v in r.items() if k != "trajectory"} for r in rows]
+        with open(os.path.join(work, "compare.json"), "w") as fh:
+            json.dump({"settings": settings, "aggregates": aggs, "episodes": episodes}, fh, indent=1, default=float)
+        fieldnames = sorted({k for r in episodes for k in r})
+        with open(os.path.join(work, "compare.csv"), "w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=fieldnames)
+            writer.writeheader()
+            writer.writerows(episodes)
+        plots(rows, work)
     print(text)
     print(f"{len(rows)} episodes in {wall:.0f} s -> {args.out}/")
     return 0

@@ -30,7 +30,7 @@ from baselines import controller_class, controller_names, make_controller
 from baselines.servo import THESIS_DESIGN as SERVO_THESIS
 from baselines.servo import design_servo, periodic_loop_radius
 from baselines.adaptive_yaw import THESIS_DESIGN as YAW_THESIS
-from benchmarks import atomic
+from benchmarks import atomic, cli
 from benchmarks.evaluate import Trajectory, run_episode, settling_time
 
 EPISODE_S = 60.0  # the thesis figures span 60 s (ch. 3-5); ch. 6 uses the same
@@ -407,28 +407,45 @@ def select(cases: list[Case], spec: str | None) -> list[Case]:
     return chosen
 
 
+DEFAULT_OUT = "results/reproduce"
+
+
 @dataclass
 class Args:
-    out: str = "results/reproduce"
+    out: str = DEFAULT_OUT
     cases: str | None = None
     quick: bool = False
     save_trajectories: bool = False
     no_figures: bool = False
     list: bool = False
+    force: bool = False
 
 
 def parse_args(argv: list[str] | None = None) -> Args:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--out", default=Args.out, help="output folder")
+    parser.add_argument("--out", default=Args.out,
+                        help=f"output folder (default {DEFAULT_OUT}); the run is written to a new folder beside it and "
+                             "swapped in whole when complete. A non-empty folder other than the default (which "
+                             "`make reproduce` re-writes) is replaced only with --force")
+    parser.add_argument("--force", action="store_true", help="replace a non-empty --out folder")
     parser.add_argument("--cases", default=None, help="comma-separated chapters / case ids, e.g. '4,5.III,3.I/ours'")
     parser.add_argument("--quick", action="store_true", help=f"{QUICK_EPISODE_S:g} s episodes (smoke test)")
     parser.add_argument("--save-trajectories", action="store_true", help="write each run's trajectory (.npz and .csv)")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.add_argument("--list", action="store_true", help="list the case ids and exit")
-    return Args(**vars(parser.parse_args(argv)))
+    args = Args(**vars(parser.parse_args(argv)))
+    if args.list:
+        return args
+    try:
+        select(CASES, args.cases)
+    except SystemExit as err:
+        parser.error(str(err))
+    cli.check_out_folder(parser, args.out, args.force, default=DEFAULT_OUT)
+    return args
 
 
 def main(argv: list[str] | None = None) -> list[Result]:
+    """Run the selected cases; returns their results (a run where none could run writes nothing)."""
     args = parse_args(argv)
     if args.list:
         for c in CASES:
@@ -436,32 +453,44 @@ def main(argv: list[str] | None = None) -> list[Result]:
         return []
     cases = select(CASES, args.cases)
     episode_s = QUICK_EPISODE_S if args.quick else EPISODE_S
-    os.makedirs(args.out, exist_ok=True)
     started = time.time()
     results: list[Result] = []
-    for case in cases:
-        t0 = time.time()
-        result, traj, base = run_case(case, episode_s)
-        results.append(result)
-        if traj is not None:
-            if not args.no_figures:
-                save_figure(os.path.join(args.out, f"{_slug(case.case_id)}.png"), case, traj, base)
-            if args.save_trajectories:
-                traj.save(os.path.join(args.out, f"{_slug(case.case_id)}.npz"))
-                save_trajectory_csv(os.path.join(args.out, f"{_slug(case.case_id)}.csv"), traj, base.spec_plane.state_names)
-        print(f"{case.case_id:16s} {result.status[:70]:70s} ({time.time() - t0:.1f} s)", file=sys.stderr)
+    with atomic.atomic_folder(args.out) as work:  # one run's files, swapped in together
+        for case in cases:
+            t0 = time.time()
+            result, traj, base = run_case(case, episode_s)
+            results.append(result)
+            if traj is not None:
+                if not args.no_figures:
+                    save_figure(os.path.join(work, f"{_slug(case.case_id)}.png"), case, traj, base)
+                if args.save_trajectories:
+                    traj.save(os.path.join(work, f"{_slug(case.case_id)}.npz"))
+                    save_trajectory_csv(os.path.join(work, f"{_slug(case.case_id)}.csv"), traj, base.spec_plane.state_names)
+            print(f"{case.case_id:16s} {result.status[:70]:70s} ({time.time() - t0:.1f} s)", file=sys.stderr)
+        if not any_ran(results):
+            print(f"benchmarks.reproduce: no case could run; nothing written to {args.out}", file=sys.stderr)
+            raise atomic.Discard
+        write_reports(work, results, cases, episode_s, started, args.quick)
+    return results
+
+
+def any_ran(results: list[Result]) -> bool:
+    return any(not r.status.startswith("not available") for r in results)
+
+
+def write_reports(out: str, results: list[Result], cases: list[Case], episode_s: float, started: float, quick: bool) -> None:
     table = markdown_table(results)
     header = (f"# Reproduction of the thesis cases\n\nEpisode {episode_s:g} s; e_ss = max |e| over the last {STEADY_S:g} s "
               f"(m for dive, deg for yaw); t_reach = time after which |y - y*| stays within {REACH_BAND:.0%} of |y*| "
               "('never': not within the band at the end); ratio = ours / thesis. Thesis numbers transcribed from the "
               "section named in reproduce.json; '-' where the thesis prints none.\n\n")
-    evidence = "" if args.quick else "\n" + trap_evidence()
+    evidence = "" if quick else "\n" + trap_evidence()
     floquet = "".join(f"* {r.case_id}: {', '.join(f'{k} = {v:.5g}' for k, v in r.extra.items())}\n" for r in results if r.extra)
     markdown = header + table + evidence + ("\n## Per-run extras\n\n" + floquet if floquet else "")
     markdown += f"\nWall time {time.time() - started:.0f} s.\n"
-    atomic.write_text(os.path.join(args.out, "reproduce.md"), markdown)
+    atomic.write_text(os.path.join(out, "reproduce.md"), markdown)
     rows = [asdict(r) for r in results]
-    atomic.write_text(os.path.join(args.out, "reproduce.json"), json.dumps(
+    atomic.write_text(os.path.join(out, "reproduce.json"), json.dumps(
         {"episode_s": episode_s, "cases": rows,
          "thesis": {c.case_id: asdict(c.thesis) for c in cases if c.thesis is not None}}, indent=2, default=float))
     buffer = io.StringIO()
@@ -469,12 +498,17 @@ def main(argv: list[str] | None = None) -> list[Result]:
     writer.writeheader()
     for row in rows:
         writer.writerow({**row, "extra": json.dumps(row["extra"])})
-    atomic.write_text(os.path.join(args.out, "reproduce.csv"), buffer.getvalue())
+    atomic.write_text(os.path.join(out, "reproduce.csv"), buffer.getvalue())
     print(table)
     if evidence:
         print(evidence)
-    return results
+
+
+def cli_main(argv: list[str] | None = None) -> int:
+    """Exit status: 0, or 1 when no selected case could run."""
+    results = main(argv)
+    return 1 if results and not any_ran(results) else 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(cli_main())

@@ -3,6 +3,9 @@
     python -m benchmarks.speed --out results/speed.json          # full run, about 2-4 min on 2 cores
     python -m benchmarks.speed --quick --out /tmp/speed.json      # tiny budget (smoke test)
 
+--out is checked before any measurement; an existing file other than the default results/speed.json
+(which `make speed` re-writes) is replaced only with --force.
+
 Measures (all with a fixed action, episodes reset when they end, as a training loop would):
   * single-env steps/s through gym.make: BAUVDive-v0 / BAUVYaw-v0 (nonlinear, linear, and the
     nonlinear env on the pure-numpy path, i.e. without numba) and Pendulum-v1;
@@ -32,7 +35,7 @@ import numpy as np
 
 import bauv_gym
 from bauv_gym import accel
-from benchmarks import atomic
+from benchmarks import atomic, cli
 
 TARGETS = {
     "single_nonlinear_vs_pendulum": 0.5,  # BAUVDive-v0 steps/s / Pendulum-v1 steps/s
@@ -50,20 +53,32 @@ class Args:
     single_steps: int = 20_000  # steps per single-env round
     vector_seconds: float = 0.6  # stepping time per vector-env size
     ppo_timesteps: int = 8192
+    force: bool = False  # replace an existing --out other than the default results/speed.json
 
     @classmethod
     def parse(cls, argv: list[str] | None = None) -> "Args":
         parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
         for field in dataclasses.fields(cls):
+            flag = f"--{field.name.replace('_', '-')}"
             if field.type in (bool, "bool"):
-                parser.add_argument(f"--{field.name.replace('_', '-')}", action="store_true")
+                parser.add_argument(flag, action="store_true")
             else:
-                kind = {"int": int, "float": float, "str": str}[field.type if isinstance(field.type, str) else field.type.__name__]
-                parser.add_argument(f"--{field.name.replace('_', '-')}", type=kind, default=field.default)
+                kind = ARG_TYPES.get(field.name, str)
+                parser.add_argument(flag, type=kind, default=field.default)
         args = cls(**vars(parser.parse_args(argv)))
+        cli.check_out_file(parser, args.out, args.force, default=cls.out)
         if args.quick:
             args = dataclasses.replace(args, repeats=1, single_steps=300, vector_seconds=0.02, ppo_timesteps=256)
         return args
+
+
+ARG_TYPES = {  # every numeric argument with its valid range, checked before any measurement
+    "seed": cli.number(0, 2**31 - 1, integer=True),
+    "repeats": cli.number(1, integer=True),
+    "single_steps": cli.number(1, integer=True),
+    "vector_seconds": cli.number(0, low_open=True),
+    "ppo_timesteps": cli.number(1, integer=True),
+}
 
 
 # ----- measurements ---------------------------------------------------------------------
