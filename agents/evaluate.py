@@ -16,20 +16,27 @@ def main(argv: list[str] | None = None) -> int:
     import gymnasium as gym
 
     import bauv_gym  # noqa: F401
+    from benchmarks import cli
     from benchmarks.evaluate import episode_metrics, run_episode
 
     from .policy import PPOPolicy
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("model_path")
-    parser.add_argument("--episodes", type=int, default=10)
-    parser.add_argument("--fin-frequency", type=float, default=8.0)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("model_path", help="a model.zip written by agents.train, with its train.json beside it")
+    parser.add_argument("--episodes", type=cli.number(1, integer=True), default=10)
+    parser.add_argument("--fin-frequency", type=cli.number(0, 20.0, low_open=True), default=8.0, help="Hz")
+    parser.add_argument("--seed", type=cli.number(0, 2**31 - 1, integer=True), default=0)
     args = parser.parse_args(argv)
-    if args.episodes < 1:
-        parser.error(f"--episodes={args.episodes} must be >= 1")
-    with open(os.path.join(os.path.dirname(args.model_path), "train.json")) as fh:
-        env_id = json.load(fh)["args"]["env_id"]
+    if not os.path.isfile(args.model_path):
+        parser.error(f"model_path {args.model_path!r}: no such file")
+    settings = os.path.join(os.path.dirname(args.model_path), "train.json")
+    try:
+        with open(settings) as fh:
+            env_id = json.load(fh)["args"]["env_id"]
+    except FileNotFoundError:
+        parser.error(f"{settings!r}: no such file (agents.train writes it beside {os.path.basename(args.model_path)})")
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        parser.error(f"{settings!r} is not a train.json record of agents.train: {err!r}")
     env = gym.make(env_id, observation="state", fin_frequency=args.fin_frequency)
     policy = PPOPolicy(env, model_path=args.model_path)
     base = env.unwrapped

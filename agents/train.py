@@ -5,12 +5,17 @@
 Writes `<out>/model.zip` (the policy), `<out>/train.json` (command, settings, wall time),
 `<out>/curve.png` (evaluation return against steps), TensorBoard logs and checkpoints under
 `<out>/runs/`.
+
+Every argument is checked before training starts (exit status 2 with the valid range). Training
+writes into --out in place: a non-empty --out, and anything under the shipped agents/models/, is
+written only with --force. Boolean flags take true/false, 1/0 or yes/no.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import os
 import sys
 import time
@@ -18,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from benchmarks import atomic
+from benchmarks import atomic, cli
 
 
 @dataclass
@@ -59,23 +64,80 @@ class Args:
     init_model: str = ""  # continue training this saved model (its policy and optimiser), e.g. a second stage
 
 
+SHIPPED_MODELS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "models")  # never replaced without --force
+_ANY = cli.number()
+ARG_TYPES = {  # the valid range of each numeric argument, checked in the parent before any worker starts
+    "total_timesteps": cli.number(1, integer=True),
+    "seed": cli.number(0, 2**31 - 1, integer=True),
+    "n_envs": cli.number(1, integer=True),
+    "repeat": cli.number(1, integer=True),
+    "bias_limit": cli.number(0, math.pi, low_open=True),  # the env's max_bias_angle is checked below
+    "reward_scale": cli.number(0, low_open=True),
+    "terminal_penalty": _ANY,
+    "fin_uncertainty": cli.number(0, 1, high_open=True),
+    "episode_duration": cli.number(0, low_open=True),
+    "fin_frequencies": cli.number(0, 20.0, low_open=True),
+    "learning_rate": cli.number(0, low_open=True),
+    "n_steps": cli.number(1, integer=True),
+    "batch_size": cli.number(2, integer=True),  # SB3 normalises advantages over the batch
+    "n_epochs": cli.number(1, integer=True),
+    "gamma": cli.number(0, 1, high_open=True),  # 1 would make the default terminal penalty infinite
+    "gae_lambda": cli.number(0, 1),
+    "clip_range": cli.number(0, low_open=True),
+    "ent_coef": cli.number(0),
+    "log_std_init": _ANY,
+    "sde_sample_freq": cli.number(-1, integer=True),
+    "net_arch": cli.number(1, integer=True),
+    "eval_freq": cli.number(1, integer=True),
+    "n_eval_episodes": cli.number(1, integer=True),
+    "checkpoint_freq": cli.number(1, integer=True),
+}
+CHOICES = {"reward_kind": ("env", "sqrt")}
+
+
 def parse_args(argv: list[str] | None = None) -> Args:
+    """Parse and check every argument here, in the parent: workers would hide the errors."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     for f in dataclasses.fields(Args):
         flag = "--" + f.name.replace("_", "-")
         default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
         if isinstance(default, bool):
-            parser.add_argument(flag, type=lambda s: s.lower() in ("1", "true", "yes"), default=default)
+            parser.add_argument(flag, type=cli.boolean, default=default, metavar="{true,false}")
         elif isinstance(default, tuple):
-            parser.add_argument(flag, type=type(default[0]), nargs="+", default=default)
-        elif default is None:
-            parser.add_argument(flag, type=float, default=None)
+            parser.add_argument(flag, type=ARG_TYPES[f.name], nargs="+", default=default)
+        elif f.name in CHOICES:
+            parser.add_argument(flag, choices=CHOICES[f.name], default=default)
         else:
-            parser.add_argument(flag, type=type(default), default=default)
+            parser.add_argument(flag, type=ARG_TYPES.get(f.name, str), default=default)
+    parser.add_argument("--force", action="store_true",
+                        help="write into a non-empty --out (required for the shipped models under agents/models/)")
     ns = parser.parse_args(argv)
     values = {f.name: getattr(ns, f.name) for f in dataclasses.fields(Args)}
     values = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
-    return Args(**values)
+    args = Args(**values)
+    cli.check_out_folder(parser, args.out, ns.force, protected=SHIPPED_MODELS, in_place=True)
+    check_args(parser, args)
+    return args
+
+
+def check_args(parser: argparse.ArgumentParser, args: Args) -> None:
+    """What the ranges above cannot say: the env id, the env's own limits, the model to continue."""
+    import gymnasium as gym
+
+    import bauv_gym  # noqa: F401
+
+    env_ids = sorted(k for k in gym.registry if k.startswith("BAUV"))
+    if args.env_id not in env_ids:
+        parser.error(f"--env-id {args.env_id!r} is not a BAUV env; choose one of {env_ids}")
+    if args.n_steps * args.n_envs < 2:
+        parser.error(f"--n-steps {args.n_steps} x --n-envs {args.n_envs} must be >= 2 (one rollout, SB3)")
+    if args.init_model and not os.path.isfile(args.init_model):
+        parser.error(f"--init-model {args.init_model!r}: no such file")
+    for f in args.fin_frequencies:
+        try:
+            make_agent_env(args.env_id, args, f).close()
+        except ValueError as err:
+            parser.error(f"--env-id {args.env_id} at --fin-frequencies {f:g}: {err}")
 
 
 def terminal_penalty(args: Args) -> float:
