@@ -27,6 +27,7 @@ def positive_float(name: str, value: Any, upper: float = math.inf) -> float:
 
 def non_negative_int(name: str, value: Any, upper: int) -> int:
     """An integer in [0, upper]; booleans and non-integral floats are refused."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or int(value) != value or not 0 <= value <= upper:
+    integral = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and int(value) == value
+    if not integral or not 0 <= value <= upper:
         raise ValueError(f"{name}={value!r} is not valid; it must be an integer in [0, {upper}]")
     return int(value)

@@ -3,10 +3,45 @@
 from __future__ import annotations
 
 import copy
+import math
 from abc import ABC, abstractmethod
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
+
+
+class DesignEnv(NamedTuple):
+    """The env settings a controller was designed for; another env needs another design."""
+
+    plane: str
+    fin_frequency: float  # Hz
+    control_period: float  # s
+    observation_mode: str
+    observation_shape: tuple[int, ...]
+
+    @classmethod
+    def of(cls, env) -> "DesignEnv":
+        base = env.unwrapped
+        if _is_vector(base):  # the native vector env's template, or a Sync/AsyncVectorEnv's first env
+            base = base.template if hasattr(base, "template") else base.envs[0].unwrapped
+        return cls(base.spec_plane.name, float(base.fin_frequency), float(base.control_period),
+                   base.observation_mode, tuple(base.observation_space.shape))
+
+    def describe(self) -> str:
+        return (f"plane {self.plane!r}, fin frequency {self.fin_frequency:g} Hz, control period "
+                f"{self.control_period:.6g} s, observation {self.observation_mode!r}")
+
+    def matches(self, other: "DesignEnv") -> bool:
+        return (self.plane, self.observation_mode, self.observation_shape) == (
+            other.plane, other.observation_mode, other.observation_shape) and all(
+            math.isclose(a, b, rel_tol=1e-9, abs_tol=0.0) for a, b in
+            ((self.fin_frequency, other.fin_frequency), (self.control_period, other.control_period)))
+
+
+def _is_vector(base) -> bool:
+    import gymnasium as gym
+
+    return isinstance(base, gym.vector.VectorEnv)
 
 
 class Controller(ABC):
@@ -23,6 +58,12 @@ class Controller(ABC):
 
     def __init__(self, env, **design: Any):
         base = env.unwrapped
+        if _is_vector(base):
+            raise ValueError(
+                f"controller {self.name!r} is designed on a single env (gym.make), not on a vector env "
+                f"({type(base).__name__}, num_envs={base.num_envs}); build it on gym.make(...) with the same "
+                "settings and pass the batch of observations to predict()"
+            )
         plane = base.spec_plane.name
         if plane not in self.planes:
             raise ValueError(f"controller {self.name!r} works on the {self.planes} plane(s), not on {plane!r}")
@@ -32,6 +73,7 @@ class Controller(ABC):
                 f"the env was made with observation={base.observation_mode!r}"
             )
         self.plane = plane
+        self.designed_for = DesignEnv.of(env)
         self.nominal_plant = base.nominal_plant
         self.control_period = float(base.control_period)
         self.max_bias_angle = float(base.max_bias_angle)
@@ -50,13 +92,31 @@ class Controller(ABC):
     @abstractmethod
     def _act(self, obs: np.ndarray) -> float: ...
 
-    def reset(self) -> None:
-        """Call at every episode start."""
+    def check_env(self, env) -> None:
+        """ValueError unless `env` (single, or a vector env's vehicles) has the settings of the design."""
+        found = DesignEnv.of(env)
+        if not self.designed_for.matches(found):
+            raise ValueError(
+                f"controller {self.name!r} was designed for {self.designed_for.describe()}; this env has "
+                f"{found.describe()}. Build the controller on this env (make_controller(name, env))"
+            )
+
+    def reset(self, env=None) -> None:
+        """Call at every episode start; with `env`, first check that it is the env of the design."""
+        if env is not None:
+            self.check_env(env)
         self._reset()
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         """Bias angle (rad) for one observation, shape (1,), float32."""
-        return np.array([self._act(np.asarray(obs, dtype=float))], dtype=np.float32)
+        obs = np.asarray(obs, dtype=float)
+        if obs.shape != self.designed_for.observation_shape:
+            raise ValueError(
+                f"controller {self.name!r} was designed for {self.designed_for.describe()}, observation shape "
+                f"{self.designed_for.observation_shape}; got an observation of shape {obs.shape} (another plane, "
+                "observation mode or a batch: use predict() for batches)"
+            )
+        return np.array([self._act(obs)], dtype=np.float32)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3-style: a batch of observations (n_envs, obs_dim) -> (actions (n_envs, 1), None).

@@ -41,12 +41,15 @@ DEFAULT_DESIGN = {
     "dive": {"r": 1e-4, "q_plant": 1.0, "q_internal": 2e3, "b": 0.5},
     "yaw": {"r": 1e-3, "q_plant": 1.0, "q_internal": 1e5, "b": 0.5},
 }
+# Above this, the Riccati solution loses its accuracy: at q_internal = 1e14 control.dlqr returns a
+# "closed loop" with |z| = 1.006, at 1e300 no solution; the thesis and our designs use <= 1e5.
+MAX_WEIGHT = 1e12
 DESIGN_ARGUMENTS = {
     "k": "order of the k-fold exosystem, integer >= 0 below the control Nyquist rate",
-    "r": "LQR weight on beta^2, > 0",
-    "q_plant": "LQR weight on each plant state, > 0",
-    "q_internal": "LQR weight on each internal-model state, > 0",
-    "b": "nonzero entries b_i of G2, > 0",
+    "r": f"LQR weight on beta^2, in (0, {MAX_WEIGHT:g})",
+    "q_plant": f"LQR weight on each plant state, in (0, {MAX_WEIGHT:g})",
+    "q_internal": f"LQR weight on each internal-model state, in (0, {MAX_WEIGHT:g})",
+    "b": f"nonzero entries b_i of G2, in (0, {MAX_WEIGHT:g})",
 }
 
 
@@ -127,12 +130,20 @@ class ServoRegulator(Controller):
         defaults = DEFAULT_DESIGN[self.plane]
         k_max = max_order(self.nominal_plant.fin_omega, self.control_period)
         self.k = non_negative_int("k", design.get("k", 2), k_max)
-        self.r = positive_float("r", design.get("r", defaults["r"]))
-        self.q_plant = positive_float("q_plant", design.get("q_plant", defaults["q_plant"]))
+        self.r = positive_float("r", design.get("r", defaults["r"]), MAX_WEIGHT)
+        self.q_plant = positive_float("q_plant", design.get("q_plant", defaults["q_plant"]), MAX_WEIGHT)
         default_q_internal = defaults["q_internal"] if self.k > 0 else THESIS_DESIGN[self.plane]["q_internal"]
-        self.q_internal = positive_float("q_internal", design.get("q_internal", default_q_internal))
-        self.b = positive_float("b", design.get("b", defaults["b"]))
-        self.servo = design_servo(self.nominal_plant, self.control_period, self.k, self.r, self.q_plant, self.q_internal, self.b)
+        self.q_internal = positive_float("q_internal", design.get("q_internal", default_q_internal), MAX_WEIGHT)
+        self.b = positive_float("b", design.get("b", defaults["b"]), MAX_WEIGHT)
+        weights = f"k={self.k}, r={self.r:g}, q_plant={self.q_plant:g}, q_internal={self.q_internal:g}, b={self.b:g}"
+        try:
+            self.servo = design_servo(self.nominal_plant, self.control_period, self.k, self.r, self.q_plant, self.q_internal, self.b)
+        except (np.linalg.LinAlgError, ValueError, ArithmeticError) as err:
+            raise ValueError(f"servo design with {weights} has no LQR solution ({err})") from None
+        radius = float(np.max(np.abs(self.servo.closed_loop_poles)))
+        if not (np.all(np.isfinite(self.servo.K)) and radius < 1.0):
+            raise ValueError(f"servo design with {weights} is not a stabilising LQR gain (closed-loop |z| = {radius:.6g}); "
+                             "the weights are too far apart for an accurate Riccati solution")
         self.n_plant = len(linear_model(self.nominal_plant).C)  # yaw: (v, r, psi); X, Y do not feed back
 
     def _reset(self) -> None:

@@ -40,7 +40,12 @@ class Trajectory:
 
 
 def run_episode(env, policy, seed: int, options: dict | None = None) -> Trajectory:
-    """Roll out `policy` (anything with reset() and act(obs)) on `env` until the episode ends."""
+    """Roll out `policy` (anything with reset() and act(obs)) on `env` until the episode ends.
+
+    A policy with `check_env(env)` (every `baselines.Controller`) is checked against `env` first.
+    """
+    if hasattr(policy, "check_env"):
+        policy.check_env(env)
     obs, info = env.reset(seed=seed, options=options)
     policy.reset()
     base = env.unwrapped
