@@ -165,10 +165,33 @@ def test_default_control_period_divides_fin_period():
 
 
 def test_non_commensurate_control_period_matches_table_path():
-    """A control period that does not divide the fin period uses on-the-fly fin loads."""
+    """A control period that does not divide the fin period uses on-the-fly fin loads; that path
+    equals the tabulated one (same env, table switched off) and an independent simulation."""
+    table = gym.make("BAUVDive-v0").unwrapped
+    fly = gym.make("BAUVDive-v0").unwrapped
+    fly._steps_per_fin_period = None  # force the on-the-fly path at the default (commensurate) period
+    for env in (table, fly):
+        env.reset(seed=0, options={"fin_scale": 1.1, "target": 1.0})
+    assert table._steps_per_fin_period == 16 and fly._loads.shape[0] == 0
+    for k in range(200):
+        beta = np.array([0.3 * np.sin(0.05 * k)], dtype=np.float32)
+        obs_t, r_t, *_ = table.step(beta)
+        obs_f, r_f, *_ = fly.step(beta)
+        np.testing.assert_allclose(fly.state, table.state, rtol=0, atol=1e-12)
+        assert r_f == pytest.approx(r_t, rel=1e-9, abs=1e-15)
+
+    from test_oracle_physics import SEC_3_3_FINS, _fin_by_hand, dive_rhs_by_hand
+    from bauv_gym.params import DiveHull
+    import scipy.integrate
+
     a = gym.make("BAUVDive-v0", control_period=0.01).unwrapped
-    assert a._steps_per_fin_period is None
+    assert a._steps_per_fin_period is None  # 0.01 s does not divide 0.125 s
     a.reset(seed=0, options={"fin_scale": 1.0, "target": 1.0})
     for _ in range(50):
         a.step(np.array([0.03], dtype=np.float32))
-    assert np.all(np.isfinite(a.state)) and a.time == pytest.approx(0.5)
+    assert a.time == pytest.approx(0.5)
+    beta = float(np.float32(0.03))
+    sol = scipy.integrate.solve_ivp(
+        lambda t, x: dive_rhs_by_hand(DiveHull(), 0.8, 0.15, x, *_fin_by_hand(SEC_3_3_FINS, beta, t)),
+        (0.0, 0.5), np.zeros(4), method="DOP853", rtol=1e-11, atol=1e-12, max_step=1 / 256)
+    np.testing.assert_allclose(a.state, sol.y[:, -1], rtol=0, atol=1e-7)

@@ -44,8 +44,19 @@ def test_zero_uncertainty_gives_nominal():
 
 
 def test_episode_draws_change_across_resets():
-    env = gym.make("BAUVDive-v0")
-    env.reset(seed=0)
-    scales = {env.reset()[1]["fin_scale"] for _ in range(5)}
-    targets = {env.unwrapped.target for _ in range(1)}
-    assert len(scales) == 5 and len(targets) == 1
+    """Each unseeded reset after the first seeded one draws a new target and a new fin scale,
+    and the sequence is reproduced by the same seed."""
+    def draws(seed):
+        env = gym.make("BAUVDive-v0")
+        env.reset(seed=seed)
+        out = []
+        for _ in range(5):
+            _, info = env.reset()
+            out.append((info["target"], info["fin_scale"]))
+        return out
+
+    first = draws(0)
+    targets, scales = zip(*first)
+    assert len(set(targets)) == 5 and len(set(scales)) == 5
+    assert all(-3.0 <= t <= 3.0 for t in targets) and all(0.75 <= s <= 1.25 for s in scales)
+    assert draws(0) == first and draws(1) != first
