@@ -27,7 +27,7 @@ except ImportError:  # pragma: no cover - exercised by tests/test_vector.py in a
 
 JIT_ENABLED = numba is not None and os.environ.get(DISABLE_JIT_ENV_VAR, "0").strip().lower() in ("", "0", "false", "no")
 
-ControlStep = Callable[[np.ndarray, Any, np.ndarray, float, np.ndarray], np.ndarray]
+ControlStep = Callable[[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray], np.ndarray]
 
 
 def _compiled(func, **compiled_globals):
@@ -55,7 +55,7 @@ _KERNELS: dict[tuple[Any, type, bool], ControlStep] = {}
 
 
 def control_step_kernel(derivatives, coefficient_type: type[NamedTuple], jit: bool | None = None) -> ControlStep:
-    """`step(x, bias_angle, stage_loads, h, coefficient_array) -> x_next`: one control step of RK4.
+    """`step(x, stage_inputs, stage_loads, h, coefficient_array) -> x_next`: one control step of RK4.
 
     Same arguments as ``integrate.rk4_control_step`` except that the coefficients
     come as ``np.array(coefficients)``. `jit=None` follows :data:`JIT_ENABLED`;
@@ -73,14 +73,14 @@ def control_step_kernel(derivatives, coefficient_type: type[NamedTuple], jit: bo
         unpack = _unpacker(coefficient_type)
 
         @numba.njit
-        def step(x, bias_angle, stage_loads, h, coefficient_array):
-            return rk4(rhs, x, bias_angle, stage_loads, h, unpack(coefficient_array))
+        def step(x, stage_inputs, stage_loads, h, coefficient_array):
+            return rk4(rhs, x, stage_inputs, stage_loads, h, unpack(coefficient_array))
 
     else:
 
-        def step(x, bias_angle, stage_loads, h, coefficient_array):
+        def step(x, stage_inputs, stage_loads, h, coefficient_array):
             coefficients = coefficient_type(*coefficient_array.tolist())
-            return integrate.rk4_control_step(derivatives, x, bias_angle, stage_loads, h, coefficients)
+            return integrate.rk4_control_step(derivatives, x, stage_inputs, stage_loads, h, coefficients)
 
     _KERNELS[key] = step
     return step

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 from typing import Any, ClassVar, NamedTuple
 
@@ -12,7 +13,10 @@ from gymnasium import spaces
 
 from .accel import control_step_kernel, net_fin_load_kernel
 from .dynamics import DIVE_STATE_NAMES, YAW_STATE_NAMES, dive_derivatives, yaw_derivatives
+from .actuator import rest_state
+from .disturbances import current_decay, current_step, disturbance_load
 from .fins import fin_load_table, fourier_basis
+from .integrate import BIAS_ANGLE, DISTURBANCE_FORCE, DISTURBANCE_MOMENT, held_inputs
 from .linearize import HoldTransition, exosystem_hold, harmonic_generator, linear_model
 from .params import (
     D_CG_BY_CHAPTER,
@@ -27,7 +31,9 @@ from .params import (
     dive_coefficients,
     yaw_coefficients,
 )
+from .realism import EpisodeRealism, draw_episode_realism, realism_config, step_inputs
 from .references import REFERENCE_KINDS, Reference
+from .sensors import NOISE_BLOCK_STEPS, measured_state, noise_block
 
 OBSERVATION_MODES = ("output", "state")
 RANDOMIZATION_MODES = ("scalar", "per-coefficient")
@@ -37,6 +43,8 @@ MODELS = ("nonlinear", "linear")
 DEFAULT_STEPS_PER_FIN_PERIOD = 16  # control period = fin period / 16 (128 Hz at 8 Hz)
 EFFORT_WEIGHT = 0.01  # weight of (beta / max_bias_angle)^2 in the cost
 COST_CAP = 100.0  # per-second tracking cost is capped at this value; see Rewards
+MAX_FIN_FREQUENCY = 100.0  # Hz: far above any pectoral fin; bounds the per-episode tables
+MAX_EPISODE_STEPS = 2_000_000  # control steps per episode (the per-episode tables hold one row each)
 
 
 @dataclass(frozen=True)
@@ -102,9 +110,54 @@ def _positive(name: str, value: float) -> float:
 
 
 def _choice(name: str, value: str, valid: tuple[str, ...]) -> str:
-    if value not in valid:
+    if not isinstance(value, (str, type(None))) or value not in valid:
         raise ValueError(f"{name}={value!r} is not valid; choose one of {valid}")
     return value
+
+
+def _finite_number(name: str, value: Any) -> float:
+    if isinstance(value, bool):
+        raise ValueError(f"{name}={value!r} is not valid; it must be a finite number")
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}={value!r} is not valid; it must be a finite number") from None
+    if not math.isfinite(number):
+        raise ValueError(f"{name}={value!r} is not valid; it must be a finite number")
+    return number
+
+
+def _target_range(value: Any, default: tuple[float, float], limit: float, output: str) -> tuple[float, float]:
+    """(low, high) of the set-point draw: finite, low <= high, inside the safe envelope |output| <= limit."""
+    if value is None:
+        return default
+    text = f"target_range={value!r} is not valid; it must be (low, high) with -{limit} <= low <= high <= {limit} (the safe envelope of {output})"
+    try:
+        low, high = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError(text) from None
+    if not (math.isfinite(low) and math.isfinite(high) and -limit <= low <= high <= limit):
+        raise ValueError(text)
+    return low, high
+
+
+def checked_actions(actions: Any, num_envs: int | None, max_bias_angle: float) -> np.ndarray:
+    """Actions as a float (n, 1) array: one real, finite bias angle (rad) per vehicle; `num_envs=None`: the single env."""
+    arr = np.asarray(actions)
+    if arr.dtype.kind not in "fiu":
+        raise ValueError(f"actions must be real numbers (the bias angle, rad); got {actions!r} of dtype {arr.dtype}")
+    if num_envs is None:
+        if arr.size != 1:
+            raise ValueError(f"action must hold one bias angle (rad); got shape {arr.shape}")
+        arr = arr.reshape(1, 1)
+    else:
+        if arr.shape not in ((num_envs,), (num_envs, 1)):
+            raise ValueError(f"actions must hold one bias angle (rad) per env, shape ({num_envs}, 1); got shape {arr.shape}")
+        arr = arr.reshape(num_envs, 1)
+    arr = arr.astype(float)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"actions are not finite; the bias angle must lie in [-{max_bias_angle}, {max_bias_angle}] rad; got {actions!r}")
+    return arr
 
 
 # ----- pure task functions, shared by the single env and the vector env (scalars or arrays) -----
@@ -148,7 +201,8 @@ def outside_envelope(x: np.ndarray, envelope: np.ndarray):
 
 def step_reward(error, finite, terminated, bias_angle, time, p: RewardParams, xp=np):
     """r = -T_c [min((e / e_s)^2, 100) + 0.01 (beta / beta_max)^2], minus 100 (t_end - t) on termination."""
-    tracking = xp.where(finite, xp.minimum((error / p.error_scale) ** 2, COST_CAP), COST_CAP)
+    ratio = xp.minimum(abs(error / p.error_scale), 1e3)  # |e / e_s| > 10 costs the cap; no float overflow on huge e
+    tracking = xp.where(finite, xp.minimum(ratio**2, COST_CAP), COST_CAP)
     cost = tracking + EFFORT_WEIGHT * (bias_angle / p.max_bias_angle) ** 2
     penalty = xp.where(terminated, COST_CAP * xp.maximum(p.episode_duration - time, 0.0), 0.0)
     return -cost * p.control_period - penalty
@@ -215,6 +269,14 @@ class Episode(NamedTuple):
     loads: np.ndarray  # (P, 2 substeps + 1, 4) fin load tables, P control steps per fin period
     linear_tables: tuple[HoldTransition, tuple[np.ndarray, np.ndarray] | None] | None  # model="linear"
     initial_state: np.ndarray
+    realism: EpisodeRealism
+
+
+def check_in_envelope(name: str, values: np.ndarray, state_names: tuple[str, ...], envelope: np.ndarray) -> None:
+    """ValueError naming the first component of `values` outside the safe envelope |x_i| <= envelope_i."""
+    for value, state, limit in zip(np.atleast_1d(values), state_names, np.atleast_1d(envelope)):
+        if not abs(value) <= limit:
+            raise ValueError(f"{name}: {state}={value!r} leaves the safe envelope |{state}| <= {limit}")
 
 
 class BAUVEnv(gym.Env):
@@ -239,15 +301,27 @@ class BAUVEnv(gym.Env):
         max_bias_angle: float = math.radians(70.0),
         render_mode: str | None = None,
         model: str = "nonlinear",
+        realism: str = "thesis",
+        actuator_delay_steps: int | None = None,
+        actuator_rate_limit: float | None = None,
+        actuator_time_constant: float | None = None,
+        sensor_noise_std: float | dict[str, float] | None = None,
+        sensor_bias_std: float | dict[str, float] | None = None,
+        disturbance: dict[str, Any] | None = None,
+        initial_state_range: dict[str, Any] | None = None,
     ):
         plane = self.spec_plane
         self.fin_frequency = _positive("fin_frequency", fin_frequency)
+        if self.fin_frequency > MAX_FIN_FREQUENCY:
+            raise ValueError(f"fin_frequency={fin_frequency!r} is not valid; it must lie in (0, {MAX_FIN_FREQUENCY}] Hz")
         fin_period = 1.0 / self.fin_frequency
         default_period = fin_period / DEFAULT_STEPS_PER_FIN_PERIOD
         self.control_period = default_period if control_period is None else _positive("control_period", control_period)
         if substeps is None:  # keep the default sub-step length for any control period
             max_h = default_period / plane.default_substeps
             substeps = max(1, math.ceil(self.control_period / max_h - 1e-9))
+        if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer, float)) or not math.isfinite(substeps):
+            raise ValueError(f"substeps={substeps!r} is not valid; it must be an integer >= 1")
         if int(substeps) != substeps or substeps < 1:
             raise ValueError(f"substeps={substeps!r} is not valid; it must be an integer >= 1")
         self.substeps = int(substeps)
@@ -262,14 +336,44 @@ class BAUVEnv(gym.Env):
         if not math.isfinite(self.d_cg):
             raise ValueError(f"d_cg={d_cg!r} is not valid; it must be a finite number (m)")
         self.reference = Reference(_choice("reference", reference, REFERENCE_KINDS))
-        low, high = plane.target_range if target_range is None else (float(target_range[0]), float(target_range[1]))
-        if not (math.isfinite(low) and math.isfinite(high) and low <= high):
-            raise ValueError(f"target_range={target_range!r} is not valid; it must be finite (low, high), low <= high")
-        self.target_range = (low, high)
+        self._envelope = np.array(plane.envelope)
+        y_lim = plane.envelope[plane.output_index]
+        self.target_range = _target_range(target_range, plane.target_range, y_lim, plane.state_names[plane.output_index])
         self.episode_duration = _positive("episode_duration", episode_duration)
         self.max_bias_angle = _positive("max_bias_angle", max_bias_angle)
+        if self.max_bias_angle > math.pi / 2:
+            raise ValueError(f"max_bias_angle={max_bias_angle!r} is not valid; it must lie in (0, pi/2] rad")
         self.render_mode = _choice("render_mode", render_mode, (None, "rgb_array"))  # type: ignore[arg-type]
         self.model = _choice("model", model, MODELS)
+        if self.episode_duration / self.control_period > MAX_EPISODE_STEPS:
+            raise ValueError(
+                f"episode_duration / control_period = {self.episode_duration / self.control_period:.3g} steps is not valid; "
+                f"an episode holds at most {MAX_EPISODE_STEPS} control steps"
+            )
+        self.realism = realism_config(
+            plane.name,
+            plane.state_names,
+            plane.output_index,
+            self._envelope,
+            self.observation_mode,
+            self.control_period,
+            self.max_bias_angle,
+            realism,
+            {
+                "actuator_delay_steps": actuator_delay_steps,
+                "actuator_rate_limit": actuator_rate_limit,
+                "actuator_time_constant": actuator_time_constant,
+                "sensor_noise_std": sensor_noise_std,
+                "sensor_bias_std": sensor_bias_std,
+                "disturbance": disturbance,
+                "initial_state_range": initial_state_range,
+            },
+        )
+        if self.model == "linear" and not (self.realism.actuator.holds_within_step and self.realism.disturbance.is_off):
+            raise ValueError(
+                "model='linear' steps the plant exactly with beta held and no disturbance: it takes actuator_delay_steps, "
+                "sensor noise and initial_state_range, but not actuator_rate_limit, actuator_time_constant or disturbance"
+            )
 
         # Nominal (design) plant: what controllers may read. The true plant is drawn at reset.
         self.nominal_plant = plane.plant_type(
@@ -288,14 +392,22 @@ class BAUVEnv(gym.Env):
         self._coefficient_array = np.array(self._coefficients, dtype=float)
         self._rk4_step = control_step_kernel(plane.derivatives, plane.coefficient_type)
         self._net_fin_load_of_row = net_fin_load_kernel()
+        self._stage_offsets = np.arange(2 * self.substeps + 1) * (self._h / 2.0)
+        self._stage_offsets[-1] = self.control_period  # the step's end, exactly
+        self._current_decay = current_decay(self.realism.disturbance, self.control_period)
+        # max |dr/dt| / |target| over an episode, for the feasibility warning (dive: |z_dot| <= U)
+        shape_rate = np.abs(np.diff(self._reference_shape)) / self.control_period
+        self._max_reference_rate = float(shape_rate.max()) if shape_rate.size else 0.0
+        self._rate_warned = False
 
         n_state = len(plane.state_names)
-        self._envelope = np.array(plane.envelope)
         self.action_space = spaces.Box(-self.max_bias_angle, self.max_bias_angle, shape=(1,), dtype=np.float32)
-        y_lim = plane.envelope[plane.output_index]
         out_low = np.array([-y_lim, -y_lim, -2 * y_lim, -1.0, -1.0])
+        self.observes_applied_angle = self.observation_mode == "state" and not self.realism.actuator.is_ideal
         if self.observation_mode == "state":
             out_low = np.concatenate([out_low, -self._envelope])
+        if self.observes_applied_angle:
+            out_low = np.append(out_low, -self.max_bias_angle)
         self.observation_space = spaces.Box(out_low.astype(np.float32), -out_low.astype(np.float32), dtype=np.float32)
 
         self._true_plant = self.nominal_plant
@@ -308,6 +420,12 @@ class BAUVEnv(gym.Env):
         self._loads = np.zeros((0, 2 * self.substeps + 1, 4))
         self._true_fins = self.nominal_plant.fins
         self._linear_tables: tuple[HoldTransition, tuple[np.ndarray, np.ndarray] | None] | None = None
+        self._inputs = held_inputs(0.0, 2 * self.substeps + 1)  # reused: the kernel keeps nothing
+        self._actuator = rest_state(self.realism.actuator)
+        self._episode_realism = EpisodeRealism(None, np.zeros(n_state), None)
+        self._noise = None
+        self._current = 0.0
+        self._has_reset = False
 
     # ----- public read-only views ------------------------------------------------
     @property
@@ -324,6 +442,16 @@ class BAUVEnv(gym.Env):
         """The randomised plant of this episode (for analysis; controllers must not read it)."""
         return self._true_plant
 
+    @property
+    def applied_bias_angle(self) -> float:
+        """The bias angle the actuator applies at the current time (rad)."""
+        return float(np.clip(self._actuator.applied, -self.max_bias_angle, self.max_bias_angle))
+
+    @property
+    def true_disturbance(self):
+        """This episode's disturbance draw (disturbances.DisturbanceDraw) or None; for oracles and analysis only."""
+        return self._episode_realism.disturbance
+
     # ----- Gymnasium API -----------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
@@ -334,32 +462,57 @@ class BAUVEnv(gym.Env):
         self._step_index = 0
         self._clipped_actions = 0
         self._history = []
+        self._actuator = rest_state(self.realism.actuator)
+        self._episode_realism = episode.realism
+        self._noise = episode.realism.noise
+        disturbance = episode.realism.disturbance
+        self._current = 0.0 if disturbance is None else disturbance.current_start
+        self._has_reset = True
+        self._inputs.fill(0.0)
         ref = self._ref_at(0)
         y = float(self._x[self.spec_plane.output_index])
-        info = self._info(0.0, *self._net_fin_load(self._stage_loads(0)[0], 0.0), ref=ref, y=y)
-        return self._observation(y, ref), info
+        load = self._disturbance_at(0.0)
+        info = self._info(0.0, 0.0, *self._net_fin_load(self._stage_loads(0)[0], 0.0), ref=ref, y=y, load=load, current=self._current)
+        return self._observation(ref), info
 
     def step(self, action):
-        bias_angle = self._checked_action(action)
+        if not self._has_reset:
+            raise RuntimeError("call reset() before step()")
+        command, clipped = self._checked_action(action)
         k = self._step_index
         loads = self._stage_loads(k)
-        x = self._advance(self._x, bias_angle, loads, k)
-        self._step_index = k = k + 1
-        t = k * self.control_period
-        ref = self._ref_at(k)
+        inputs, actuator = step_inputs(
+            command, self._actuator, self.realism, self._stage_offsets, k * self.control_period,
+            self._episode_realism.disturbance, self._current, self._inputs,
+        )
+        with np.errstate(over="ignore", invalid="ignore"):  # a vehicle past its envelope may overflow; it ends here
+            x = self._advance(self._x, inputs, loads, k)
+        k_next = k + 1
+        t = k_next * self.control_period
+        ref = self._ref_at(k_next)
         out = self.spec_plane.output_index
         terminated = bool(outside_envelope(x, self._envelope))
-        truncated = (not terminated) and k >= self.max_episode_steps
+        truncated = (not terminated) and k_next >= self.max_episode_steps
         finite = (not terminated) or bool(np.all(np.isfinite(x)))
-        reward = float(step_reward(float(x[out]) - ref, finite, terminated, bias_angle, t, self._reward_params, ScalarOps))
+        with np.errstate(over="ignore", invalid="ignore"):
+            error = float(x[out]) - ref
+        reward = float(step_reward(error, finite, terminated, command, t, self._reward_params, ScalarOps))
         if not finite:  # keep the last observation finite; the episode ends here
             x = np.nan_to_num(x, nan=0.0, posinf=1e6, neginf=-1e6)
-        self._x = x
+        current = self._next_current(k)
+        # commit: nothing above changed the env, so an exception leaves it as it was
+        applied, end_load = float(inputs[-1, BIAS_ANGLE]), (float(inputs[-1, DISTURBANCE_FORCE]), float(inputs[-1, DISTURBANCE_MOMENT]))
+        acting_current = self._current
+        self._x, self._step_index, self._actuator, self._current = x, k_next, actuator, current
+        self._clipped_actions += clipped
+        if self._noise is not None and k_next % NOISE_BLOCK_STEPS == 0:
+            self._noise = noise_block(self.np_random, self._noise.shape[1])
         y = float(x[out])
         if self.render_mode == "rgb_array":  # only what render() draws; nothing kept otherwise
-            self._history.append((t, y, ref, bias_angle))
-        info = self._info(bias_angle, *self._net_fin_load(loads[-1], bias_angle), ref=ref, y=y)
-        return self._observation(y, ref), reward, terminated, truncated, info
+            self._history.append((t, y, ref, applied))
+        fin_force, fin_moment = self._net_fin_load(loads[-1], applied)
+        info = self._info(command, applied, fin_force, fin_moment, ref=ref, y=y, load=end_load, current=acting_current)
+        return self._observation(ref), reward, terminated, truncated, info
 
     def render(self):
         if self.render_mode != "rgb_array":
@@ -371,14 +524,17 @@ class BAUVEnv(gym.Env):
     # ----- helpers -------------------------------------------------------------
     def _draw_episode(self, rng: np.random.Generator, options: dict[str, Any] | None) -> "Episode":
         """Everything a reset decides, from `rng` and the reset options; the env itself is not changed."""
+        if options is not None and not isinstance(options, dict):
+            raise ValueError(f"options={options!r} is not valid; it must be a dict with keys from {RESET_OPTIONS}")
         options = {} if options is None else dict(options)
         unknown = set(options) - set(RESET_OPTIONS)
         if unknown:
             raise ValueError(f"unknown reset option(s) {sorted(unknown)}; valid keys are {RESET_OPTIONS}")
+        plane = self.spec_plane
         drawn_target, drawn_scale = draw_episode(rng, self.target_range, self.fin_uncertainty, self.randomization)
-        target = float(options.get("target", drawn_target))
-        if not math.isfinite(target):
-            raise ValueError(f"target={target!r} is not valid; it must be finite")
+        target = _finite_number("target", options["target"]) if "target" in options else float(drawn_target)
+        check_in_envelope("target", np.array([target]), (plane.state_names[plane.output_index],), self._envelope[plane.output_index : plane.output_index + 1])
+        self._warn_if_reference_too_fast(target)
         fin_scale = self._validated_scale(options["fin_scale"]) if "fin_scale" in options else drawn_scale
         true_plant = self.nominal_plant.with_fins(self.nominal_plant.fins.scaled(fin_scale))
         loads = self._fin_tables(true_plant.fins)
@@ -390,33 +546,51 @@ class BAUVEnv(gym.Env):
                 starts = np.arange(self._steps_per_fin_period) * self.control_period
                 phase_tables = hold_phase_tables(hold, self.nominal_plant.fin_omega, starts)
             linear_tables = (hold, phase_tables)
-        n_state = len(self.spec_plane.state_names)
+        n_state = len(plane.state_names)
+        x0 = np.zeros(n_state)  # thesis: x(0) = 0
+        if self.realism.initial_low is not None:  # drawn even when the option fixes it, so other draws do not shift
+            x0 = rng.uniform(self.realism.initial_low, self.realism.initial_high)
         if "initial_state" in options:
-            x0 = np.asarray(options["initial_state"], dtype=float)
+            try:
+                x0 = np.array(options["initial_state"], dtype=float)
+            except (TypeError, ValueError):
+                raise ValueError(f"initial_state must be {n_state} finite numbers {plane.state_names}; got {options['initial_state']!r}") from None
             if x0.shape != (n_state,) or not np.all(np.isfinite(x0)):
-                raise ValueError(f"initial_state must be {n_state} finite numbers {self.spec_plane.state_names}; got {x0!r}")
-            x0 = x0.copy()
-        else:
-            x0 = np.zeros(n_state)  # thesis: x(0) = 0
-        return Episode(target, fin_scale, true_plant, loads, linear_tables, x0)
+                raise ValueError(f"initial_state must be {n_state} finite numbers {plane.state_names}; got {x0!r}")
+            check_in_envelope("initial_state", x0, plane.state_names, self._envelope)
+        realism = draw_episode_realism(rng, self.realism, self.nominal_plant.fin_omega)
+        return Episode(target, fin_scale, true_plant, loads, linear_tables, x0, realism)
+
+    def _warn_if_reference_too_fast(self, target: float) -> None:
+        """One warning per env when the reference asks for a depth rate above the forward speed U (|z_dot| <= U)."""
+        if self.spec_plane.name != "dive" or self._rate_warned:
+            return
+        required = abs(target) * self._max_reference_rate
+        available = self.nominal_plant.env.forward_speed
+        if required > available:
+            self._rate_warned = True
+            warnings.warn(
+                f"the {self.reference.kind} reference to {target:g} m asks for a depth rate of {required:.3g} m/s, "
+                f"above the forward speed U = {available:g} m/s that bounds |z_dot|; it cannot be tracked",
+                stacklevel=3,
+            )
 
     def _validated_scale(self, scale) -> float | np.ndarray:
-        arr = np.asarray(scale, dtype=float)
+        try:
+            arr = np.asarray(scale, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"fin_scale must be a positive number or a ({NUM_FOURIER}, 4) array of them; got {scale!r}") from None
         if arr.shape not in ((), (NUM_FOURIER, 4)) or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
             raise ValueError(f"fin_scale must be a positive number or a ({NUM_FOURIER}, 4) array of them; got {scale!r}")
         return float(arr) if arr.shape == () else arr
 
-    def _checked_action(self, action) -> float:
-        arr = np.asarray(action, dtype=float).reshape(-1)
-        if arr.size != 1:
-            raise ValueError(f"action must hold one bias angle (rad); got shape {np.shape(action)}")
-        beta = float(arr[0])
-        if not math.isfinite(beta):
-            raise ValueError(f"action {beta!r} is not finite; the bias angle must lie in [-{self.max_bias_angle}, {self.max_bias_angle}] rad")
+    def _checked_action(self, action) -> tuple[float, bool]:
+        """(bias angle within the action limit, whether it was clipped)."""
+        arr = checked_actions(action, 1, self.max_bias_angle)
+        beta = float(arr[0, 0])
         if abs(beta) > self.max_bias_angle:
-            self._clipped_actions += 1
-            beta = math.copysign(self.max_bias_angle, beta)
-        return beta
+            return math.copysign(self.max_bias_angle, beta), True
+        return beta, False
 
     def _fin_tables(self, fins: FinCoefficients) -> np.ndarray:
         """Fin load tables at the RK4 stage times, one row block per control step of a fin period."""
@@ -437,10 +611,27 @@ class BAUVEnv(gym.Env):
         f_p, m_p = self._net_fin_load_of_row(loads_row, bias_angle, self.d_cg)  # fins.fin_load, fins.net_fin_load
         return float(f_p), float(m_p)
 
-    def _advance(self, x: np.ndarray, bias_angle: float, loads: np.ndarray, step_index: int) -> np.ndarray:
+    def _disturbance_at(self, time: float) -> tuple[float, float]:
+        draw = self._episode_realism.disturbance
+        if draw is None:
+            return 0.0, 0.0
+        force, moment = disturbance_load(time, draw)
+        return float(force), float(moment)
+
+    def _next_current(self, step_index: int) -> float:
+        """The current held over the next step (Gauss-Markov update with this step's draw)."""
+        draw = self._episode_realism.disturbance
+        if draw is None or self._noise is None:
+            return self._current
+        decay, drive = self._current_decay
+        noise = self._noise[step_index % NOISE_BLOCK_STEPS, -1]
+        return float(current_step(self._current, draw.current_mean, decay, drive, noise))
+
+    def _advance(self, x: np.ndarray, inputs: np.ndarray, loads: np.ndarray, step_index: int) -> np.ndarray:
         """One control step of the plant: RK4 sub-steps (nonlinear) or the exact hold update (linear)."""
         if self.model == "nonlinear":
-            return self._rk4_step(x, bias_angle, loads, self._h, self._coefficient_array)
+            return self._rk4_step(x, inputs, loads, self._h, self._coefficient_array)
+        bias_angle = inputs[0, BIAS_ANGLE]  # held over the step (the linear model takes no rate limit or lag)
         hold, phase_tables = self._linear_tables
         if phase_tables is None:  # the control period does not divide the fin period: phi(t0) for this step
             B_d, D_d = hold_phase_tables(hold, self.nominal_plant.fin_omega, np.array([step_index * self.control_period]))
@@ -458,26 +649,44 @@ class BAUVEnv(gym.Env):
             return self.target * float(self._reference_shape[step_index])
         return self._ref(step_index * self.control_period)
 
-    def _observation(self, y: float, ref: float) -> np.ndarray:
+    def _measured(self) -> np.ndarray:
+        """The state as the sensors report it (the plant state itself when they are exact)."""
+        if not self.realism.has_sensor_noise:
+            return self._x
+        row = self._noise[self._step_index % NOISE_BLOCK_STEPS, :-1] if self._noise is not None else 0.0
+        return measured_state(self._x, self._episode_realism.sensor_bias, self.realism.noise_std, row)
+
+    def _observation(self, ref: float) -> np.ndarray:
         k = self._step_index
         if k < self._phase_table.shape[1]:
             sin_phase, cos_phase = self._phase_table[:, k].tolist()
         else:
             sin_phase, cos_phase = fin_phase_table(self.nominal_plant.fin_omega, self.control_period, k + 1, first=k)[:, 0].tolist()
-        x = self._x.tolist() if self.observation_mode == "state" else None
-        out = np.array(observation_entries(y, ref, sin_phase, cos_phase, x), dtype=np.float32)
+        measured = self._measured()
+        y = float(measured[self.spec_plane.output_index])
+        x = measured.tolist() if self.observation_mode == "state" else None
+        entries = observation_entries(y, ref, sin_phase, cos_phase, x)
+        if self.observes_applied_angle:
+            entries.append(self.applied_bias_angle)
+        with np.errstate(over="ignore", invalid="ignore"):
+            out = np.array(entries, dtype=np.float32)
         space = self.observation_space
         return np.minimum(np.maximum(out, space.low, out=out), space.high, out=out)  # = np.clip, less overhead
 
-    def _info(self, bias_angle: float, fin_force: float, fin_moment: float, ref: float, y: float) -> dict[str, Any]:
+    def _info(self, bias_angle: float, applied: float, fin_force: float, fin_moment: float, ref: float, y: float, load, current) -> dict[str, Any]:
         return {
             "time": self.time,
             "reference": ref,
             "tracking_error": y - ref,
             "bias_angle": bias_angle,
+            "applied_bias_angle": applied,
+            "true_output": y,
             "fin_scale": self.fin_scale if isinstance(self.fin_scale, float) else self.fin_scale.copy(),
             "fin_force": fin_force,
             "fin_moment": fin_moment,
+            "disturbance_force": load[0],
+            "disturbance_moment": load[1],
+            "current": float(current),
             "clipped_actions": self._clipped_actions,
             "target": self.target,
         }

@@ -24,16 +24,22 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from .actuator import ActuatorState, rest_state
+from .disturbances import DisturbanceDraw, current_step, disturbance_load
 from .envs import (
     BAUVDiveEnv,
     BAUVEnv,
     BAUVYawEnv,
     Episode,
+    checked_actions,
     observation_entries,
     outside_envelope,
     step_reward,
 )
 from .fins import fourier_basis
+from .integrate import BIAS_ANGLE, DISTURBANCE_FORCE, DISTURBANCE_MOMENT, held_inputs
+from .realism import step_inputs
+from .sensors import NOISE_BLOCK_STEPS, measured_state, noise_block
 
 RESET_MASK = "reset_mask"
 
@@ -79,6 +85,15 @@ class BAUVVectorEnv(VectorEnv):
         self._clipped_actions = np.zeros(n, dtype=np.int64)
         self._autoreset = np.zeros(n, dtype=bool)
         self._needs_reset = True
+        # the realism layer's per-vehicle state (see the single env's fields of the same names)
+        realism = t.realism
+        self._inputs = held_inputs(np.zeros(n), 2 * t.substeps + 1)  # (S, 4, N), reused
+        self._actuator = rest_state(realism.actuator, (n,))
+        self._disturbance = DisturbanceDraw(*(np.zeros(n) for _ in DisturbanceDraw._fields)) if not realism.disturbance.is_off else None
+        self._current = np.zeros(n)
+        self._sensor_bias = np.zeros((n_state, n))
+        self._noise_std = realism.noise_std[:, None]
+        self._noise = np.zeros((n, NOISE_BLOCK_STEPS, n_state + 1)) if realism.needs_noise_block else None
         if t.model == "linear":
             n_lin = n_state
             self._A_d = np.eye(n_lin)
@@ -124,7 +139,10 @@ class BAUVVectorEnv(VectorEnv):
         self._reset_envs(indices, [seeds[i] for i in indices], options)
         self._autoreset[indices] = False
         self._needs_reset = False
-        return self._observation(), self._infos(np.zeros(n), self._start_fin_loads(np.arange(n)), mask)
+        every = np.arange(n)
+        zeros = np.zeros(n)
+        infos = self._infos(zeros, self._start_fin_loads(every), zeros, self._start_disturbance_load(every), self._current.copy(), mask)
+        return self._observation(), infos
 
     def step(self, actions):
         if self._needs_reset:
@@ -132,21 +150,21 @@ class BAUVVectorEnv(VectorEnv):
         t = self.template
         n = self.num_envs
         resetting = self._autoreset
-        actions = np.asarray(actions, dtype=float).reshape(n, -1)
-        if actions.shape[1] != 1:
-            raise ValueError(f"actions must hold one bias angle (rad) per env, shape ({n}, 1); got {np.shape(actions)}")
-        beta = actions[:, 0].copy()
+        beta = checked_actions(actions, n, t.max_bias_angle)[:, 0]
         beta[resetting] = 0.0  # ignored, as SyncVectorEnv ignores the action of a resetting env
-        if not np.all(np.isfinite(beta)):
-            raise ValueError(f"actions must be finite; the bias angle must lie in [-{t.max_bias_angle}, {t.max_bias_angle}] rad")
         clipped = np.abs(beta) > t.max_bias_angle
-        self._clipped_actions += clipped
         beta = np.where(clipped, np.copysign(t.max_bias_angle, beta), beta)
 
         k = self._step_index
         loads = self._stage_loads(k)  # (2 substeps + 1, N, 4)
+        inputs, self._actuator = step_inputs(
+            beta, self._actuator, t.realism, t._stage_offsets, k * t.control_period, self._disturbance, self._current, self._inputs
+        )
         with np.errstate(over="ignore", invalid="ignore"):  # a vehicle past its envelope may overflow; it ends here
-            x = self._advance(self._x, beta, loads, k)
+            x = self._advance(self._x, inputs, loads, k)
+        self._clipped_actions += clipped
+        acting_current = self._current
+        self._current = self._next_current(k)
         k = k + 1
         time = k * t.control_period
         # (a vehicle that autoresets below may be one step past its table; its values are discarded)
@@ -155,12 +173,17 @@ class BAUVVectorEnv(VectorEnv):
         terminated = outside_envelope(x, self._envelope)
         truncated = ~terminated & (k >= t.max_episode_steps)
         finite = ~terminated | np.isfinite(x).all(axis=0)
-        reward = step_reward(x[out] - ref, finite, terminated, beta, time, t._reward_params)
+        with np.errstate(over="ignore", invalid="ignore"):
+            reward = step_reward(x[out] - ref, finite, terminated, beta, time, t._reward_params)
         if not finite.all():  # keep the last observation finite; the episode ends here
             x = np.where(finite, x, np.nan_to_num(x, nan=0.0, posinf=1e6, neginf=-1e6))
         self._x, self._step_index = x, k
         self._clock += 1
-        fin_loads = self._fin_loads(loads[-1], beta)  # at the end of the step, as the single env's info
+        if self._noise is not None:  # (a vehicle that autoresets draws its new episode instead, as a single env would)
+            self._refill_noise(np.flatnonzero((k % NOISE_BLOCK_STEPS == 0) & ~resetting))
+        applied = inputs[-1, BIAS_ANGLE].copy()
+        end_load = (inputs[-1, DISTURBANCE_FORCE].copy(), inputs[-1, DISTURBANCE_MOMENT].copy())
+        fin_loads = self._fin_loads(loads[-1], applied)  # at the end of the step, as the single env's info
 
         if resetting.any():
             indices = np.flatnonzero(resetting)
@@ -169,9 +192,14 @@ class BAUVVectorEnv(VectorEnv):
             terminated[indices] = False
             truncated[indices] = False
             beta[indices] = 0.0
+            applied[indices] = 0.0
             fin_loads[0][indices], fin_loads[1][indices] = self._start_fin_loads(indices)
+            start_load = self._start_disturbance_load(indices)
+            end_load[0][indices], end_load[1][indices] = start_load
+            acting_current = np.where(resetting, self._current, acting_current)
         self._autoreset = terminated | truncated
-        return self._observation(), reward, terminated, truncated, self._infos(beta, fin_loads)
+        infos = self._infos(beta, fin_loads, applied=applied, load=end_load, current=acting_current)
+        return self._observation(), reward, terminated, truncated, infos
 
     def close_extras(self, **kwargs: Any) -> None:
         self.template.close()
@@ -188,6 +216,14 @@ class BAUVVectorEnv(VectorEnv):
             episodes.append(t._draw_episode(self._rngs[i], options))
         for i, episode in zip(indices, episodes):
             self._x[:, i] = episode.initial_state
+            realism = episode.realism
+            if realism.disturbance is not None:
+                for field, value in zip(self._disturbance, realism.disturbance):
+                    field[i] = value
+                self._current[i] = realism.disturbance.current_start
+            self._sensor_bias[:, i] = realism.sensor_bias
+            if realism.noise is not None:
+                self._noise[i] = realism.noise
             self._target[i] = episode.target
             self._fin_scale[i] = episode.fin_scale
             self._fins_matrix[i] = episode.true_plant.fins.as_matrix()
@@ -200,6 +236,9 @@ class BAUVVectorEnv(VectorEnv):
                     self._B_table[:, :, i], self._D_table[:, :, i] = (np.roll(table, shift, axis=0) for table in phase_tables)
         self._step_index[indices] = 0
         self._clipped_actions[indices] = 0
+        rest = rest_state(t.realism.actuator, (len(indices),))
+        for field, value in zip(self._actuator, rest):
+            field[..., indices] = value
 
     def _stage_loads(self, step_index: np.ndarray) -> np.ndarray:
         """Fin load tables at the RK4 stage times of each vehicle's step, shape (2 substeps + 1, N, 4)."""
@@ -210,10 +249,11 @@ class BAUVVectorEnv(VectorEnv):
         phi = fourier_basis(t.nominal_plant.fin_omega, step_index[:, None] * t.control_period + offsets)
         return np.ascontiguousarray(np.matmul(phi, self._fins_matrix).transpose(1, 0, 2))  # = fin_load_table per vehicle
 
-    def _advance(self, x: np.ndarray, bias_angle: np.ndarray, loads: np.ndarray, step_index: np.ndarray) -> np.ndarray:
+    def _advance(self, x: np.ndarray, inputs: np.ndarray, loads: np.ndarray, step_index: np.ndarray) -> np.ndarray:
         t = self.template
         if t.model == "nonlinear":
-            return t._rk4_step(x, bias_angle, loads, t._h, t._coefficient_array)
+            return t._rk4_step(x, inputs, loads, t._h, t._coefficient_array)
+        bias_angle = inputs[0, BIAS_ANGLE]  # held over the step (the linear model takes no rate limit or lag)
         if t._steps_per_fin_period is None:
             starts = step_index * t.control_period
             phi = fourier_basis(t.nominal_plant.fin_omega, starts)  # (N, 9)
@@ -241,13 +281,47 @@ class BAUVVectorEnv(VectorEnv):
     def _observation(self) -> np.ndarray:
         t = self.template
         k = self._step_index
-        y = self._x[t.spec_plane.output_index]
+        measured = self._measured()
+        y = measured[t.spec_plane.output_index]
         ref = self._target * t._reference_shape[k]
         sin_phase, cos_phase = t._phase_table[:, k]
-        x = self._x if t.observation_mode == "state" else None
-        obs = np.stack(observation_entries(y, ref, sin_phase, cos_phase, x), axis=1).astype(np.float32)
+        x = measured if t.observation_mode == "state" else None
+        entries = observation_entries(y, ref, sin_phase, cos_phase, x)
+        if t.observes_applied_angle:
+            entries.append(np.clip(self._actuator.applied, -t.max_bias_angle, t.max_bias_angle))
+        with np.errstate(over="ignore", invalid="ignore"):
+            obs = np.stack(entries, axis=1).astype(np.float32)
         space = self.single_observation_space
         return np.minimum(np.maximum(obs, space.low, out=obs), space.high, out=obs)
+
+    def _start_disturbance_load(self, envs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The disturbance load at t = 0 (the reset info, as the single env's)."""
+        if self._disturbance is None:
+            return np.zeros(len(envs)), np.zeros(len(envs))
+        draw = DisturbanceDraw(*(field[envs] for field in self._disturbance))
+        return disturbance_load(np.zeros(len(envs)), draw)
+
+    def _next_current(self, step_index: np.ndarray) -> np.ndarray:
+        """The current held over the next step (Gauss-Markov update with each vehicle's draw of this step)."""
+        if self._disturbance is None or self._noise is None:
+            return self._current
+        decay, drive = self.template._current_decay
+        noise = self._noise[np.arange(self.num_envs), step_index % NOISE_BLOCK_STEPS, -1]
+        return current_step(self._current, self._disturbance.current_mean, decay, drive, noise)
+
+    def _refill_noise(self, envs) -> None:
+        """A new block of normal draws, from its own generator, for each vehicle that used up its block."""
+        for i in envs:
+            self._noise[i] = noise_block(self._rngs[i], self._noise.shape[2])
+
+    def _measured(self) -> np.ndarray:
+        t = self.template
+        if not t.realism.has_sensor_noise:
+            return self._x
+        if self._noise is None:
+            return measured_state(self._x, self._sensor_bias, self._noise_std, 0.0)
+        rows = self._noise[np.arange(self.num_envs), self._step_index % NOISE_BLOCK_STEPS, :-1].T  # (n, N)
+        return measured_state(self._x, self._sensor_bias, self._noise_std, rows)
 
     def _fin_scale_info(self) -> np.ndarray:
         """(N,) when every vehicle has a scalar fin scale, else (N, 9, 4) per-coefficient factors."""
@@ -255,18 +329,24 @@ class BAUVVectorEnv(VectorEnv):
             return np.array(self._fin_scale)
         return np.stack([np.broadcast_to(c, (9, 4)) for c in self._fin_scale]).astype(float)
 
-    def _infos(self, bias_angle: np.ndarray, fin_loads: tuple[np.ndarray, np.ndarray], mask: np.ndarray | None = None) -> dict[str, Any]:
+    def _infos(self, bias_angle: np.ndarray, fin_loads: tuple[np.ndarray, np.ndarray], applied: np.ndarray, load, current, mask: np.ndarray | None = None) -> dict[str, Any]:
         t = self.template
         k = self._step_index
         ref = self._target * t._reference_shape[k]
+        y = self._x[t.spec_plane.output_index]
         values = {
             "time": k * t.control_period,
             "reference": ref,
-            "tracking_error": self._x[t.spec_plane.output_index] - ref,
+            "tracking_error": y - ref,
             "bias_angle": bias_angle,
+            "applied_bias_angle": applied,
+            "true_output": y.copy(),
             "fin_scale": self._fin_scale_info(),
             "fin_force": fin_loads[0],
             "fin_moment": fin_loads[1],
+            "disturbance_force": load[0],
+            "disturbance_moment": load[1],
+            "current": np.array(current, dtype=float),
             "clipped_actions": self._clipped_actions.copy(),
             "target": self._target.copy(),
         }

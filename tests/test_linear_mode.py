@@ -9,11 +9,11 @@ import pytest
 import bauv_gym  # noqa: F401  (registration)
 from bauv_gym.envs import BAUVDiveEnv, BAUVYawEnv, linear_state_model
 from bauv_gym.fins import fin_load_table
-from bauv_gym.integrate import rk4_control_step
+from bauv_gym.integrate import held_inputs, rk4_control_step
 from bauv_gym.linearize import sampled_model
 
 
-def _linear_derivatives(x, fin_force, fin_moment, model):
+def _linear_derivatives(x, fin_force, fin_moment, model, disturbance_force=0.0, disturbance_moment=0.0, current=0.0):
     """x_dot = A x + B_v (f, m) + e: the linearised plant of the env's state."""
     A, B_v, affine = model
     return A @ x + B_v @ np.array([fin_force, fin_moment]) + affine
@@ -24,7 +24,8 @@ def _rk4_reference(env, x0, bias_angle, step_index, substeps=400):
     h = env.control_period / substeps
     times = step_index * env.control_period + np.arange(2 * substeps + 1) * (h / 2.0)
     loads = fin_load_table(env.true_plant.fins, env.nominal_plant.fin_omega, times)
-    return rk4_control_step(_linear_derivatives, x0, bias_angle, loads, h, linear_state_model(env.nominal_plant))
+    inputs = held_inputs(bias_angle, loads.shape[0])
+    return rk4_control_step(_linear_derivatives, x0, inputs, loads, h, linear_state_model(env.nominal_plant))
 
 
 @pytest.mark.parametrize("env_cls", [BAUVDiveEnv, BAUVYawEnv])

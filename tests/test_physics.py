@@ -8,7 +8,7 @@ import scipy.linalg
 from benchmarks.accuracy import CASES, rk4_vs_solve_ivp
 from bauv_gym.dynamics import dive_derivatives, yaw_derivatives
 from bauv_gym.fins import fin_load, fin_load_table
-from bauv_gym.integrate import rk4_control_step
+from bauv_gym.integrate import held_inputs, rk4_control_step
 from bauv_gym.linearize import linear_model, sampled_model
 from bauv_gym.params import (
     FINS_SEC_3_3,
@@ -85,7 +85,7 @@ def test_zero_fins_and_zero_state_stay_at_rest(plant, derivatives, coefficients,
     zero = FinCoefficients(*([0.0] * 9,) * 4)
     n_full = 4 if isinstance(plant, DivePlant) else 5
     table = fin_load_table(zero, plant.fin_omega, np.arange(9) * 1e-3)
-    x = rk4_control_step(derivatives, np.zeros(n_full), 0.3, table, 2e-3, coefficients(plant))
+    x = rk4_control_step(derivatives, np.zeros(n_full), held_inputs(0.3, table.shape[0]), table, 2e-3, coefficients(plant))
     np.testing.assert_array_equal(x[:n], np.zeros(n))
 
 

@@ -146,8 +146,11 @@ def test_compiled_kernel_equals_numpy_kernel(plane):
     loads = env._stage_loads(env._step_index + 3)
     fast = accel.control_step_kernel(spec.derivatives, spec.coefficient_type, jit=True)
     reference = accel.control_step_kernel(spec.derivatives, spec.coefficient_type, jit=False)
-    np.testing.assert_allclose(fast(x, beta, loads, t._h, t._coefficient_array), reference(x, beta, loads, t._h, t._coefficient_array), rtol=0, atol=1e-13)
-    np.testing.assert_allclose(fast(x[:, 0].copy(), beta[0], loads[:, 0], t._h, t._coefficient_array), reference(x[:, 0], beta[0], loads[:, 0], t._h, t._coefficient_array), rtol=0, atol=1e-13)
+    # every stage input non-zero (bias angle, disturbance force and moment, current), varying by stage
+    inputs = rng.uniform(-1, 1, size=(loads.shape[0], 4, 7))
+    np.testing.assert_allclose(fast(x, inputs, loads, t._h, t._coefficient_array), reference(x, inputs, loads, t._h, t._coefficient_array), rtol=0, atol=1e-13)
+    single = np.ascontiguousarray(inputs[:, :, 0])
+    np.testing.assert_allclose(fast(x[:, 0].copy(), single, loads[:, 0], t._h, t._coefficient_array), reference(x[:, 0], single, loads[:, 0], t._h, t._coefficient_array), rtol=0, atol=1e-13)
 
 
 def test_works_without_numba():

@@ -1,0 +1,249 @@
+"""The realism layer's settings: validation of the env kwargs and the `realism` presets.
+
+Everything here is configuration; the equations live in actuator.py, sensors.py and
+disturbances.py. Every feature is off in the "thesis" preset (the default), so the default env
+is the thesis's ideal world: instant actuator, exact measurements, no disturbance, start at rest.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from .actuator import ActuatorParams, ActuatorState, actuator_step
+from .disturbances import DisturbanceDraw, DisturbanceSpec, disturbance_load, disturbance_spec, draw_disturbance
+from .integrate import BIAS_ANGLE, CURRENT, DISTURBANCE_FORCE, DISTURBANCE_MOMENT
+from .sensors import noise_block
+
+REALISM_PRESETS = ("thesis", "realistic")
+REALISM_KWARGS = (
+    "actuator_delay_steps",
+    "actuator_rate_limit",
+    "actuator_time_constant",
+    "sensor_noise_std",
+    "sensor_bias_std",
+    "disturbance",
+    "initial_state_range",
+)
+
+# The "realistic" preset. Sources and reasoning: docs/model.md, "Realism layer".
+ACTUATOR_DELAY = 0.03125  # s: 4 control steps at the default 128 Hz (servo command + sensor latency)
+ACTUATOR_RATE_LIMIT = math.radians(60.0) / 0.2  # rad/s: a waterproof hobby-class servo, 0.2 s per 60 deg
+ACTUATOR_TIME_CONSTANT = 0.1  # s: fin time constant T_delta of Fossen's PythonVehicleSimulator fin model
+REALISTIC = {
+    "dive": {
+        "sensor_noise_std": {"z": 0.01, "w": 0.01, "q": math.radians(0.5), "theta": math.radians(0.2)},
+        "sensor_bias_std": {"z": 0.005},
+        "disturbance": {
+            "force": (-5.0, 5.0),
+            "moment": (-0.5, 0.5),
+            "wave": {"force": (0.0, 10.0), "moment": (0.0, 1.0), "frequency": "fin", "phase": (-math.pi, math.pi)},
+            "current": {"speed": (-0.02, 0.02), "std": 0.01, "time_constant": 20.0},
+        },
+        "initial_state_range": {"w": 0.02, "q": 0.02, "z": 0.2, "theta": math.radians(2.0)},
+    },
+    "yaw": {
+        "sensor_noise_std": {"psi": math.radians(0.5), "v": 0.01, "r": math.radians(0.5), "X": 0.5, "Y": 0.5},
+        "sensor_bias_std": {"psi": math.radians(0.25)},
+        "disturbance": {
+            "force": (-5.0, 5.0),
+            "moment": (-0.05, 0.05),
+            "wave": {"force": (0.0, 10.0), "moment": (0.0, 0.1), "frequency": "fin", "phase": (-math.pi, math.pi)},
+            "current": {"speed": (-0.2, 0.2), "std": 0.05, "time_constant": 20.0},
+        },
+        "initial_state_range": {"v": 0.02, "r": 0.02, "psi": math.radians(2.0)},
+    },
+}
+OBSERVED_IN_OUTPUT_MODE = "output"  # the only state entry an "output" observation measures
+
+
+class RealismConfig(NamedTuple):
+    """The validated realism settings of one env."""
+
+    preset: str
+    actuator: ActuatorParams
+    noise_std: np.ndarray  # (n_state,), 0 where exact
+    bias_std: np.ndarray  # (n_state,)
+    disturbance: DisturbanceSpec
+    initial_low: np.ndarray | None  # (n_state,), None = start at rest
+    initial_high: np.ndarray | None
+
+    @property
+    def has_sensor_noise(self) -> bool:
+        return bool(np.any(self.noise_std > 0.0) or np.any(self.bias_std > 0.0))
+
+    @property
+    def needs_noise_block(self) -> bool:
+        """Per-step normal draws: sensor noise or the Gauss-Markov current."""
+        return bool(np.any(self.noise_std > 0.0)) or self.disturbance.current_std > 0.0
+
+    @property
+    def is_thesis(self) -> bool:
+        return self.actuator.is_ideal and not self.has_sensor_noise and self.disturbance.is_off and self.initial_low is None
+
+
+def _int_steps(value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer, float, np.floating)) or value != value:
+        raise ValueError(f"actuator_delay_steps={value!r} is not valid; it must be an integer >= 0 (control steps)")
+    if value < 0 or int(value) != value:
+        raise ValueError(f"actuator_delay_steps={value!r} is not valid; it must be an integer >= 0 (control steps)")
+    if value > 10_000:
+        raise ValueError(f"actuator_delay_steps={value!r} is not valid; it must lie in [0, 10000] control steps")
+    return int(value)
+
+
+def _nonnegative(name: str, value: Any, allow_inf: bool, unit: str) -> float:
+    text = f"{name}={value!r} is not valid; it must be a number >= 0 ({unit}{', inf = none' if allow_inf else ''})"
+    if isinstance(value, bool):
+        raise ValueError(text)
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(text) from None
+    if math.isnan(number) or number < 0.0 or (math.isinf(number) and not allow_inf):
+        raise ValueError(text)
+    return number
+
+
+def _per_state(name: str, value: Any, state_names: tuple[str, ...], output_index: int, observed: tuple[str, ...]) -> np.ndarray:
+    """A float (the measured output) or {state name: std}, as a (n_state,) array of stds >= 0."""
+    std = np.zeros(len(state_names))
+    if value is None:
+        return std
+    if isinstance(value, dict):
+        unknown = sorted(set(value) - set(state_names))
+        if unknown:
+            raise ValueError(f"unknown {name} key(s) {unknown}; valid keys are the state names {state_names}")
+        for key, entry in value.items():
+            if key not in observed:
+                raise ValueError(f"{name}[{key!r}] is not valid: {key!r} is not observed here (observed: {observed}); use observation='state'")
+            std[state_names.index(key)] = _nonnegative(f"{name}[{key!r}]", entry, False, "unit of the entry")
+        return std
+    std[output_index] = _nonnegative(name, value, False, "unit of the output: m or rad")
+    return std
+
+
+def _initial_bounds(value: Any, state_names: tuple[str, ...], envelope: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """`initial_state_range`: {name: bound or (low, high)} or a sequence of them, one per state."""
+    if value is None:
+        return None
+    n = len(state_names)
+    if isinstance(value, dict):
+        unknown = sorted(set(value) - set(state_names))
+        if unknown:
+            raise ValueError(f"unknown initial_state_range key(s) {unknown}; valid keys are the state names {state_names}")
+        entries = [value.get(name, 0.0) for name in state_names]
+    else:
+        try:
+            entries = list(value)
+        except TypeError:
+            raise ValueError(f"initial_state_range={value!r} is not valid; give {{state name: bound or (low, high)}} or {n} entries") from None
+        if len(entries) != n:
+            raise ValueError(f"initial_state_range has {len(entries)} entries; expected {n} {state_names}")
+    low, high = np.zeros(n), np.zeros(n)
+    for i, (name, entry) in enumerate(zip(state_names, entries)):
+        label = f"initial_state_range[{name!r}]"
+        if isinstance(entry, (int, float, np.integer, np.floating)) and not isinstance(entry, bool):
+            bound = _nonnegative(label, entry, False, "a symmetric bound")
+            low[i], high[i] = -bound, bound
+        else:
+            try:
+                lo, hi = (float(v) for v in entry)
+            except (TypeError, ValueError):
+                raise ValueError(f"{label}={entry!r} is not valid; give a bound >= 0 or a finite (low, high) pair") from None
+            if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+                raise ValueError(f"{label}={entry!r} is not valid; give a bound >= 0 or a finite (low, high) pair")
+            low[i], high[i] = lo, hi
+        if max(abs(low[i]), abs(high[i])) > envelope[i]:
+            raise ValueError(f"{label}=({low[i]}, {high[i]}) leaves the safe envelope |{name}| <= {envelope[i]}")
+    return low, high
+
+
+def realism_config(
+    plane: str,
+    state_names: tuple[str, ...],
+    output_index: int,
+    envelope: np.ndarray,
+    observation_mode: str,
+    control_period: float,
+    max_bias_angle: float,
+    preset: str,
+    settings: dict[str, Any],
+) -> RealismConfig:
+    """Validate the realism kwargs; a kwarg left at None takes the preset's value."""
+    if preset not in REALISM_PRESETS:
+        raise ValueError(f"realism={preset!r} is not valid; choose one of {REALISM_PRESETS}")
+    observed = state_names if observation_mode == "state" else (state_names[output_index],)
+    chosen = dict(settings)
+    if preset == "realistic":
+        defaults: dict[str, Any] = {
+            "actuator_delay_steps": max(0, round(ACTUATOR_DELAY / control_period)),
+            "actuator_rate_limit": ACTUATOR_RATE_LIMIT,
+            "actuator_time_constant": ACTUATOR_TIME_CONSTANT,
+        }
+        for key, value in REALISTIC[plane].items():
+            if key in ("sensor_noise_std", "sensor_bias_std"):  # only what this observation mode measures
+                value = {name: std for name, std in value.items() if name in observed}
+            defaults[key] = value
+        for key in REALISM_KWARGS:
+            if chosen.get(key) is None:
+                chosen[key] = defaults.get(key)
+    delay = _int_steps(0 if chosen.get("actuator_delay_steps") is None else chosen["actuator_delay_steps"])
+    rate = _nonnegative("actuator_rate_limit", math.inf if chosen.get("actuator_rate_limit") is None else chosen["actuator_rate_limit"], True, "rad/s")
+    if rate == 0.0:
+        raise ValueError("actuator_rate_limit=0 is not valid; it must be > 0 rad/s (inf = none)")
+    tau = _nonnegative("actuator_time_constant", 0.0 if chosen.get("actuator_time_constant") is None else chosen["actuator_time_constant"], False, "s, 0 = none")
+    actuator = ActuatorParams(delay, rate, tau, max_bias_angle)
+    noise = _per_state("sensor_noise_std", chosen.get("sensor_noise_std"), state_names, output_index, observed)
+    bias = _per_state("sensor_bias_std", chosen.get("sensor_bias_std"), state_names, output_index, observed)
+    disturbance = disturbance_spec(chosen.get("disturbance"))
+    bounds = _initial_bounds(chosen.get("initial_state_range"), state_names, envelope)
+    low, high = (None, None) if bounds is None else bounds
+    return RealismConfig(preset, actuator, noise, bias, disturbance, low, high)
+
+
+class EpisodeRealism(NamedTuple):
+    """What the realism layer draws at a reset (for one vehicle)."""
+
+    disturbance: DisturbanceDraw | None  # None: no disturbance
+    sensor_bias: np.ndarray  # (n_state,)
+    noise: np.ndarray | None  # (NOISE_BLOCK_STEPS, n_state + 1) standard normals; last column drives the current
+
+
+def draw_episode_realism(rng: np.random.Generator, config: RealismConfig, fin_omega: float) -> EpisodeRealism:
+    """The layer's reset draws, in a fixed order, after the thesis's draws; nothing is drawn for a feature that is off."""
+    disturbance = None if config.disturbance.is_off else draw_disturbance(rng, config.disturbance, fin_omega)
+    n = len(config.bias_std)
+    bias = config.bias_std * rng.standard_normal(n) if np.any(config.bias_std > 0.0) else np.zeros(n)
+    noise = noise_block(rng, n + 1) if config.needs_noise_block else None
+    return EpisodeRealism(disturbance, bias, noise)
+
+
+def step_inputs(
+    command,
+    actuator_state: ActuatorState,
+    config: RealismConfig,
+    offsets: np.ndarray,
+    start_time,
+    disturbance: DisturbanceDraw | None,
+    current,
+    out: np.ndarray,
+) -> tuple[np.ndarray, ActuatorState]:
+    """Fill `out` ((S, 4) + batch, integrate.BIAS_ANGLE ... CURRENT) for one control step; the actuator state at its end.
+
+    `offsets` (S,) are the RK4 stage times from the step start, `start_time` the step start (s).
+    """
+    if config.actuator.is_ideal:
+        out[:, BIAS_ANGLE] = command
+        new_state = actuator_state
+    else:
+        angles, new_state = actuator_step(actuator_state, command, offsets, config.actuator)
+        out[:, BIAS_ANGLE] = angles
+    if config.disturbance.has_load:
+        times = np.asarray(start_time) + offsets.reshape((-1,) + (1,) * np.ndim(start_time))
+        out[:, DISTURBANCE_FORCE], out[:, DISTURBANCE_MOMENT] = disturbance_load(times, disturbance)
+    if config.disturbance.has_current:
+        out[:, CURRENT] = current
+    return out, new_state
