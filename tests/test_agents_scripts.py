@@ -1,7 +1,9 @@
 """Scripts on a tiny budget: PPO training, model evaluation, and the comparison benchmark."""
 
 import json
+import math
 import os
+import re
 import shutil
 
 import numpy as np
@@ -62,11 +64,63 @@ def test_ppo_policy_matches_training_wrapper(trained):
         np.testing.assert_allclose(raw.unwrapped.state, wrapped.unwrapped.state, rtol=0, atol=1e-12)
 
 
-def test_evaluate_command(trained, capsys):
-    from agents.evaluate import main
+def _episode_lines(out):
+    """(return, steady RMS, failed) from the command's per-episode lines."""
+    rows = []
+    for line in out.splitlines():
+        m = re.match(r"episode \d+: .*return (\S+), steady RMS error (\S+), reached 5 % (\w+), failed (\w+)", line)
+        if m:
+            rows.append((float(m.group(1)), float(m.group(2)), m.group(4) == "True"))
+    return rows
 
-    assert main([str(trained / "yaw" / "model.zip"), "--episodes", "2"]) == 0
-    assert "steady RMS error" in capsys.readouterr().out
+
+def _rollout(env, policy, seed):
+    """An episode by hand: (return, RMS of the tracking error over the last 20 s or nan, terminated)."""
+    obs, info = env.reset(seed=seed)
+    policy.reset()
+    total, errors = 0.0, []
+    while True:
+        obs, r, term, trunc, info = env.step(policy.act(obs))
+        total += r
+        if info["time"] >= 40.0 - 1e-9:
+            errors.append(info["tracking_error"])
+        if term or trunc:
+            break
+    steady = float(np.sqrt(np.mean(np.square(errors)))) if not term else float("nan")
+    return total, steady, term
+
+
+def test_evaluate_command(trained, capsys, monkeypatch):
+    """Its printed returns and steady RMS errors are those of the episodes it ran (nan only when the
+    episode failed), for the tiny PPO model and for a policy that completes its episodes."""
+    import gymnasium as gym
+
+    import agents.policy
+    from agents.evaluate import main
+    from baselines import make_controller
+
+    path = str(trained / "yaw" / "model.zip")
+    assert main([path, "--episodes", "2"]) == 0
+    rows = _episode_lines(capsys.readouterr().out)
+    assert len(rows) == 2
+    env = gym.make("BAUVYaw-v0", observation="state")
+    policy = agents.policy.PPOPolicy(env, model_path=path)
+    for seed, (ret, steady, failed) in enumerate(rows):
+        exp_ret, exp_steady, exp_failed = _rollout(env, policy, seed)
+        assert ret == pytest.approx(exp_ret, rel=1e-3) and failed == exp_failed
+        assert math.isnan(steady) == failed
+        if not failed:
+            assert steady == pytest.approx(exp_steady, rel=1e-3)
+
+    # the tiny model fails its 60 s episodes; the servoregulator completes them, so the steady RMS is a number
+    monkeypatch.setattr(agents.policy, "PPOPolicy", lambda env, model_path: make_controller("servo", env))
+    assert main([path, "--episodes", "1", "--seed", "3"]) == 0
+    out = capsys.readouterr().out
+    (ret, steady, failed), = _episode_lines(out)
+    exp_ret, exp_steady, exp_failed = _rollout(env, make_controller("servo", env), 3)
+    assert not failed and not exp_failed
+    assert steady == pytest.approx(exp_steady, rel=1e-3) and ret == pytest.approx(exp_ret, rel=1e-3)
+    assert math.isfinite(steady) and "rms_error_steady: mean nan" not in out
 
 
 def test_compare_writes_table_csv_json_and_plots(trained, tmp_path):
