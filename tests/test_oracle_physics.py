@@ -5,6 +5,7 @@ from the thesis formulas (S. Ramasamy, MSc thesis, UNLV 2009), not from the libr
 
 import dataclasses
 import math
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -309,7 +310,9 @@ def test_sec_6_4_references_are_their_formulas():
     # "reaches the target depth in about 35 secs": 1 - exp(-0.09 * 33.3) = 0.95
     assert exponential_step(33.3) == pytest.approx(0.95, abs=1e-3)
     env = gym.make("BAUVDive-v0", fin_set="sec6.4", reference="sinusoidal").unwrapped
-    env.reset(seed=0, options={"target": 2.0})
+    with warnings.catch_warnings():  # the env may warn that 2 m of case II outruns U; the formula is what is checked
+        warnings.simplefilter("ignore", UserWarning)
+        env.reset(seed=0, options={"target": 2.0})
     for _ in range(100):
         info = env.step(np.zeros(1, dtype=np.float32))[4]
     assert info["reference"] == pytest.approx(2.0 * (1 - math.exp(-0.09 * info["time"])) * math.sin(0.5 * info["time"]), abs=1e-12)
