@@ -7,10 +7,17 @@ from .envs import BAUVDiveEnv, BAUVYawEnv
 __all__ = ["BAUVDiveEnv", "BAUVYawEnv"]
 __version__ = "0.1.0"
 
-for _env_id, _plane in (("BAUVDive-v0", "Dive"), ("BAUVYaw-v0", "Yaw")):
+_IDS = (
+    ("BAUVDive-v0", "Dive", {}),
+    ("BAUVYaw-v0", "Yaw", {}),
+    ("BAUVDiveRealistic-v0", "Dive", {"realism": "realistic"}),  # the realism layer's preset (docs/model.md)
+    ("BAUVYawRealistic-v0", "Yaw", {"realism": "realistic"}),
+)
+for _env_id, _plane, _kwargs in _IDS:
     if _env_id not in registry:
         register(
             id=_env_id,
             entry_point=f"bauv_gym.envs:BAUV{_plane}Env",
             vector_entry_point=f"bauv_gym.vector:BAUV{_plane}VectorEnv",
+            kwargs=_kwargs,
         )

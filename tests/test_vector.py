@@ -15,7 +15,10 @@ import bauv_gym  # noqa: F401  (registration)
 from bauv_gym import accel
 from bauv_gym.vector import BAUVDiveVectorEnv, BAUVYawVectorEnv
 
-INFO_KEYS = ("time", "reference", "tracking_error", "bias_angle", "fin_scale", "fin_force", "fin_moment", "clipped_actions", "target")
+INFO_KEYS = (
+    "time", "reference", "tracking_error", "bias_angle", "fin_scale", "fin_force", "fin_moment", "clipped_actions", "target",
+    "applied_bias_angle", "true_output", "disturbance_force", "disturbance_moment", "current",
+)  # fmt: skip
 
 
 def _sync(env_id: str, num_envs: int, **kwargs):
@@ -78,6 +81,38 @@ def test_parity_with_autoreset(env_id):
 @pytest.mark.parametrize("env_id", ["BAUVDive-v0", "BAUVYaw-v0"])
 def test_parity_options(env_id, kwargs):
     _run_both(env_id, num_envs=3, steps=50, seed=3, **kwargs)
+
+
+ALL_FEATURES = {  # every realism feature on, with ranges drawn per episode
+    "actuator_delay_steps": 3,
+    "actuator_rate_limit": 4.0,
+    "actuator_time_constant": 0.05,
+    "disturbance": {
+        "force": (-2.0, 2.0),
+        "moment": (-0.2, 0.2),
+        "wave": {"force": (0.0, 5.0), "moment": (0.0, 0.5), "frequency": (0.5, 9.0), "phase": (-3.0, 3.0)},
+        "current": {"speed": (-0.05, 0.05), "std": 0.02, "time_constant": 3.0},
+    },
+    "sensor_bias_std": 0.01,
+}
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        # episodes of 2.5 s = 320 steps: past one noise block (256 steps) and through autoresets
+        {"realism": "realistic", "observation": "state", "randomization": "per-coefficient", "episode_duration": 2.5},
+        {"realism": "realistic", "episode_duration": 2.5},
+        {**ALL_FEATURES, "control_period": 0.011, "reference": "sinusoidal", "episode_duration": 1.0},
+        {"model": "linear", "actuator_delay_steps": 2, "sensor_noise_std": 0.02, "initial_state_range": [0.01] * 4, "episode_duration": 1.0},
+    ],
+)
+@pytest.mark.parametrize("env_id", ["BAUVDive-v0", "BAUVYaw-v0"])
+def test_parity_realism(env_id, kwargs):
+    if "initial_state_range" in kwargs and "Yaw" in env_id:
+        kwargs = {**kwargs, "initial_state_range": [0.01] * 5}
+    ends = _run_both(env_id, num_envs=3, steps=700, seed=5, action_scale=0.5, **kwargs)
+    assert ends >= 3
 
 
 def test_parity_through_termination():

@@ -1,0 +1,378 @@
+"""The realism layer: actuator, sensors, disturbances, start states, presets (issue 8).
+
+Closed forms are written out here independently of bauv_gym/actuator.py and dynamics.py.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import scipy.linalg
+
+import bauv_gym  # noqa: F401  (registration)
+from bauv_gym import actuator
+from bauv_gym.dynamics import dive_derivatives, yaw_derivatives
+from bauv_gym.envs import BAUVDiveEnv, BAUVYawEnv
+from bauv_gym.linearize import _fin_input_map, linear_model
+from bauv_gym.params import dive_coefficients, yaw_coefficients
+
+ENV_IDS = ("BAUVDive-v0", "BAUVYaw-v0")
+NEW_INFO_KEYS = ("bias_angle", "applied_bias_angle", "true_output", "disturbance_force", "disturbance_moment", "current")
+
+
+# ----- actuator -------------------------------------------------------------------------------
+def _step_response(t, t_delay, u, rate, tau):
+    """Closed form: a step to u at t = 0, delayed by t_delay, rate limited at `rate`, then a first-order lag tau."""
+    s = t - t_delay
+    if s <= 0.0:
+        return 0.0
+    s_ramp = u / rate  # the rate limiter reaches u at s_ramp
+    if s < s_ramp:  # lag of a ramp R s from rest: R (s - tau + tau e^{-s/tau})
+        return rate * (s - tau + tau * math.exp(-s / tau))
+    a_ramp_end = rate * (s_ramp - tau + tau * math.exp(-s_ramp / tau))
+    return u + (a_ramp_end - u) * math.exp(-(s - s_ramp) / tau)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_step_command_gives_delayed_rate_limited_lag(env_id):
+    delay, rate, tau, u = 3, 0.5, 0.05, 0.125  # u exact in float32
+    env = gym.make(env_id, actuator_delay_steps=delay, actuator_rate_limit=rate, actuator_time_constant=tau)
+    env.reset(seed=0)
+    period = env.unwrapped.control_period
+    worst = 0.0
+    for k in range(1, 80):
+        _, _, terminated, _, info = env.step(np.array([u], dtype=np.float32))
+        assert not terminated
+        expected = _step_response(k * period, delay * period, u, rate, tau)
+        worst = max(worst, abs(info["applied_bias_angle"] - expected))
+        assert info["bias_angle"] == pytest.approx(u, abs=1e-7)  # the command, as given (float32)
+    assert worst < 1e-9
+    assert info["applied_bias_angle"] > 0.12  # it got there
+
+
+def test_stage_angles_match_the_closed_form_inside_a_step():
+    """At every RK4 stage time, not just at step ends."""
+    params = actuator.ActuatorParams(0, 2.0, 0.05, math.radians(70))
+    state = actuator.rest_state(params)
+    offsets = np.linspace(0.0, 0.0078125, 9)
+    angles, state = actuator.actuator_step(state, 0.5, offsets, params)
+    expected = [_step_response(s, 0.0, 0.5, 2.0, 0.05) for s in offsets]
+    np.testing.assert_allclose(angles, expected, rtol=0, atol=1e-12)
+    # the next step continues from the end state
+    angles2, _ = actuator.actuator_step(state, 0.5, offsets, params)
+    expected2 = [_step_response(0.0078125 + s, 0.0, 0.5, 2.0, 0.05) for s in offsets]
+    np.testing.assert_allclose(angles2, expected2, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("tau", [0.0, 0.02, 0.3])
+def test_rate_limit_is_never_exceeded(tau):
+    rate = 3.0
+    params = actuator.ActuatorParams(2, rate, tau, math.radians(70))
+    rng = np.random.default_rng(5)
+    state = actuator.rest_state(params, (6,))
+    offsets = np.linspace(0.0, 0.01, 41)
+    previous = np.zeros(6)
+    for _ in range(300):
+        command = rng.uniform(-1.2, 1.2, size=6) * (rng.random(6) < 0.3)
+        angles, state = actuator.actuator_step(state, command, offsets, params)
+        path = np.vstack([previous[None], angles])
+        steps = np.abs(np.diff(path, axis=0))
+        gaps = np.diff(np.concatenate([[0.0], offsets]))[:, None]
+        assert np.all(steps <= rate * gaps + 1e-12)
+        previous = angles[-1]
+
+
+def test_delay_alone_shifts_the_command():
+    env = gym.make("BAUVDive-v0", actuator_delay_steps=4, model="linear")
+    env.reset(seed=0)
+    commands = np.linspace(0.1, 0.5, 12)
+    applied = [env.step(np.array([c], dtype=np.float32))[4]["applied_bias_angle"] for c in commands]
+    np.testing.assert_allclose(applied[:4], 0.0)
+    np.testing.assert_allclose(applied[4:], commands[:-4].astype(np.float32), rtol=0, atol=0)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_state_observation_reports_the_applied_angle(env_id):
+    env = gym.make(env_id, observation="state", actuator_time_constant=0.1)
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == env.observation_space.shape == (5 + len(env.unwrapped.spec_plane.state_names) + 1,)
+    for _ in range(10):
+        obs, _, _, _, info = env.step(np.array([0.6], dtype=np.float32))
+    assert obs[-1] == pytest.approx(info["applied_bias_angle"], rel=1e-6)
+    assert 0.0 < info["applied_bias_angle"] < 0.6
+    assert gym.make(env_id, observation="state").observation_space.shape == (5 + len(env.unwrapped.spec_plane.state_names),)
+
+
+# ----- sensors --------------------------------------------------------------------------------
+@pytest.mark.parametrize("env_id,std", [("BAUVDive-v0", 0.01), ("BAUVYaw-v0", math.radians(0.5))])
+def test_noise_sample_std_within_two_percent(env_id, std):
+    n, steps = 100, 1000
+    env = gym.make_vec(env_id, num_envs=n, model="linear", sensor_noise_std=std, episode_duration=20.0)
+    obs, info = env.reset(seed=3)
+    errors = [obs[:, 0] - info["true_output"]]
+    for _ in range(steps - 1):  # (a vehicle that leaves the envelope autoresets; its reset obs is measured too)
+        obs, _, terminated, truncated, info = env.step(np.zeros((n, 1)))
+        errors.append(obs[:, 0] - info["true_output"])
+    errors = np.array(errors)
+    assert errors.size == 10**5
+    assert abs(errors.std() / std - 1.0) < 0.02
+    assert abs(errors.mean()) < 5 * std / math.sqrt(errors.size) + 1e-6  # float32 rounding of obs
+    lag_one = np.corrcoef(errors[1:].ravel(), errors[:-1].ravel())[0, 1]
+    assert abs(lag_one) < 0.02  # white
+    # the observed error is the measured output minus the reference; the reward uses the true one
+    np.testing.assert_allclose(obs[:, 2], obs[:, 0] - obs[:, 1], atol=1e-6)
+
+
+def test_sensor_bias_is_constant_within_an_episode_and_drawn_per_episode():
+    std = 0.02
+    env = gym.make("BAUVDive-v0", sensor_bias_std=std, model="linear")
+    offsets = []
+    for episode in range(400):
+        obs, info = env.reset(seed=episode)
+        first = obs[0] - info["true_output"]
+        for _ in range(3):
+            obs, _, _, _, info = env.step(np.array([0.0], dtype=np.float32))
+            assert obs[0] - info["true_output"] == pytest.approx(first, abs=1e-6)
+        offsets.append(first)
+    assert 0.85 * std < np.std(offsets) < 1.15 * std  # 400 draws: the sample std is within ~3.5 % (1 sigma)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_noise_leaves_the_plant_alone(env_id):
+    actions = np.linspace(-0.2, 0.2, 300).astype(np.float32)[:, None]
+
+    def run(**kwargs):
+        env = gym.make(env_id, observation="state", **kwargs)
+        env.reset(seed=9)
+        rewards, states = [], []
+        for a in actions:
+            _, r, _, _, info = env.step(a)
+            rewards.append(r)
+            states.append(env.unwrapped.state)
+        return np.array(rewards), np.array(states)
+
+    clean = run()
+    noisy = run(sensor_noise_std={"z" if "Dive" in env_id else "psi": 0.05, "r" if "Yaw" in env_id else "q": 0.1}, sensor_bias_std=0.01)
+    np.testing.assert_array_equal(clean[1], noisy[1])
+    np.testing.assert_array_equal(clean[0], noisy[0])  # the reward uses the true error
+
+
+@pytest.mark.parametrize("env_id", ("BAUVDiveRealistic-v0", "BAUVYawRealistic-v0"))
+def test_seed_reproduces_a_realistic_episode_bit_for_bit(env_id):
+    def run():
+        env = gym.make(env_id, observation="state")
+        obs, _ = env.reset(seed=42)
+        out = [obs]
+        for k in range(600):  # past a noise block (256 steps)
+            obs, r, terminated, truncated, info = env.step(np.array([0.1 * math.sin(0.1 * k)], dtype=np.float32))
+            out.append(np.concatenate([obs, [r, info["current"], info["disturbance_force"]]]))
+        return np.concatenate(out)
+
+    np.testing.assert_array_equal(run(), run())
+
+
+# ----- disturbances -----------------------------------------------------------------------------
+def _linear_response(env, load: np.ndarray, duration: float) -> np.ndarray:
+    """x(duration) of the linear model x_dot = A x + load from rest: integral of e^{A s} ds load (Van Loan)."""
+    lin = linear_model(env.nominal_plant)
+    n = lin.A.shape[0]
+    block = np.zeros((n + 1, n + 1))
+    block[:n, :n], block[:n, n] = lin.A, load
+    return scipy.linalg.expm(block * duration)[:n, n]
+
+
+def _net_load_rows(env, force: float, moment: float) -> np.ndarray:
+    """d x_dot of a net load (F, M) on heave/sway and pitch/yaw, through the linear model's own fin channel."""
+    lin = linear_model(env.nominal_plant)
+    per_fin = np.linalg.solve(_fin_input_map(env.d_cg), [force, moment])  # the (f, m) whose net load is (F, M)
+    return lin.B_v @ per_fin
+
+
+def _run_without_fins(env, seconds: float) -> np.ndarray:
+    env.reset(seed=0, options={"fin_scale": 1e-12})  # fins negligible: the disturbance alone
+    for _ in range(round(seconds / env.control_period)):
+        _, _, terminated, _, _ = env.step(np.array([0.0], dtype=np.float32))
+        assert not terminated
+    return env.state
+
+
+# The open-loop plants have no useful steady state (dive pitch is all but neutral, eigenvalue -4e-7;
+# yaw has an unstable mode, +0.76), so the drift is checked as the response from rest over 3 s, small
+# enough to stay linear, against the linear model's prediction.
+@pytest.mark.parametrize("force,moment", [(0.2, 0.0), (0.0, 0.01), (-0.3, 0.02)])
+@pytest.mark.parametrize("cls", [BAUVDiveEnv, BAUVYawEnv])
+def test_constant_disturbance_drift_matches_linear_model(cls, force, moment):
+    env = cls(fin_uncertainty=0.0, disturbance={"force": force, "moment": moment})
+    x = _run_without_fins(env, 3.0)
+    predicted = _linear_response(env, _net_load_rows(env, force, moment), 3.0)
+    rows = [0, 1, 2, 3] if cls is BAUVDiveEnv else [0, 1, 2]  # yaw: X, Y are not in the linear (v, r, psi) model
+    scale = np.abs(predicted[rows]).max()
+    assert scale > 1e-3  # the disturbance did something
+    np.testing.assert_allclose(x[rows], predicted[rows], rtol=0, atol=0.03 * scale)
+
+
+@pytest.mark.parametrize("cls", [BAUVDiveEnv, BAUVYawEnv])
+def test_current_drift_matches_linear_model(cls):
+    """A current V_c acts like -V_c times the damping column of A (the w / v column holds only damping terms)."""
+    speed = 0.02
+    env = cls(fin_uncertainty=0.0, disturbance={"current": {"speed": speed}})
+    x = _run_without_fins(env, 3.0)
+    lin = linear_model(env.nominal_plant)
+    load = np.zeros(lin.A.shape[0])
+    load[:2] = -lin.A[:2, 0] * speed
+    predicted = _linear_response(env, load, 3.0)
+    rows = [0, 1, 2, 3] if cls is BAUVDiveEnv else [0, 1, 2]
+    scale = np.abs(predicted[rows]).max()
+    assert scale > 1e-3
+    np.testing.assert_allclose(x[rows], predicted[rows], rtol=0, atol=0.03 * scale)
+
+
+def test_wave_at_the_fin_frequency_by_default():
+    env = BAUVDiveEnv(disturbance={"wave": {"force": 2.0, "phase": 0.5}})
+    env.reset(seed=0)
+    omega = 2 * math.pi * env.fin_frequency
+    for k in range(1, 40):
+        info = env.step(np.array([0.0], dtype=np.float32))[4]
+        t = k * env.control_period
+        assert info["disturbance_force"] == pytest.approx(2.0 * math.sin(omega * t + 0.5), abs=1e-12)
+        assert info["disturbance_moment"] == 0.0
+
+
+@pytest.mark.parametrize("plane", ["dive", "yaw"])
+def test_current_enters_as_relative_velocity(plane):
+    """Hand-derived: only the damping terms see the current, through w - V_c cos(theta) (v - V_c cos(psi))."""
+    env = BAUVDiveEnv() if plane == "dive" else BAUVYawEnv()
+    c = dive_coefficients(env.nominal_plant) if plane == "dive" else yaw_coefficients(env.nominal_plant)
+    derivatives = dive_derivatives if plane == "dive" else yaw_derivatives
+    x = np.array([0.1, -0.05, 1.0, 0.3]) if plane == "dive" else np.array([0.1, -0.05, 0.3, 2.0, 1.0])
+    current, f, m = 0.07, 1.5, 0.2
+    delta = derivatives(x, f, m, c, 0.0, 0.0, current) - derivatives(x, f, m, c)
+    angle = x[3] if plane == "dive" else x[2]
+    relative = current * math.cos(angle)
+    if plane == "dive":  # -Z_w U V_c cos(theta), -M_w U V_c cos(theta) through the inverse mass matrix
+        load = np.array([-c.z_w * c.speed * relative, -c.m_w * c.speed * relative])
+    else:
+        load = np.array([-c.y_v * c.speed * relative, -c.n_v * c.speed * relative])
+    inverse = np.array([[c.inv11, c.inv12], [c.inv21, c.inv22]])
+    np.testing.assert_allclose(delta[:2], inverse @ load, rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(delta[2:], 0.0)  # kinematics use the velocity over ground
+
+
+def test_gauss_markov_current_statistics():
+    std, tc = 0.05, 2.0
+    env = gym.make_vec("BAUVYaw-v0", num_envs=50, model="nonlinear", fin_uncertainty=0.0, episode_duration=60.0,
+                       disturbance={"current": {"speed": 0.1, "std": std, "time_constant": tc}})
+    env.reset(seed=0, options={"fin_scale": 1e-9})
+    samples = []
+    for k in range(3000):
+        info = env.step(np.zeros((50, 1)))[4]
+        if k % 64 == 0:
+            samples.append(info["current"].copy())
+    samples = np.array(samples)
+    assert samples.mean() == pytest.approx(0.1, abs=3 * std / math.sqrt(50 * 10))
+    assert samples.std() == pytest.approx(std, rel=0.1)
+    # lag-one autocorrelation over 64 steps = exp(-64 T_c / T)
+    rho = np.corrcoef(samples[1:].ravel() - 0.1, samples[:-1].ravel() - 0.1)[0, 1]
+    assert rho == pytest.approx(math.exp(-64 * env.unwrapped.template.control_period / tc), abs=0.06)
+
+
+# ----- start states, feasibility ------------------------------------------------------------------
+def test_initial_state_range_draws_and_the_option_overrides():
+    env = gym.make("BAUVDive-v0", initial_state_range={"z": (0.2, 0.5), "theta": 0.05})
+    starts = np.array([env.reset(seed=s)[1] and env.unwrapped.state for s in range(200)])
+    assert np.all((starts[:, 2] >= 0.2) & (starts[:, 2] <= 0.5)) and np.all(np.abs(starts[:, 3]) <= 0.05)
+    assert np.all(starts[:, :2] == 0.0) and starts[:, 2].std() > 0.05
+    _, info = env.reset(seed=7)
+    target = info["target"]
+    _, info = env.reset(seed=7, options={"initial_state": [0.0, 0.0, 1.0, 0.0]})
+    assert env.unwrapped.state[2] == 1.0 and info["target"] == target  # no other draw shifted
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_targets_and_starts_outside_the_envelope_are_refused(env_id):
+    env = gym.make(env_id, observation="state")
+    with pytest.raises(ValueError, match="envelope"):
+        env.reset(seed=0, options={"target": 150.0})
+    with pytest.raises(ValueError, match="envelope"):
+        env.reset(seed=0, options={"target": 1e6})
+    n = len(env.unwrapped.spec_plane.state_names)
+    with pytest.raises(ValueError, match="envelope"):
+        env.reset(seed=0, options={"initial_state": [0.0, 0.0, 1e160] + [0.0] * (n - 3)})
+    with pytest.raises(ValueError, match="envelope"):
+        gym.make(env_id, target_range=(500.0, 600.0))
+    with pytest.raises(ValueError, match="envelope"):
+        gym.make(env_id, initial_state_range={"r" if "Yaw" in env_id else "q": 50.0})
+
+
+def test_reference_faster_than_the_vehicle_warns_once():
+    env = gym.make("BAUVDive-v0", reference="sinusoidal")
+    with pytest.warns(UserWarning, match=r"depth rate of 0\.99\d m/s, above the forward speed U = 0.8"):
+        env.reset(seed=0, options={"target": 2.0})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        env.reset(seed=0, options={"target": 2.0})  # once per env
+        gym.make("BAUVDive-v0", reference="sinusoidal").reset(seed=0, options={"target": 1.0})  # 0.5 m/s: feasible
+
+
+# ----- presets, info, bad input -------------------------------------------------------------------
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_info_reports_the_realism_quantities(env_id):
+    env = gym.make(env_id, realism="realistic")
+    _, info = env.reset(seed=0)
+    assert set(NEW_INFO_KEYS) <= set(info)
+    info = env.step(np.array([0.3], dtype=np.float32))[4]
+    assert set(NEW_INFO_KEYS) <= set(info)
+    assert info["bias_angle"] == pytest.approx(0.3) and info["applied_bias_angle"] == 0.0  # still in the delay line
+    assert info["true_output"] == pytest.approx(env.unwrapped.state[2])
+
+
+def test_realistic_ids_are_the_preset():
+    for plane in ("Dive", "Yaw"):
+        a, b = gym.make(f"BAUV{plane}Realistic-v0").unwrapped, gym.make(f"BAUV{plane}-v0", realism="realistic").unwrapped
+        assert a.realism.actuator == b.realism.actuator and a.realism.disturbance == b.realism.disturbance
+        assert not a.realism.is_thesis and gym.make(f"BAUV{plane}-v0").unwrapped.realism.is_thesis
+
+
+BAD_KWARGS = [
+    ({"actuator_delay_steps": -1}, "actuator_delay_steps"),
+    ({"actuator_delay_steps": 1.5}, "actuator_delay_steps"),
+    ({"actuator_delay_steps": float("nan")}, "actuator_delay_steps"),
+    ({"actuator_delay_steps": "2"}, "actuator_delay_steps"),
+    ({"actuator_rate_limit": -1.0}, "actuator_rate_limit"),
+    ({"actuator_rate_limit": float("nan")}, "actuator_rate_limit"),
+    ({"actuator_rate_limit": 0.0}, "actuator_rate_limit"),
+    ({"actuator_rate_limit": "fast"}, "actuator_rate_limit"),
+    ({"actuator_time_constant": -0.1}, "actuator_time_constant"),
+    ({"actuator_time_constant": float("inf")}, "actuator_time_constant"),
+    ({"sensor_noise_std": -0.01}, "sensor_noise_std"),
+    ({"sensor_noise_std": float("nan")}, "sensor_noise_std"),
+    ({"sensor_noise_std": {"depth": 0.01}}, "unknown sensor_noise_std"),
+    ({"sensor_noise_std": {"q": 0.01}}, "not observed"),
+    ({"sensor_bias_std": [0.1]}, "sensor_bias_std"),
+    ({"disturbance": {"forse": 1.0}}, "unknown disturbance"),
+    ({"disturbance": {"force": float("nan")}}, "disturbance\\['force'\\]"),
+    ({"disturbance": {"force": (2.0, 1.0)}}, "low <= high"),
+    ({"disturbance": {"force": (1.0, 2.0, 3.0)}}, "two entries"),
+    ({"disturbance": {"wave": {"amplitude": 1.0}}}, "unknown disturbance\\['wave'\\]"),
+    ({"disturbance": {"wave": {"force": 1.0, "frequency": -2.0}}}, "frequency"),
+    ({"disturbance": {"current": {"speed": 0.1, "std": 0.1}}}, "time_constant"),
+    ({"disturbance": {"current": {"std": -0.1, "time_constant": 5.0}}}, "std"),
+    ({"disturbance": 3.0}, "disturbance=3.0"),
+    ({"initial_state_range": {"zz": 0.1}}, "unknown initial_state_range"),
+    ({"initial_state_range": {"z": -0.1}}, "initial_state_range"),
+    ({"initial_state_range": {"z": (0.5, 0.1)}}, "initial_state_range"),
+    ({"initial_state_range": [0.1, 0.1]}, "entries"),
+    ({"realism": "real"}, "realism"),
+    ({"model": "linear", "actuator_rate_limit": 1.0}, "model='linear'"),
+    ({"model": "linear", "disturbance": {"force": 1.0}}, "model='linear'"),
+]
+
+
+@pytest.mark.parametrize("kwargs,match", BAD_KWARGS)
+def test_bad_realism_kwargs_name_the_value(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        gym.make("BAUVDive-v0", **kwargs)
