@@ -1,0 +1,181 @@
+"""Periodic linear-quadratic pieces of the MPC baseline (docs/controllers.md, "MPC").
+
+The env's linear model stepped once per control period is linear *time-periodic*: with beta held
+over a step that starts at fin phase p (P control steps per fin period),
+
+    x' = A x + B[p] beta + D[p] (+ d[p], a disturbance estimate),
+
+where B[p] carries the harmonics of f_b, m_b (the beta x harmonic terms) and D[p] the fin ripple
+of f_a, m_a (`bauv_gym.envs.linear_hold`, `hold_phase_tables`: exact Van Loan steps). Everything
+here is numpy / scipy on that model; the QP lives in `mpc.py`.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import scipy.linalg
+
+from bauv_gym.envs import hold_phase_tables, linear_hold
+from bauv_gym.linearize import linear_model
+
+
+class PeriodicModel(NamedTuple):
+    """x' = A x + B[p] beta + D[p] on the fed-back states (dive: w, q, z, theta; yaw: v, r, psi)."""
+
+    A: np.ndarray  # (n, n)
+    B: np.ndarray  # (P, n), per start phase
+    D: np.ndarray  # (P, n)
+    C: np.ndarray  # (n,), output row
+    control_period: float
+
+
+def steps_per_fin_period(fin_frequency: float, control_period: float) -> int:
+    """P, the control steps per fin period; ValueError unless the control period divides the fin period."""
+    steps = 1.0 / (fin_frequency * control_period)
+    if abs(steps - round(steps)) > 1e-9 or round(steps) < 1:
+        raise ValueError(f"the MPC needs a control period that divides the fin period; got {steps:.6g} steps per fin period")
+    return int(round(steps))
+
+
+def periodic_model(plant, control_period: float) -> PeriodicModel:
+    """The exact sampled linear model of `plant` (its own fins), one (B, D) row per fin phase.
+
+    Yaw: X and Y do not feed back into (v, r, psi), so the top-left block of the env's 5-state
+    hold is exact for the three fed-back states.
+    """
+    P = steps_per_fin_period(plant.fin_frequency, control_period)
+    hold = linear_hold(plant, plant.fins.as_matrix(), control_period)
+    B, D = hold_phase_tables(hold, plant.fin_omega, np.arange(P) * control_period)
+    C = linear_model(plant).C
+    n = len(C)
+    return PeriodicModel(hold.A_d[:n, :n].copy(), B[:, :n].copy(), D[:, :n].copy(), C, float(control_period))
+
+
+def riccati_step(P_next: np.ndarray, A: np.ndarray, b: np.ndarray, Q: np.ndarray, r: float) -> np.ndarray:
+    """One backward Riccati step for a scalar input: P = Q + A'PA - A'Pb (r + b'Pb)^-1 b'PA."""
+    Pb = P_next @ b
+    PA = P_next @ A
+    out = Q + A.T @ PA - np.outer(A.T @ Pb, Pb @ A) / (r + b @ Pb)
+    return 0.5 * (out + out.T)
+
+
+def periodic_riccati(model: PeriodicModel, Q: np.ndarray, r: float) -> np.ndarray:
+    """Cost-to-go matrices P[p] (shape (P, n, n)) of sum x'Qx + r beta^2 on the periodic model.
+
+    Lifted over one fin period from phase 0 (x_P = Phi x_0 + Gamma U, U the P moves), the problem
+    is an LTI one with cross terms: one DARE gives P[0]; P backward Riccati steps give the rest.
+    """
+    A, B = model.A, model.B
+    n, steps = A.shape[0], B.shape[0]
+    Phi = np.eye(n)
+    Gamma = np.zeros((n, steps))
+    Q_lift = np.zeros((n, n))
+    S_lift = np.zeros((n, steps))
+    R_lift = r * np.eye(steps)
+    for k in range(steps):  # stage k costs x_k' Q x_k, x_k = Phi x_0 + Gamma U
+        Q_lift += Phi.T @ Q @ Phi
+        S_lift += Phi.T @ Q @ Gamma
+        R_lift += Gamma.T @ Q @ Gamma
+        Gamma = A @ Gamma
+        Gamma[:, k] += B[k]
+        Phi = A @ Phi
+    P0 = scipy.linalg.solve_discrete_are(Phi, Gamma, Q_lift, R_lift, s=S_lift)
+    out = np.empty((steps, n, n))
+    out[0] = 0.5 * (P0 + P0.T)
+    P_next = out[0]
+    for p in range(steps - 1, 0, -1):
+        out[p] = P_next = riccati_step(P_next, A, B[p], Q, r)
+    return out
+
+
+def periodic_gains(model: PeriodicModel, riccati: np.ndarray, r: float) -> np.ndarray:
+    """K[p] (shape (P, n)) of the unconstrained optimum beta = -K[p] x at phase p."""
+    steps = model.B.shape[0]
+    K = np.empty_like(model.B)
+    for p in range(steps):
+        P_next, b = riccati[(p + 1) % steps], model.B[p]
+        K[p] = (b @ P_next @ model.A) / (r + b @ P_next @ b)
+    return K
+
+
+class OrbitMap(NamedTuple):
+    """The cost-optimal periodic orbit is linear in the set point r and the forcing w = D + d:
+    x_s = x_r r + x_w . w, beta_s = u_r r + u_w . w (phase-indexed, w of shape (P, n))."""
+
+    x_r: np.ndarray  # (P, n)
+    u_r: np.ndarray  # (P,)
+    x_w: np.ndarray  # (P, n, P * n)
+    u_w: np.ndarray  # (P, P * n)
+
+    def orbit(self, reference: float, forcing: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        w = forcing.reshape(-1)
+        return self.x_r * reference + self.x_w @ w, self.u_r * reference + self.u_w @ w
+
+
+def optimal_orbit_map(model: PeriodicModel, q_output: float, r: float) -> OrbitMap:
+    """Periodic (x_p, beta_p) minimising sum_p q (C x_p - r_set)^2 + r beta_p^2 subject to
+    x_{p+1 mod P} = A x_p + B[p] beta_p + w_p: one KKT solve per unit right-hand side.
+
+    This is the steady state the env's own cost prefers (ripple cancelled as far as the effort
+    weight makes it worth); because z (dive) / psi (yaw) do not feed back, shifting the output is
+    free, so the optimum's mean output equals the set point exactly.
+    """
+    A, B, C = model.A, model.B, model.C
+    steps, n = B.shape
+    nx, nz = steps * n, steps * (n + 1)
+    H = np.zeros((nz, nz))
+    E = np.zeros((nx, nz))  # E z = w
+    for p in range(steps):
+        rows = slice(p * n, (p + 1) * n)
+        H[rows, rows] = 2.0 * q_output * np.outer(C, C)
+        H[nx + p, nx + p] = 2.0 * r
+        nxt = ((p + 1) % steps) * n
+        E[rows, nxt : nxt + n] += np.eye(n)
+        E[rows, p * n : (p + 1) * n] -= A
+        E[rows, nx + p] = -B[p]
+    kkt = np.block([[H, E.T], [E, np.zeros((nx, nx))]])
+    rhs = np.zeros((nz + nx, 1 + nx))
+    rhs[:nx, 0] = np.tile(2.0 * q_output * C, steps)  # gradient term of the set point
+    rhs[nz:, 1:] = np.eye(nx)
+    sol = np.linalg.solve(kkt, rhs)[:nz]
+    x_part, u_part = sol[:nx], sol[nx:]
+    return OrbitMap(
+        x_r=x_part[:, 0].reshape(steps, n),
+        u_r=u_part[:, 0].copy(),
+        x_w=x_part[:, 1:].reshape(steps, n, nx),
+        u_w=u_part[:, 1:].copy(),
+    )
+
+
+def floquet_radius(model: PeriodicModel, gains: np.ndarray) -> float:
+    """Spectral radius of the one-period monodromy of x' = (A - B[p] K[p]) x (< 1: stable loop)."""
+    M = np.eye(model.A.shape[0])
+    for p in range(model.B.shape[0]):
+        M = (model.A - np.outer(model.B[p], gains[p])) @ M
+    return float(np.max(np.abs(np.linalg.eigvals(M))))
+
+
+def output_weight(error_scale: float) -> float:
+    """q of the env's tracking term (e / e_s)^2 (per step; the common T_c factor drops out)."""
+    return 1.0 / error_scale**2
+
+
+def effort_weight(effort_weight_of_env: float, max_bias_angle: float) -> float:
+    """r of the env's effort term w_e (beta / beta_max)^2."""
+    return effort_weight_of_env / max_bias_angle**2
+
+
+__all__ = [
+    "PeriodicModel",
+    "OrbitMap",
+    "periodic_model",
+    "periodic_riccati",
+    "periodic_gains",
+    "optimal_orbit_map",
+    "floquet_radius",
+    "steps_per_fin_period",
+    "output_weight",
+    "effort_weight",
+]
