@@ -21,3 +21,13 @@ for _env_id, _plane, _kwargs in _IDS:
             vector_entry_point=f"bauv_gym.vector:BAUV{_plane}VectorEnv",
             kwargs=_kwargs,
         )
+
+# The RL view (bauv_gym.wrappers.RLWrapper over the raw env): normalised action, O(1) features, action repeat, learner reward
+for _env_id, _plane, _kwargs in (
+    ("BAUVDiveRL-v0", "dive", {}),
+    ("BAUVYawRL-v0", "yaw", {}),
+    ("BAUVDiveRealisticRL-v0", "dive", {"realism": "realistic"}),
+    ("BAUVYawRealisticRL-v0", "yaw", {"realism": "realistic"}),
+):
+    if _env_id not in registry:
+        register(id=_env_id, entry_point="bauv_gym.wrappers:make_rl_env", kwargs={"plane": _plane, **_kwargs})

@@ -1,0 +1,244 @@
+"""The RL view of a BAUV env: normalised action, O(1) features, action repeat, a learner reward.
+
+The raw envs (``BAUVDive-v0``, ``BAUVYaw-v0``) are the thesis's task: a bias angle in rad, an
+observation in physical units, one control step of 1 / (16 f) s and a time-integral reward whose
+termination penalty (``-100 (t_end - t)``, up to -6000) dwarfs a step's cost (at most -0.78).
+Stock RL algorithms learn badly on that; :class:`RLWrapper` gives them:
+
+| concern | raw env | RL view (defaults of ``BAUVDiveRL-v0`` / ``BAUVYawRL-v0``) |
+|---|---|---|
+| action | beta in [-1.22, 1.22] rad | a in [-1, 1] -> beta = a * bias_limit (0.1 rad dive, 0.15 rad yaw) |
+| decisions | every control step (128 Hz at 8 Hz fins) | beta held for `repeat` = 8 steps (16 Hz at 8 Hz fins, 2 a fin period) |
+| observation | y, r, e, sin, cos, plant state | :func:`rl_features`: e, its integral, plant state (rates included), r, sin, cos, all O(1), clipped to +-10 |
+| reward | -T_c [min((e / e_s)^2, 100) + effort], cliff on termination | :func:`learner_reward`: 1 - 0.1 sqrt(mean cost rate) in [0, 1]; 0 on termination, no cliff |
+
+Why each: SB3's checker asks for actions in [-1, 1], and with the full +-1.22 rad range PPO's
+initial exploration noise alone drives the vehicle out of its envelope (a bias limit of 0.1 rad
+still lets the servoregulator track, ``agents/README.md``); decisions at 16 Hz make a 60 s episode
+960 agent steps and put the default discount (0.99, a 6 s horizon) on the time scale of the depth
+response; the rates and the error integral are what a PI(D)-like policy needs, scaled so that no
+input dominates the first layer. The learner reward is positive per step (a survival term minus
+the square root of the cost rate, i.e. 1 - |e| / (10 e_s) while the effort is small), so ending an
+episode early forfeits reward and never pays, without a penalty that is 10^4 times a step's reward
+(the "learn to crash" trap of a small penalty, or the gradient cliff of a huge one). The env's own
+reward is kept in ``info["env_reward"]`` (summed over the repeat), so evaluations use the
+benchmark's figure.
+
+The transforms are pure array functions (:func:`bias_angle`, :func:`integrate_error`,
+:func:`rl_features`, :func:`learner_reward`), shape-polymorphic over leading axes, so the single
+env wrapper here and the batched SB3 VecEnv (:mod:`bauv_gym.sb3`) run exactly the same arithmetic.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Any, NamedTuple
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from .envs import COST_CAP, BAUVDiveEnv, BAUVEnv, BAUVYawEnv
+
+FEATURE_CLIP = 10.0  # every feature is clipped to +-FEATURE_CLIP
+
+# Layout of the raw env's state-mode observation (bauv_gym.envs): y, y_ref, error, sin, cos, state...[, applied beta]
+_REF, _ERR, _SIN, _COS, _STATE0 = 1, 2, 3, 4, 5
+
+
+@dataclass(frozen=True)
+class FeatureSpec:
+    """Scales that bring each feature to O(1)."""
+
+    error_scale: float  # output units (m dive, rad yaw)
+    integral_time: float  # s: the error integral is divided by error_scale * integral_time
+    state_scales: tuple[float, ...]  # per plant state used, its units
+    state_indices: tuple[int, ...]  # which plant states (dive w, q, z, theta; yaw v, r, psi)
+    reference_scale: float  # output units
+
+
+FEATURE_SPECS = {
+    "dive": FeatureSpec(0.5, 5.0, (0.5, 0.5, 10.0, 0.3), (0, 1, 2, 3), 10.0),
+    "yaw": FeatureSpec(0.05, 5.0, (0.2, 0.2, 0.5), (0, 1, 2), 0.5),
+}
+
+
+def feature_size(spec: FeatureSpec, applied_scale: float | None = None) -> int:
+    """Length of :func:`rl_features`' vector."""
+    return 2 + len(spec.state_indices) + 3 + (applied_scale is not None)
+
+
+def bias_angle(action, bias_limit: float) -> np.ndarray:
+    """Normalised action a (..., 1) -> bias angle clip(a, -1, 1) * bias_limit (rad), float32 as the env's action space."""
+    a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+    return (a * bias_limit).astype(np.float32)
+
+
+def integrate_error(error_integral: np.ndarray, obs: np.ndarray, dt: float, spec: FeatureSpec) -> np.ndarray:
+    """The error integral after one env step: rectangle rule at the step's end, clipped where its feature saturates.
+
+    `error_integral` is float32 of shape obs.shape[:-1]; `obs` the raw float32 state-mode observation."""
+    limit = FEATURE_CLIP * spec.error_scale * spec.integral_time
+    return np.clip(error_integral + obs[..., _ERR] * np.float32(dt), -limit, limit)
+
+
+def rl_features(obs: np.ndarray, error_integral: np.ndarray, spec: FeatureSpec, applied_scale: float | None = None) -> np.ndarray:
+    """Features (float32, clipped to +-10) from a raw state-mode observation (..., n_obs):
+
+    tracking error / e_s, error integral / (e_s T_i), plant state / scales (dive w, q, z, theta;
+    yaw v, r, psi), reference / r_s, sin and cos of the fin phase, and, with `applied_scale`
+    (realistic envs, whose observation ends with the actuator's applied bias angle), applied
+    angle / applied_scale."""
+    obs = np.asarray(obs)
+    columns = [
+        obs[..., _ERR] / spec.error_scale,
+        np.asarray(error_integral).astype(np.float64) / (spec.error_scale * spec.integral_time),
+        *(obs[..., _STATE0 + i].astype(np.float64) / scale for i, scale in zip(spec.state_indices, spec.state_scales)),
+        obs[..., _REF] / spec.reference_scale,
+        obs[..., _SIN],
+        obs[..., _COS],
+    ]
+    if applied_scale is not None:
+        columns.append(obs[..., -1].astype(np.float64) / applied_scale)
+    out = np.stack([np.asarray(c, dtype=np.float64) for c in columns], axis=-1)
+    return np.clip(out, -FEATURE_CLIP, FEATURE_CLIP).astype(np.float32)
+
+
+class RewardParams(NamedTuple):
+    """The learner reward: `offset - scale * g(c)` with c the mean cost rate over the agent step
+    (-env reward / time, 1/s) and g the identity ("env") or the square root ("sqrt");
+    `terminal_reward` on termination instead."""
+
+    kind: str
+    scale: float
+    offset: float
+    terminal_reward: float
+    control_period: float
+
+
+def learner_reward(env_reward, env_steps, terminated, p: RewardParams):
+    """Learner reward from the env reward summed over `env_steps` control steps (arrays or scalars)."""
+    cost_rate = np.maximum(-env_reward / (env_steps * p.control_period), 0.0)
+    shaped = cost_rate if p.kind == "env" else np.sqrt(cost_rate)
+    return np.where(terminated, p.terminal_reward, p.offset - p.scale * shaped)
+
+
+@dataclass(frozen=True)
+class RLConfig:
+    """Settings of the RL view; `plane_defaults` gives those of the registered ``*RL-v0`` ids."""
+
+    bias_limit: float  # rad: |beta| at a = +-1
+    repeat: int = 8  # control steps each action is held for
+    reward_kind: str = "sqrt"  # "sqrt" or "env", see RewardParams
+    reward_scale: float = 1.0 / math.sqrt(COST_CAP)  # with "sqrt": the capped cost rate maps to 0
+    reward_offset: float = 1.0  # survival term: staying in the envelope is worth up to 1 a step
+    terminal_reward: float = 0.0  # the worst step's reward; no extra penalty
+    observe_applied: bool | None = None  # append the applied bias angle; None: when the raw env observes it
+
+    def checked(self, env: BAUVEnv) -> "RLConfig":
+        if not 0 < self.bias_limit <= env.max_bias_angle:
+            raise ValueError(f"bias_limit={self.bias_limit!r} is not valid; it must lie in (0, {env.max_bias_angle}] rad")
+        if int(self.repeat) != self.repeat or self.repeat < 1:
+            raise ValueError(f"repeat={self.repeat!r} is not valid; it must be an integer >= 1")
+        if self.reward_kind not in ("env", "sqrt"):
+            raise ValueError(f"reward_kind={self.reward_kind!r} is not valid; choose 'env' or 'sqrt'")
+        for name in ("reward_scale", "reward_offset", "terminal_reward"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"{name}={getattr(self, name)!r} is not valid; it must be finite")
+        if self.observe_applied and not env.observes_applied_angle:
+            raise ValueError("observe_applied=True needs a raw env that observes the applied angle (a realistic actuator)")
+        observe = env.observes_applied_angle if self.observe_applied is None else self.observe_applied
+        return replace(self, repeat=int(self.repeat), observe_applied=bool(observe))
+
+    def reward_params(self, env: BAUVEnv) -> RewardParams:
+        return RewardParams(self.reward_kind, float(self.reward_scale), float(self.reward_offset), float(self.terminal_reward), env.control_period)
+
+    @property
+    def applied_scale(self) -> float | None:
+        return self.bias_limit if self.observe_applied else None
+
+
+def plane_defaults(plane: str) -> RLConfig:
+    """The settings of ``BAUVDiveRL-v0`` / ``BAUVYawRL-v0`` (bias limits as the shipped PPO agents)."""
+    limits = {"dive": 0.1, "yaw": 0.15}
+    if plane not in limits:
+        raise ValueError(f"plane={plane!r} is not valid; choose one of {tuple(limits)}")
+    return RLConfig(bias_limit=limits[plane])
+
+
+def observation_space(spec: FeatureSpec, applied_scale: float | None) -> spaces.Box:
+    return spaces.Box(-FEATURE_CLIP, FEATURE_CLIP, shape=(feature_size(spec, applied_scale),), dtype=np.float32)
+
+
+class RLWrapper(gym.Wrapper):
+    """RL view of a raw ``observation="state"`` BAUV env (module docstring: what and why).
+
+    - Action: a in [-1, 1] (shape (1,)) -> beta = clip(a, -1, 1) * `bias_limit` rad (:func:`bias_angle`).
+    - Action repeat: beta is held for `repeat` control steps, or until the episode ends.
+    - Observation: :func:`rl_features` (the error integral over every control step, reset with the env).
+    - Reward: :func:`learner_reward` of the env reward summed over the repeat.
+    - Info: the raw env's info of the last control step, plus ``env_reward`` (summed env reward)
+      and ``env_steps`` (control steps taken).
+    """
+
+    def __init__(self, env: gym.Env, config: RLConfig | None = None, **overrides: Any):
+        super().__init__(env)
+        base = env.unwrapped
+        if not isinstance(base, BAUVEnv) or base.observation_mode != "state":
+            raise ValueError("RLWrapper needs a BAUV env made with observation='state'")
+        config = plane_defaults(base.spec_plane.name) if config is None else config
+        self.config = replace(config, **overrides).checked(base)
+        self.spec_features = FEATURE_SPECS[base.spec_plane.name]
+        self.dt = base.control_period
+        self.reward_params = self.config.reward_params(base)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        self.observation_space = observation_space(self.spec_features, self.config.applied_scale)
+        self.error_integral = np.zeros((), dtype=np.float32)
+
+    def _features(self, obs: np.ndarray) -> np.ndarray:
+        return rl_features(obs, self.error_integral, self.spec_features, self.config.applied_scale)
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self.error_integral = np.zeros((), dtype=np.float32)
+        return self._features(obs), info
+
+    def step(self, action):
+        beta = bias_angle(np.asarray(action).reshape(-1)[:1], self.config.bias_limit)
+        env_reward, taken = 0.0, 0
+        for _ in range(self.config.repeat):
+            obs, reward, terminated, truncated, info = self.env.step(beta)
+            env_reward += reward
+            taken += 1
+            self.error_integral = integrate_error(self.error_integral, obs, self.dt, self.spec_features)
+            if terminated or truncated:
+                break
+        info = dict(info, env_reward=env_reward, env_steps=taken)
+        reward = float(learner_reward(env_reward, taken, terminated, self.reward_params))
+        return self._features(obs), reward, terminated, truncated, info
+
+
+_ENV_CLASSES = {"dive": BAUVDiveEnv, "yaw": BAUVYawEnv}
+_CONFIG_FIELDS = ("bias_limit", "repeat", "reward_kind", "reward_scale", "reward_offset", "terminal_reward", "observe_applied")
+
+
+def split_kwargs(plane: str, kwargs: dict[str, Any]) -> tuple[RLConfig, dict[str, Any]]:
+    """(RL settings, raw env kwargs) from the keyword arguments of an ``*RL-v0`` id."""
+    overrides = {k: v for k, v in kwargs.items() if k in _CONFIG_FIELDS}
+    env_kwargs = {k: v for k, v in kwargs.items() if k not in _CONFIG_FIELDS}
+    if env_kwargs.get("observation", "state") != "state":
+        raise ValueError("the RL view is built on observation='state'; leave `observation` out")
+    env_kwargs["observation"] = "state"
+    return replace(plane_defaults(plane), **overrides), env_kwargs
+
+
+def make_rl_env(plane: str = "dive", **kwargs: Any) -> RLWrapper:
+    """Entry point of ``BAUVDiveRL-v0`` / ``BAUVYawRL-v0``: :class:`RLWrapper` over the raw env.
+
+    Keyword arguments: the RL settings (:class:`RLConfig` fields) and any raw env kwarg
+    (``fin_frequency``, ``realism``, ``episode_duration``, ...; see ``BAUVDiveEnv``)."""
+    if plane not in _ENV_CLASSES:
+        raise ValueError(f"plane={plane!r} is not valid; choose one of {tuple(_ENV_CLASSES)}")
+    config, env_kwargs = split_kwargs(plane, kwargs)
+    return RLWrapper(_ENV_CLASSES[plane](**env_kwargs), config)
