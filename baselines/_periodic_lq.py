@@ -24,8 +24,8 @@ from bauv_gym.linearize import linear_model
 class PeriodicModel(NamedTuple):
     """x' = A x + B[p] beta + D[p] on the fed-back states (dive: w, q, z, theta; yaw: v, r, psi)."""
 
-    A: np.ndarray  # (n, n)
-    B: np.ndarray  # (P, n), per start phase
+    A: np.ndarray  # (P, n, n), per start phase (constant for the plant; not for the rate-augmented model)
+    B: np.ndarray  # (P, n)
     D: np.ndarray  # (P, n)
     C: np.ndarray  # (n,), output row
     control_period: float
@@ -50,7 +50,21 @@ def periodic_model(plant, control_period: float) -> PeriodicModel:
     B, D = hold_phase_tables(hold, plant.fin_omega, np.arange(P) * control_period)
     C = linear_model(plant).C
     n = len(C)
-    return PeriodicModel(hold.A_d[:n, :n].copy(), B[:, :n].copy(), D[:, :n].copy(), C, float(control_period))
+    A = np.broadcast_to(hold.A_d[:n, :n], (P, n, n)).copy()
+    return PeriodicModel(A, B[:, :n].copy(), D[:, :n].copy(), C, float(control_period))
+
+
+def rate_augmented(model: PeriodicModel) -> PeriodicModel:
+    """The model with the last bias angle as a state and its change as the input (for rate limits):
+    [x; beta]' = [[A, B[p]], [0, 1]] [x; beta] + [B[p]; 1] dbeta + [D[p]; 0]."""
+    steps, n = model.B.shape
+    A = np.zeros((steps, n + 1, n + 1))
+    A[:, :n, :n] = model.A
+    A[:, :n, n] = model.B
+    A[:, n, n] = 1.0
+    B = np.concatenate([model.B, np.ones((steps, 1))], axis=1)
+    D = np.concatenate([model.D, np.zeros((steps, 1))], axis=1)
+    return PeriodicModel(A, B, D, np.append(model.C, 0.0), model.control_period)
 
 
 def riccati_step(P_next: np.ndarray, A: np.ndarray, b: np.ndarray, Q: np.ndarray, r: float) -> np.ndarray:
@@ -68,7 +82,7 @@ def periodic_riccati(model: PeriodicModel, Q: np.ndarray, r: float) -> np.ndarra
     is an LTI one with cross terms: one DARE gives P[0]; P backward Riccati steps give the rest.
     """
     A, B = model.A, model.B
-    n, steps = A.shape[0], B.shape[0]
+    steps, n = B.shape
     Phi = np.eye(n)
     Gamma = np.zeros((n, steps))
     Q_lift = np.zeros((n, n))
@@ -78,15 +92,15 @@ def periodic_riccati(model: PeriodicModel, Q: np.ndarray, r: float) -> np.ndarra
         Q_lift += Phi.T @ Q @ Phi
         S_lift += Phi.T @ Q @ Gamma
         R_lift += Gamma.T @ Q @ Gamma
-        Gamma = A @ Gamma
+        Gamma = A[k] @ Gamma
         Gamma[:, k] += B[k]
-        Phi = A @ Phi
+        Phi = A[k] @ Phi
     P0 = scipy.linalg.solve_discrete_are(Phi, Gamma, Q_lift, R_lift, s=S_lift)
     out = np.empty((steps, n, n))
     out[0] = 0.5 * (P0 + P0.T)
     P_next = out[0]
     for p in range(steps - 1, 0, -1):
-        out[p] = P_next = riccati_step(P_next, A, B[p], Q, r)
+        out[p] = P_next = riccati_step(P_next, A[p], B[p], Q, r)
     return out
 
 
@@ -96,7 +110,7 @@ def periodic_gains(model: PeriodicModel, riccati: np.ndarray, r: float) -> np.nd
     K = np.empty_like(model.B)
     for p in range(steps):
         P_next, b = riccati[(p + 1) % steps], model.B[p]
-        K[p] = (b @ P_next @ model.A) / (r + b @ P_next @ b)
+        K[p] = (b @ P_next @ model.A[p]) / (r + b @ P_next @ b)
     return K
 
 
@@ -114,9 +128,10 @@ class OrbitMap(NamedTuple):
         return self.x_r * reference + self.x_w @ w, self.u_r * reference + self.u_w @ w
 
 
-def optimal_orbit_map(model: PeriodicModel, q_output: float, r: float) -> OrbitMap:
-    """Periodic (x_p, beta_p) minimising sum_p q (C x_p - r_set)^2 + r beta_p^2 subject to
-    x_{p+1 mod P} = A x_p + B[p] beta_p + w_p: one KKT solve per unit right-hand side.
+def optimal_orbit_map(model: PeriodicModel, Q: np.ndarray, q_output: float, r: float) -> OrbitMap:
+    """Periodic (x_p, u_p) minimising sum_p x_p' Q x_p - 2 q r_set C x_p + r u_p^2 (Q = q C'C: the
+    env's q (C x_p - r_set)^2) subject to x_{p+1 mod P} = A[p] x_p + B[p] u_p + w_p: one KKT solve
+    per unit right-hand side.
 
     This is the steady state the env's own cost prefers (ripple cancelled as far as the effort
     weight makes it worth); because z (dive) / psi (yaw) do not feed back, shifting the output is
@@ -129,11 +144,11 @@ def optimal_orbit_map(model: PeriodicModel, q_output: float, r: float) -> OrbitM
     E = np.zeros((nx, nz))  # E z = w
     for p in range(steps):
         rows = slice(p * n, (p + 1) * n)
-        H[rows, rows] = 2.0 * q_output * np.outer(C, C)
+        H[rows, rows] = 2.0 * Q
         H[nx + p, nx + p] = 2.0 * r
         nxt = ((p + 1) % steps) * n
         E[rows, nxt : nxt + n] += np.eye(n)
-        E[rows, p * n : (p + 1) * n] -= A
+        E[rows, p * n : (p + 1) * n] -= A[p]
         E[rows, nx + p] = -B[p]
     kkt = np.block([[H, E.T], [E, np.zeros((nx, nx))]])
     rhs = np.zeros((nz + nx, 1 + nx))
@@ -151,9 +166,9 @@ def optimal_orbit_map(model: PeriodicModel, q_output: float, r: float) -> OrbitM
 
 def floquet_radius(model: PeriodicModel, gains: np.ndarray) -> float:
     """Spectral radius of the one-period monodromy of x' = (A - B[p] K[p]) x (< 1: stable loop)."""
-    M = np.eye(model.A.shape[0])
+    M = np.eye(model.B.shape[1])
     for p in range(model.B.shape[0]):
-        M = (model.A - np.outer(model.B[p], gains[p])) @ M
+        M = (model.A[p] - np.outer(model.B[p], gains[p])) @ M
     return float(np.max(np.abs(np.linalg.eigvals(M))))
 
 
@@ -171,6 +186,7 @@ __all__ = [
     "PeriodicModel",
     "OrbitMap",
     "periodic_model",
+    "rate_augmented",
     "periodic_riccati",
     "periodic_gains",
     "optimal_orbit_map",

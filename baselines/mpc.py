@@ -1,23 +1,28 @@
 """Linear MPC on the env's own periodic linear model, solved by OSQP; and its perfect-model oracle.
 
-Formulation (docs/controllers.md, "MPC"): at each step, with the measured state x, the set point
-r (obs[1], held over the horizon) and the fin phase p,
+Formulation (docs/controllers.md, "MPC"): at each step, with the measured state x, the reference
+r (obs[1]) and the fin phase p (obs[3:5]),
 
 1. disturbance estimate: d[p] <- d[p] + L (x - A x_prev - B[p] beta_prev - D[p] - d[p]), the
    steady-state Kalman filter of a random-walk disturbance seen through the exactly measured
    state; one row per fin phase ("periodic", default) or one for all ("constant");
-2. target: the periodic orbit (x_s, beta_s) that minimises the env's own stage cost
+2. reference: assumed to keep its observed rate (backward difference); relative to it the ramp is
+   one more constant forcing and the set point is 0 (the output does not feed back);
+3. target: the periodic orbit (x_s, u_s) that minimises the env's own stage cost
    q (y - r)^2 + r_b beta^2 on x' = A x + B[p] beta + D[p] + d[p] (`_periodic_lq.optimal_orbit_map`);
-3. QP over N moves in deviations from the orbit: sum_k q (C dx_k)^2 + r_b du_k^2 + dx_N' P dx_N,
-   P the periodic Riccati matrix (so with no constraint active the first move is the
-   infinite-horizon optimum of the env's cost), subject to |beta_k| <= beta_max, the actuator
-   rate limit |beta_k - beta_{k-1}| <= R T_c (when the env has one), and the safe envelope
-   softened by one slack s >= 0.
+4. QP over N moves in deviations from the orbit, cost sum_k dx_k' Q dx_k + r du_k^2 + dx_N' P dx_N,
+   P the periodic Riccati matrix, so with no constraint active the first move is the
+   infinite-horizon optimum of the env's cost; |beta_k| <= beta_max; the safe envelope softened by
+   one slack s >= 0. With an actuator rate limit R the model is augmented with the last angle and
+   the input is its change (`rate_augmented`): |dbeta_k| <= R T_c are bounds on the input, and a
+   rate weight enters the cost (the env's reward has none; without it the design's own moves
+   need ~10 rad/s).
 
 Condensed form, one OSQP instance per start phase (the phase-dependent B[p] changes the
-Hessian), all set up once per model; each step updates only q, l, u and warm-starts from the
-previous solution shifted by one step. A transport delay of the actuator (env kwarg
-`actuator_delay_steps`) is compensated by predicting the state over the commands in flight.
+matrices), all set up once per model (per episode for the oracle); each step updates only q, l, u
+and warm-starts from the previous solution shifted by one step. A transport delay (env kwarg
+`actuator_delay_steps`) is compensated by predicting the state over the commands in flight; the
+actuator lag (`actuator_time_constant`) is not modelled (the disturbance estimate absorbs it).
 """
 
 from __future__ import annotations
@@ -41,6 +46,7 @@ from ._periodic_lq import (
     periodic_gains,
     periodic_model,
     periodic_riccati,
+    rate_augmented,
 )
 from .base import Controller
 
@@ -53,6 +59,8 @@ DESIGN_ARGUMENTS = {
     "envelope_every": "soft envelope rows every this many predicted steps, integer >= 1",
     "eps": "OSQP absolute and relative tolerance, > 0",
     "reference_model": "'ramp' (the reference keeps its observed rate) or 'hold' (constant over the horizon)",
+    "moves": "QP variables: 'prestabilised' (du = -K dx + v, diagonal Hessian), 'plain' (du itself) or 'auto'",
+    "rate_weight": "with a rate limit R: weight of (dbeta / (R T_c))^2 relative to the env's effort term, > 0",
 }
 DEFAULT_DESIGN = {
     "horizon_periods": 3,
@@ -61,11 +69,13 @@ DEFAULT_DESIGN = {
     "observer_gain": 0.3,
     "envelope_fraction": 0.9,
     "envelope_every": 4,
-    "eps": 1e-5,
+    "eps": 1e-4,
     "reference_model": "ramp",
+    "moves": "auto",  # prestabilised without a rate limit, plain with one (fewer iterations when bounds bind)
+    "rate_weight": 2.0,
 }
 SLACK_LINEAR, SLACK_QUADRATIC = 1e4, 1e4  # exact penalty on the envelope slack (dimensionless)
-OSQP_SETTINGS = {"verbose": False, "warm_starting": True, "polishing": False, "max_iter": 4000,
+OSQP_SETTINGS = {"verbose": False, "warm_starting": True, "polishing": False, "max_iter": 1000,
                  "check_termination": 10, "adaptive_rho": True}
 INSTALL_HINT = 'the "mpc" controllers need the OSQP solver: pip install "bauv_gym[mpc]" (or pip install osqp)'
 
@@ -92,28 +102,32 @@ def actuator_limits(base) -> tuple[float, int]:
 
 
 class CondensedQP:
-    """The MPC's QP for every start phase, in the Riccati-prestabilised moves v (plus slack s).
+    """The MPC's QP for every start phase, in moves v (plus slack s), on a `PeriodicModel`.
 
-    The moves are du_k = -K[p_k] dx_k + v_k (K: the periodic LQR gain of the same cost). Completing
-    the squares with the periodic Riccati matrices turns the horizon cost into
+    'prestabilised': du_k = -K[p_k] dx_k + v_k (K: the periodic LQR gain of the same cost).
+    Completing the squares with the periodic Riccati matrices turns the horizon cost into
     dx_0' P dx_0 + sum_k h_k v_k^2, h_k = r + b_k' P_{k+1} b_k: a diagonal Hessian, no linear
-    term, and v = 0 (the infinite-horizon optimum) whenever no constraint binds. The constraints
-    (beta bounds, rate bounds, soft envelope rows +- s, s >= 0) are affine in (dx_0, v); each
-    step only their bounds change.
+    term, and v = 0 (the infinite-horizon optimum) whenever no constraint binds.
+    'plain': du_k = v_k, dense Hessian and a linear term. Constraints, affine in (dx_0, v), of
+    which each step only changes the bounds: |u_k| <= input_limit; with `angle_limit` the last
+    model state (the angle, in the rate-augmented model) |x_k[-1]| <= angle_limit, k = 1..N; soft
+    envelope rows on the plant states every `envelope_every` steps, +- s; s >= 0.
     """
 
-    def __init__(self, model: PeriodicModel, riccati: np.ndarray, gains: np.ndarray, r: float, horizon: int,
-                 rate_step: float, envelope: np.ndarray, envelope_every: int, eps: float):
+    def __init__(self, model: PeriodicModel, riccati: np.ndarray, gains: np.ndarray, Q: np.ndarray, r: float,
+                 horizon: int, input_limit: float, angle_limit: float | None, envelope: np.ndarray,
+                 envelope_every: int, eps: float, prestabilised: bool = True):
         osqp = _import_osqp()
         import scipy.sparse as sp
 
         A, B = model.A, model.B
-        self.steps, self.n = B.shape
-        self.horizon, self.rate_step = horizon, rate_step
-        self.envelope = envelope  # (n,), already the fraction of the env's
+        self.steps, n = B.shape
+        self.horizon, self.input_limit, self.angle_limit = horizon, input_limit, angle_limit
+        self.envelope = envelope  # (n_plant,), already the fraction of the env's
+        n_plant = len(envelope)
         self.rows = list(range(envelope_every, horizon + 1, envelope_every))
-        N, n = horizon, self.n
-        self.Mx, self.Mv, self.Phi_rows, self.hessian = [], [], [], []
+        N = horizon
+        self.Mx, self.Mv, self.Phi_rows, self.Phi_angle, self.linear = [], [], [], [], []
         self.solvers = []
         for p0 in range(self.steps):
             phases = (p0 + np.arange(N)) % self.steps
@@ -121,66 +135,79 @@ class CondensedQP:
             Phis, Gams = [Phi], [Gam]
             Mx, Mv, h = np.zeros((N, n)), np.zeros((N, N)), np.zeros(N)
             for k, p in enumerate(phases):
-                K, b = gains[p], B[p]
+                K, b = (gains[p] if prestabilised else np.zeros(n)), B[p]
                 Mx[k] = -K @ Phi
                 Mv[k] = -K @ Gam
                 Mv[k, k] += 1.0
                 h[k] = r + b @ riccati[(p + 1) % self.steps] @ b
-                A_cl = A - np.outer(b, K)
+                A_cl = A[p] - np.outer(b, K)
                 Phi, Gam = A_cl @ Phi, A_cl @ Gam
                 Gam[:, k] += b
                 Phis.append(Phi)
                 Gams.append(Gam)
-            G = np.vstack([Gams[k] / envelope[:, None] for k in self.rows])  # state / bound, dimensionless
-            self.Phi_rows.append(np.vstack([Phis[k] / envelope[:, None] for k in self.rows]))
+            scale = envelope[:, None]
+            G = np.vstack([Gams[k][:n_plant] / scale for k in self.rows])  # state / bound, dimensionless
+            self.Phi_rows.append(np.vstack([Phis[k][:n_plant] / scale for k in self.rows]))
             self.Mx.append(Mx)
             self.Mv.append(Mv)
-            self.hessian.append(h)
+            if prestabilised:  # diagonal by construction; no linear term
+                hessian = sp.diags(np.concatenate([2.0 * h, [2.0 * SLACK_QUADRATIC]]), format="csc")
+                self.linear.append(np.zeros((N, n)))
+            else:  # plain moves: dense H and a linear term 2 F dx0
+                P_end = riccati[(p0 + N) % self.steps]
+                H = r * np.eye(N) + sum(Gams[k].T @ Q @ Gams[k] for k in range(1, N)) + Gams[N].T @ P_end @ Gams[N]
+                F = sum(Gams[k].T @ Q @ Phis[k] for k in range(1, N)) + Gams[N].T @ P_end @ Phis[N]
+                dense = np.zeros((N + 1, N + 1))
+                dense[:N, :N] = H + H.T
+                dense[N, N] = 2.0 * SLACK_QUADRATIC
+                hessian = sp.triu(sp.csc_matrix(dense), format="csc")
+                self.linear.append(2.0 * F)
             ones = np.ones((G.shape[0], 1))
             blocks = [[Mv, np.zeros((N, 1))]]
-            if math.isfinite(rate_step):
-                blocks.append([Mv - np.vstack([np.zeros((1, N)), Mv[:-1]]), np.zeros((N, 1))])
+            if angle_limit is not None:
+                angle_rows = np.vstack([Gams[k][-1] for k in range(1, N + 1)])
+                self.Phi_angle.append(np.vstack([Phis[k][-1] for k in range(1, N + 1)]))
+                blocks.append([angle_rows, np.zeros((N, 1))])
             blocks += [[G, -ones], [G, ones], [np.zeros((1, N)), np.ones((1, 1))]]
             A_con = sp.csc_matrix(np.block(blocks))
-            P_qp = sp.diags(np.concatenate([2.0 * h, [2.0 * SLACK_QUADRATIC]]), format="csc")
-            q_qp = np.zeros(N + 1)
-            q_qp[N] = SLACK_LINEAR
             m = A_con.shape[0]
             solver = osqp.OSQP()
-            solver.setup(P_qp, q_qp, A_con, -np.ones(m), np.ones(m), eps_abs=eps, eps_rel=eps, **OSQP_SETTINGS)
+            solver.setup(hessian, np.zeros(N + 1), A_con, -np.ones(m), np.ones(m), eps_abs=eps, eps_rel=eps, **OSQP_SETTINGS)
             self.solvers.append(solver)
-        self.n_move_rows = N * (2 if math.isfinite(rate_step) else 1)
+        self.n_move_rows = N * (1 if angle_limit is None else 2)
         self.n_rows = m
-        self._osqp_solved = osqp.constant("OSQP_SOLVED")
+        self._osqp_solved = osqp.SolverStatus.OSQP_SOLVED
         self.last_info: tuple[str, int] = ("", 0)
 
-    def solve(self, p0: int, dx0: np.ndarray, x_orbit: np.ndarray, u_orbit: np.ndarray, previous_beta: float,
-              max_bias_angle: float, warm: tuple[np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, bool]:
-        """Deviations du (N,) from the orbit moves u_orbit (N,); x_orbit (N + 1, n) along the horizon."""
-        free_u = u_orbit + self.Mx[p0] @ dx0  # beta_k when v = 0
-        lower = [-max_bias_angle - free_u]
-        upper = [max_bias_angle - free_u]
-        if math.isfinite(self.rate_step):
-            rate_free = np.diff(np.concatenate([[previous_beta], free_u]))
-            lower.append(-self.rate_step - rate_free)
-            upper.append(self.rate_step - rate_free)
+    def solve(self, p0: int, dx0: np.ndarray, x_orbit: np.ndarray, u_orbit: np.ndarray,
+              warm: tuple[np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, bool]:
+        """Deviations du (N,) from the orbit moves u_orbit (N,); x_orbit (N + 1, n): the orbit along the horizon."""
+        free_u = u_orbit + self.Mx[p0] @ dx0  # u_k when v = 0
+        lower = [-self.input_limit - free_u]
+        upper = [self.input_limit - free_u]
+        if self.angle_limit is not None:
+            free_angle = x_orbit[1:, -1] + self.Phi_angle[p0] @ dx0
+            lower.append(-self.angle_limit - free_angle)
+            upper.append(self.angle_limit - free_angle)
         # soft envelope: -1 <= (x_orbit + Phi dx0 + Gamma v) / e_max <= 1, softened by s
-        free_x = (x_orbit[self.rows] / self.envelope).reshape(-1) + self.Phi_rows[p0] @ dx0
+        n_plant = len(self.envelope)
+        free_x = (x_orbit[self.rows, :n_plant] / self.envelope).reshape(-1) + self.Phi_rows[p0] @ dx0
         lower += [-1.0 - free_x, np.full(free_x.size, -np.inf), [0.0]]
         upper += [np.full(free_x.size, np.inf), 1.0 - free_x, [np.inf]]
         solver = self.solvers[p0]
-        solver.update(l=np.concatenate(lower), u=np.concatenate(upper))
+        q_qp = np.concatenate([self.linear[p0] @ dx0, [SLACK_LINEAR]])
+        solver.update(q=q_qp, l=np.concatenate(lower), u=np.concatenate(upper))
         if warm is None:  # cold: v = 0, no constraint active, the slack row's dual balancing its price
             warm = (np.zeros(self.horizon + 1), np.zeros(self.n_rows))
             warm[1][-1] = -SLACK_LINEAR
         solver.warm_start(x=warm[0], y=warm[1])
-        result = solver.solve()
+        result = solver.solve(raise_error=False)
         self.last_info = (result.info.status, result.info.iter)
         ok = result.info.status_val == self._osqp_solved
-        v = result.x[: self.horizon] if result.x is not None and np.all(np.isfinite(result.x)) else np.zeros(self.horizon)
-        self.last_v, self.last_y = result.x, result.y
-        du = self.Mx[p0] @ dx0 + self.Mv[p0] @ v
-        return du, ok
+        finite = result.x is not None and np.all(np.isfinite(result.x)) and np.all(np.isfinite(result.y))
+        self.last_v = result.x if finite else np.zeros(self.horizon + 1)
+        self.last_y = result.y if finite else warm[1]
+        return self.Mx[p0] @ dx0 + self.Mv[p0] @ self.last_v[: self.horizon], ok
 
     def shifted_warm_start(self) -> tuple[np.ndarray, np.ndarray]:
         """Primal and dual of the last solve moved one step on (the move rows shift; the others keep theirs)."""
@@ -218,10 +245,14 @@ class ModelPredictiveController(Controller):
         if d["reference_model"] not in ("ramp", "hold"):
             raise ValueError(f"reference_model={d['reference_model']!r} is not valid; choose 'ramp' or 'hold'")
         self.reference_model = d["reference_model"]
+        if d["moves"] not in ("prestabilised", "plain", "auto"):
+            raise ValueError(f"moves={d['moves']!r} is not valid; choose 'prestabilised', 'plain' or 'auto'")
+        self.rate_weight = positive_float("rate_weight", d["rate_weight"])
         base = self._env_base
         self.q = output_weight(base.spec_plane.error_scale)
         self.r = effort_weight(EFFORT_WEIGHT, self.max_bias_angle) * self.effort_scale
         self.rate_limit, self.delay_steps = actuator_limits(base)
+        self.moves = d["moves"] if d["moves"] != "auto" else ("plain" if math.isfinite(self.rate_limit) else "prestabilised")
         n = len(self.nominal_plant_model_output())
         self.envelope = np.asarray(base.spec_plane.envelope[:n], dtype=float) * self.envelope_fraction
         self._built_for = None
@@ -237,16 +268,27 @@ class ModelPredictiveController(Controller):
         key = plant.fins.as_matrix().tobytes()
         if key == self._built_for:
             return
-        self.model = periodic_model(plant, self.control_period)
+        self.model = periodic_model(plant, self.control_period)  # the plant: observer and delay prediction
         self.steps, self.n = self.model.B.shape
         self.horizon = self.horizon_periods * self.steps
-        Q = self.q * np.outer(self.model.C, self.model.C)
-        self.riccati = periodic_riccati(self.model, Q, self.r)
-        self.gains = periodic_gains(self.model, self.riccati, self.r)
-        self.orbit_map = optimal_orbit_map(self.model, self.q, self.r)
-        rate_step = self.rate_limit * self.control_period
-        self.qp = CondensedQP(self.model, self.riccati, self.gains, self.r, self.horizon, rate_step,
-                              self.envelope, self.envelope_every, self.eps)
+        C = self.model.C
+        if math.isfinite(self.rate_limit):  # input = change of angle; the angle is a state
+            step = self.rate_limit * self.control_period
+            self.design_model = rate_augmented(self.model)
+            Q = np.zeros((self.n + 1, self.n + 1))
+            Q[: self.n, : self.n] = self.q * np.outer(C, C)
+            Q[self.n, self.n] = self.r  # the env's effort term, on the angle now a state
+            r_input = self.rate_weight * EFFORT_WEIGHT / step**2
+            input_limit, angle_limit = step, self.max_bias_angle
+        else:
+            self.design_model = self.model
+            Q, r_input = self.q * np.outer(C, C), self.r
+            input_limit, angle_limit = self.max_bias_angle, None
+        self.riccati = periodic_riccati(self.design_model, Q, r_input)
+        self.gains = periodic_gains(self.design_model, self.riccati, r_input)
+        self.orbit_map = optimal_orbit_map(self.design_model, Q, self.q, r_input)
+        self.qp = CondensedQP(self.design_model, self.riccati, self.gains, Q, r_input, self.horizon, input_limit,
+                              angle_limit, self.envelope, self.envelope_every, self.eps, self.moves == "prestabilised")
         self._built_for = key
 
     def _reset(self) -> None:
@@ -269,7 +311,7 @@ class ModelPredictiveController(Controller):
         if self._previous is not None:  # residual of the last step: the disturbance seen
             x_prev, p_prev, reference_prev = self._previous
             applied = self._commands[0]  # the command that left the delay line for that step
-            residual = x - (model.A @ x_prev + model.B[p_prev] * applied + model.D[p_prev])
+            residual = x - (model.A[p_prev] @ x_prev + model.B[p_prev] * applied + model.D[p_prev])
             if self.disturbance == "periodic":
                 self.d[p_prev] += self.observer_gain * (residual - self.d[p_prev])
             else:
@@ -280,27 +322,34 @@ class ModelPredictiveController(Controller):
         # the state when this command takes effect: the commands still in flight go first
         x_start, p0 = x.copy(), phase
         for command in list(self._commands)[1:]:
-            x_start = model.A @ x_start + model.B[p0] * command + forcing[p0]
+            x_start = model.A[p0] @ x_start + model.B[p0] * command + forcing[p0]
             p0 = (p0 + 1) % steps
         # relative to a reference moving at `rate` (the output does not feed back: A C' = C'), the
         # ramp is one more constant forcing, -C' rate T per step, and the set point is 0
-        e_out = model.C
         reference_start = reference + rate * T * self.delay_steps
-        x_orbit, u_orbit = self.orbit_map.orbit(0.0, forcing - np.outer(np.ones(steps), e_out) * (rate * T))
+        forcing_rel = forcing - np.outer(np.ones(steps), model.C) * (rate * T)
+        augmented = self.design_model is not model
+        if augmented:
+            x_start = np.append(x_start, self._commands[-1])
+            forcing_rel = np.concatenate([forcing_rel, np.zeros((steps, 1))], axis=1)
+        e_out = self.design_model.C
+        x_orbit, u_orbit = self.orbit_map.orbit(0.0, forcing_rel)
         along = (p0 + np.arange(self.horizon + 1)) % steps
         dx0 = x_start - e_out * reference_start - x_orbit[p0]
         x_along = x_orbit[along] + np.outer(reference_start + rate * T * np.arange(self.horizon + 1), e_out)
         wall, cpu = time.perf_counter(), time.thread_time()
-        du, ok = self.qp.solve(p0, dx0, x_along, u_orbit[along[:-1]], self._commands[-1], self.max_bias_angle, self._warm)
+        du, ok = self.qp.solve(p0, dx0, x_along, u_orbit[along[:-1]], self._warm)
         self.solve_cpu_times.append(time.thread_time() - cpu)
         self.solve_times.append(time.perf_counter() - wall)
-        beta = u_orbit[p0] + du[0]  # not solved to tolerance: OSQP's last iterate (v = 0 if not finite), counted
+        move = u_orbit[p0] + du[0]  # not solved to tolerance: OSQP's last iterate (v = 0 if not finite), counted
         self.solver_failures += not ok
         self._warm = self.qp.shifted_warm_start()
-        beta = float(np.clip(beta, -self.max_bias_angle, self.max_bias_angle))
-        if math.isfinite(self.rate_limit):
+        if augmented:
             step = self.rate_limit * T
-            beta = float(np.clip(beta, self._commands[-1] - step, self._commands[-1] + step))
+            move = float(np.clip(move, -step, step))
+            beta = float(np.clip(self._commands[-1] + move, -self.max_bias_angle, self.max_bias_angle))
+        else:
+            beta = float(np.clip(move, -self.max_bias_angle, self.max_bias_angle))
         self._previous = (x.copy(), phase, reference)
         self._commands.append(beta)
         return beta
