@@ -17,7 +17,7 @@ def main(argv: list[str] | None = None) -> int:
 
     import bauv_gym  # noqa: F401
     from benchmarks import cli
-    from benchmarks.evaluate import episode_metrics, run_episode
+    from bauv_gym.evaluation import episode_metrics, run_episode
 
     from .policy import PPOPolicy
 

@@ -430,24 +430,16 @@ def run_episode(reference: str = "exponential", fin_scale: float = 1.0, target: 
     import gymnasium as gym
 
     import bauv_gym  # noqa: F401  (registers the envs)
+    from bauv_gym import evaluation
 
     from . import make_controller
 
     env = gym.make("BAUVDive-v0", fin_set="sec6.4", reference=reference, episode_duration=duration)
     ctrl = make_controller("adaptive-dive", env, **design)
-    obs, _ = env.reset(options={"target": target, "fin_scale": fin_scale})
-    ctrl.reset()
-    times, depth, ref, beta, pitch = [], [], [], [], []
-    terminated = truncated = False
-    while not (terminated or truncated):
-        obs, _, terminated, truncated, info = env.step(ctrl.act(obs))
-        times.append(info["time"])
-        depth.append(float(env.unwrapped.state[2]))
-        ref.append(info["reference"])
-        beta.append(info["bias_angle"])
-        pitch.append(float(env.unwrapped.state[3]))
-    times, depth, ref = np.array(times), np.array(depth), np.array(ref)
-    error = depth - ref
+    traj = evaluation.run_episode(env, ctrl, seed=None, options={"target": target, "fin_scale": fin_scale})
+    times, depth, beta, pitch = traj.t[1:], traj.output[1:], traj.beta[1:], traj.state[1:, 3]  # the steps taken
+    error = traj.error[1:]
+    terminated = traj.terminated
     outside = np.nonzero(np.abs(depth - target) > 0.05 * abs(target))[0]
     settle = None
     if not terminated:

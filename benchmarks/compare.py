@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import atomic, cli
-from .evaluate import episode_metrics, run_episode
+from bauv_gym.evaluation import episode_metrics, run_episode
 
 ENV_IDS = ("BAUVDive-v0", "BAUVYaw-v0")
 FIXED_TARGETS = {"BAUVDive-v0": 2.0, "BAUVYaw-v0": math.radians(25.0)}  # sec. 6.4 depth, sec. 3.3/5.3 heading

@@ -31,7 +31,7 @@ from baselines.servo import THESIS_DESIGN as SERVO_THESIS
 from baselines.servo import design_servo, periodic_loop_radius
 from baselines.adaptive_yaw import THESIS_DESIGN as YAW_THESIS
 from benchmarks import atomic, cli
-from benchmarks.evaluate import Trajectory, run_episode, settling_time
+from bauv_gym.evaluation import Trajectory, run_episode, settling_time
 
 EPISODE_S = 60.0  # the thesis figures span 60 s (ch. 3-5); ch. 6 uses the same
 QUICK_EPISODE_S = 3.0

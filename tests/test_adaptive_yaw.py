@@ -8,7 +8,7 @@ import pytest
 
 from baselines import make_controller
 from baselines.adaptive_yaw import DEFAULT_DESIGN, THESIS_DESIGN
-from benchmarks.evaluate import run_episode
+from bauv_gym.evaluation import run_episode
 
 TARGET = math.radians(25.0)  # sec. 3.3
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from baselines import make_controller
-from benchmarks.evaluate import run_episode
+from bauv_gym.evaluation import run_episode
 
 SHORT = {"episode_duration": 0.25}  # the refusals come first; a silent run must still end quickly
 

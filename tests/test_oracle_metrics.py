@@ -12,10 +12,7 @@ import math
 import numpy as np
 import pytest
 
-try:  # the evaluator may move into the library
-    from bauv_gym.evaluation import Trajectory, episode_metrics, settling_time
-except ImportError:
-    from benchmarks.evaluate import Trajectory, episode_metrics, settling_time
+from bauv_gym.evaluation import Trajectory, episode_metrics, settling_time
 
 T = 0.5  # s, control period of the hand-built trajectories
 DURATION = 60.0

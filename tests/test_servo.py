@@ -8,7 +8,7 @@ import pytest
 
 from baselines import make_controller
 from baselines.servo import THESIS_DESIGN, design_servo, discrete_lqr, internal_model, periodic_loop_radius
-from benchmarks.evaluate import run_episode
+from bauv_gym.evaluation import run_episode
 from benchmarks.reproduce import CASES
 
 FIN_FREQUENCY = 8.0

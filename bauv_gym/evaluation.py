@@ -1,0 +1,218 @@
+"""One evaluator for every policy: run an episode, keep its trajectory, score it, summarise many.
+
+Used by `agents` (PPO evaluation), `baselines` (the sec. 6.4 report) and `benchmarks` (compare,
+reproduce). Anything with `reset()` and `act(obs)` can be evaluated; a policy with `check_env(env)`
+(every `baselines.Controller`) is checked against the env first.
+
+Per-episode metrics: `episode_metrics` (tracking, settling, overshoot, effort; semantics pinned by
+tests/test_oracle_metrics.py) and `effort_metrics` (what the fin actually does: RMS bias angle and
+its rate, the swing within a fin period, the 5th/95th percentiles). Over episodes: `summarize`
+(mean and median with 95 % bootstrap CIs), `cvar_worst` and `wilson_interval` (failure rates).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, fields
+from typing import Any, Callable, NamedTuple
+
+import numpy as np
+
+STEADY_WINDOW_S = 20.0  # the last 20 s of an episode count as steady state
+SETTLE_FLOOR = {"dive": 0.02, "yaw": math.radians(0.25)}  # band floor (m, rad) for small set points
+
+
+@dataclass
+class Trajectory:
+    """Arrays over the steps of one episode (index 0: after reset)."""
+
+    t: np.ndarray
+    output: np.ndarray  # the true output (state), not the noisy measurement
+    reference: np.ndarray
+    error: np.ndarray  # true tracking error, info["tracking_error"]
+    beta: np.ndarray  # commanded bias angle (after clipping) of the step that ends at t (0 at t = 0)
+    state: np.ndarray  # (steps, n_state)
+    fin_force: np.ndarray
+    fin_moment: np.ndarray
+    episode_return: float
+    terminated: bool
+    target: float
+    fin_scale: Any
+    applied_beta: np.ndarray | None = None  # the fin's angle after the actuator model (None: = beta)
+
+    @property
+    def fin_angle(self) -> np.ndarray:
+        """The bias angle the fin applied (the commanded one when the actuator is ideal)."""
+        return self.beta if self.applied_beta is None else self.applied_beta
+
+    def save(self, path: str) -> None:
+        """.npz with every array field. Not atomic by itself: callers write into `benchmarks.atomic` folders."""
+        arrays = {f.name: np.asarray(getattr(self, f.name)) for f in fields(self)
+                  if f.name != "fin_scale" and getattr(self, f.name) is not None}
+        arrays["fin_scale"] = np.asarray(self.fin_scale, dtype=float)
+        np.savez_compressed(path, **arrays)
+
+
+def run_episode(env, policy, seed: int | None, options: dict | None = None) -> Trajectory:
+    """Roll out `policy` (anything with reset() and act(obs)) on `env` until the episode ends."""
+    if hasattr(policy, "check_env"):
+        policy.check_env(env)
+    obs, info = env.reset(seed=seed, options=options)
+    policy.reset()
+    base = env.unwrapped
+    out = base.spec_plane.output_index
+    rows = [(info["time"], float(base.state[out]), info["reference"], info["tracking_error"], 0.0,
+             info.get("applied_bias_angle", 0.0), info["fin_force"], info["fin_moment"])]
+    states = [base.state]
+    total, terminated = 0.0, False
+    while True:
+        obs, reward, terminated, truncated, info = env.step(policy.act(obs))
+        total += reward
+        rows.append((info["time"], float(base.state[out]), info["reference"], info["tracking_error"],
+                     info["bias_angle"], info.get("applied_bias_angle", info["bias_angle"]),
+                     info["fin_force"], info["fin_moment"]))
+        states.append(base.state)
+        if terminated or truncated:
+            break
+    t, y, ref, err, beta, applied, force, moment = (np.asarray(c, dtype=float) for c in zip(*rows))
+    return Trajectory(t, y, ref, err, beta, np.asarray(states), force, moment, float(total), bool(terminated),
+                      float(base.target), info["fin_scale"], applied_beta=applied)
+
+
+def settling_time(traj: Trajectory, band: float) -> float:
+    """First time after which |output - target| stays within `band` to the end (nan if never)."""
+    outside = np.abs(traj.output - traj.target) > band
+    if outside[-1]:
+        return float("nan")
+    idx = np.nonzero(outside)[0]
+    return float(traj.t[idx[-1] + 1]) if idx.size else 0.0
+
+
+def is_complete(traj: Trajectory, episode_duration: float) -> bool:
+    return not traj.terminated and traj.t[-1] >= episode_duration - 1e-9
+
+
+def episode_metrics(traj: Trajectory, plane: str, control_period: float, episode_duration: float) -> dict[str, float]:
+    steady = traj.t >= episode_duration - STEADY_WINDOW_S
+    complete = is_complete(traj, episode_duration)
+    e = traj.error
+    floor = SETTLE_FLOOR[plane]
+    sign = math.copysign(1.0, traj.target) if traj.target != 0 else 1.0
+    overshoot = float(max(np.max((traj.output - traj.target) * sign), 0.0) / max(abs(traj.target), floor) * 100)
+    settle_5 = settling_time(traj, max(0.05 * abs(traj.target), floor))
+    return {
+        "return": traj.episode_return,
+        "rms_error": float(np.sqrt(np.mean(e**2))),
+        "rms_error_steady": float(np.sqrt(np.mean(e[steady] ** 2))) if complete else float("nan"),
+        "max_abs_error_steady": float(np.max(np.abs(e[steady]))) if complete else float("nan"),
+        "settling_time_2pct": settling_time(traj, max(0.02 * abs(traj.target), floor)) if complete else float("nan"),
+        "overshoot_pct": overshoot,
+        "max_abs_beta": float(np.max(np.abs(traj.beta))),
+        "integral_beta_sq": float(np.sum(traj.beta[1:] ** 2) * control_period),
+        "failed": float(traj.terminated),
+        # reached the set point within 5 % (or the floor) and stayed there for the last 10 s or more
+        "reached_5pct": float(complete and settle_5 <= episode_duration - 10.0),
+    }
+
+
+def effort_metrics(traj: Trajectory, control_period: float, fin_frequency: float, episode_duration: float) -> dict[str, float]:
+    """What the fin does (the applied angle, rad and rad/s), over every step taken.
+
+    `beta_p2p_steady`: max - min of the angle within each whole fin period of the steady window,
+    averaged over those periods (NaN for an episode that ended early), the swing that buys the k = 2
+    regulator its precision. `rms_beta_rate`: RMS of the step-to-step change divided by T_c.
+    """
+    angle = traj.fin_angle
+    taken = angle[1:] if angle.size > 1 else angle
+    rate = np.diff(angle) / control_period
+    p2p = float("nan")
+    if is_complete(traj, episode_duration):
+        per_period = int(round(1.0 / (fin_frequency * control_period)))
+        steady = angle[traj.t > episode_duration - STEADY_WINDOW_S + 1e-9]
+        whole = steady[: (steady.size // per_period) * per_period].reshape(-1, per_period) if per_period >= 1 else steady[:0]
+        if whole.size:
+            p2p = float(np.mean(whole.max(axis=1) - whole.min(axis=1)))
+    return {
+        "rms_beta": float(np.sqrt(np.mean(taken**2))),
+        "rms_beta_rate": float(np.sqrt(np.mean(rate**2))) if rate.size else 0.0,
+        "beta_p2p_steady": p2p,
+        "beta_p5": float(np.percentile(taken, 5)),
+        "beta_p95": float(np.percentile(taken, 95)),
+    }
+
+
+# ----- statistics over episodes -----
+class Interval(NamedTuple):
+    low: float
+    high: float
+
+
+class Summary(NamedTuple):
+    """One metric over episodes: the finite values only (`n` of them)."""
+
+    n: int
+    mean: float
+    mean_ci: Interval
+    median: float
+    median_ci: Interval
+
+
+NAN_INTERVAL = Interval(float("nan"), float("nan"))
+
+
+def bootstrap_ci(values, statistic: Callable[[np.ndarray], float] = np.mean, confidence: float = 0.95,
+                 n_resamples: int = 2000, seed: int = 0) -> Interval:
+    """Two-sided BCa bootstrap interval (scipy.stats.bootstrap), percentile where BCa is undefined.
+
+    A constant sample gives the point itself; fewer than 2 values give NaN.
+    """
+    from scipy import stats
+
+    x = np.asarray(values, dtype=float)
+    if x.size < 2:
+        return NAN_INTERVAL
+    if np.all(x == x[0]):
+        return Interval(float(x[0]), float(x[0]))
+
+    vectorized = statistic in (np.mean, np.median)  # these take axis=; others get one resample at a time
+    for method in ("BCa", "percentile"):
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # BCa on a near-degenerate sample warns, then we fall back
+            res = stats.bootstrap((x,), statistic, vectorized=vectorized, confidence_level=confidence,
+                                  n_resamples=n_resamples, method=method, rng=np.random.default_rng(seed))
+        low, high = float(res.confidence_interval.low), float(res.confidence_interval.high)
+        if math.isfinite(low) and math.isfinite(high):
+            return Interval(low, high)
+    return NAN_INTERVAL
+
+
+def summarize(values, seed: int = 0, n_resamples: int = 2000) -> Summary:
+    x = np.asarray(values, dtype=float)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return Summary(0, float("nan"), NAN_INTERVAL, float("nan"), NAN_INTERVAL)
+    return Summary(int(x.size), float(x.mean()), bootstrap_ci(x, np.mean, seed=seed, n_resamples=n_resamples),
+                   float(np.median(x)), bootstrap_ci(x, np.median, seed=seed, n_resamples=n_resamples))
+
+
+def cvar_worst(values, fraction: float = 0.1, higher_is_worse: bool = True) -> float:
+    """Mean of the worst `fraction` of the finite values (at least one value): CVaR as safe-control-gym reports it."""
+    x = np.sort(np.asarray(values, dtype=float)[np.isfinite(values)])
+    if x.size == 0:
+        return float("nan")
+    k = max(1, math.ceil(fraction * x.size))
+    return float(np.mean(x[-k:] if higher_is_worse else x[:k]))
+
+
+def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> Interval:
+    """Wilson score interval for a binomial proportion (failure rate); NaN for n = 0."""
+    if n <= 0:
+        return NAN_INTERVAL
+    from scipy.stats import norm
+
+    z = float(norm.ppf(0.5 + confidence / 2.0))
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return Interval(0.0 if successes == 0 else max(0.0, centre - half), 1.0 if successes == n else min(1.0, centre + half))
