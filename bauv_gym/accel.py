@@ -16,7 +16,7 @@ from typing import Any, Callable, NamedTuple
 
 import numpy as np
 
-from . import fins, integrate
+from . import actuator, disturbances, fins, integrate, realism
 
 DISABLE_JIT_ENV_VAR = "BAUV_GYM_DISABLE_JIT"
 
@@ -80,7 +80,8 @@ def control_step_kernel(derivatives, coefficient_type: type[NamedTuple], jit: bo
 
         def step(x, stage_inputs, stage_loads, h, coefficient_array):
             coefficients = coefficient_type(*coefficient_array.tolist())
-            return integrate.rk4_control_step(derivatives, x, stage_inputs, stage_loads, h, coefficients)
+            with np.errstate(over="ignore", invalid="ignore"):  # as compiled code: a vehicle past its envelope may overflow
+                return integrate.rk4_control_step(derivatives, x, stage_inputs, stage_loads, h, coefficients)
 
     _KERNELS[key] = step
     return step
@@ -107,3 +108,23 @@ def net_fin_load_kernel(jit: bool | None = None) -> Callable:
         else:
             _NET_FIN_LOAD[jit] = _net_fin_load_of_row
     return _NET_FIN_LOAD[jit]
+
+
+_STAGE_INPUTS: dict[bool, Callable] = {}
+
+
+def stage_inputs_kernel(jit: bool | None = None) -> Callable:
+    """realism.fill_stage_inputs, compiled with the actuator and disturbance functions it calls, or not."""
+    jit = JIT_ENABLED if jit is None else (bool(jit) and numba is not None)
+    if jit not in _STAGE_INPUTS:
+        if jit:
+            compiled = {
+                "lagged_at": _compiled(actuator.lagged_at, rate_limited_at=numba.njit(actuator.rate_limited_at)),
+                "rate_limited_at": numba.njit(actuator.rate_limited_at),
+                "saturated": numba.njit(actuator.saturated),
+                "disturbance_load": numba.njit(disturbances.disturbance_load),
+            }
+            _STAGE_INPUTS[jit] = _compiled(realism.fill_stage_inputs, **compiled)
+        else:
+            _STAGE_INPUTS[jit] = realism.fill_stage_inputs
+    return _STAGE_INPUTS[jit]

@@ -1,17 +1,19 @@
 """Fin bias-angle actuator: transport delay, rate limit, first-order lag, saturation (in that order).
 
-Pure functions of arrays with any batch shape (one vehicle: scalars; N vehicles: shape (N,)), so
-the single env and the vector env run the same code. Between control steps the command that
-leaves the delay line is held (zero-order hold); within a step the rate limiter and the lag are
-solved in closed form at any time s in [0, T_c], so the RK4 stages see the exact applied angle:
+Scalar functions of one vehicle (plain floats, so numba compiles them and the vector env loops
+over vehicles calling the very same code, see realism.fill_stage_inputs). Between control steps
+the command that leaves the delay line is held (zero-order hold); within a step the rate limiter
+and the lag are solved in closed form at any time s in [0, T_c], so the RK4 stages see the exact
+applied angle:
 
-  rate limiter   c(s) = c0 + sign(u - c0) R s  for s < s* = |u - c0| / R,   c(s) = u after
+  rate limiter     c(s) = c0 + sign(u - c0) R s  for s < s* = |u - c0| / R,   c(s) = u after
   first-order lag  tau a_dot = c - a          (tau = 0: a = c)
     ramp (s < s*):  a(s) = c(s) - rho tau + (a0 - c0 + rho tau) exp(-s / tau),  rho = sign(u - c0) R
     hold (s >= s*): a(s) = u + (a(s*) - u) exp(-(s - s*) / tau)
-  saturation     beta = clip(a, -beta_max, beta_max)
+  saturation       beta = min(max(a, -beta_max), beta_max)
 
-Because the lag is fed by a signal whose rate never exceeds R, |a_dot| <= R as well.
+Because the lag is fed by a signal whose rate never exceeds R, |a_dot| <= R as well. The delay
+line is a ring of d slots: the command of step k is read back at step k + d (slot k mod d).
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ import numpy as np
 
 
 class ActuatorParams(NamedTuple):
-    """Validated actuator settings (see envs kwargs `actuator_*`)."""
+    """Validated actuator settings (see the env kwargs `actuator_*`)."""
 
     delay_steps: int  # control steps of transport delay, >= 0
     rate_limit: float  # rad/s, math.inf = none
@@ -42,84 +44,49 @@ class ActuatorParams(NamedTuple):
 
 
 class ActuatorState(NamedTuple):
-    """What the actuator remembers between control steps (shape (d,) + batch for the delay line)."""
+    """What the actuator remembers between control steps, for a batch of vehicles (last axis)."""
 
-    delay_line: np.ndarray  # commands still in transit, oldest first
-    rate_limited: np.ndarray  # c: rate limiter output at the start of the next step
-    applied: np.ndarray  # a: lag output (the applied angle) at the start of the next step
+    delay_line: np.ndarray  # (d, N): ring of commands in transit
+    rate_limited: np.ndarray  # (N,): c, the rate limiter's output at the start of the next step
+    applied: np.ndarray  # (N,): a, the lag's output (unsaturated) at the start of the next step
 
 
-def rest_state(params: ActuatorParams, batch_shape: tuple[int, ...] = ()) -> ActuatorState:
+def rest_state(params: ActuatorParams, num_vehicles: int) -> ActuatorState:
     """The actuator at rest: zero angle everywhere (the thesis starts from beta = 0)."""
-    return ActuatorState(np.zeros((params.delay_steps,) + batch_shape), np.zeros(batch_shape), np.zeros(batch_shape))
+    return ActuatorState(np.zeros((params.delay_steps, num_vehicles)), np.zeros(num_vehicles), np.zeros(num_vehicles))
 
 
-def delayed_command(delay_line: np.ndarray, command) -> tuple[np.ndarray, np.ndarray]:
-    """Transport delay of len(delay_line) control steps: (command leaving the line, new line)."""
-    if delay_line.shape[0] == 0:
-        return np.asarray(command, dtype=float), delay_line
-    new_line = np.concatenate([delay_line[1:], np.asarray(command, dtype=float)[None]], axis=0)
-    return delay_line[0], new_line
+def rate_limited_at(s: float, command: float, start: float, rate_limit: float) -> float:
+    """c(s): the rate limiter's output s seconds into a step with `command` held, from `start`."""
+    if rate_limit == math.inf:
+        return command
+    reach = rate_limit * s
+    if command - start > reach:
+        return start + reach
+    if command - start < -reach:
+        return start - reach
+    return command
 
 
-def applied_angles(command, rate_limited, applied, offsets: np.ndarray, params: ActuatorParams) -> np.ndarray:
-    """Applied bias angle at times `offsets` (s, from the step start, shape (S,)), shape (S,) + batch.
-
-    `command` is the delayed command u held over the step; `rate_limited` (c0) and `applied` (a0)
-    the actuator state at the step start. The lag state is the unsaturated a.
-    """
-    u = np.asarray(command, dtype=float)
-    c0 = np.asarray(rate_limited, dtype=float)
-    a0 = np.asarray(applied, dtype=float)
-    s = np.asarray(offsets, dtype=float).reshape((-1,) + (1,) * u.ndim)
-    R, tau = params.rate_limit, params.time_constant
-    if math.isinf(R):
-        s_star = np.zeros_like(u)
-        rho = np.zeros_like(u)
-        c = np.broadcast_to(u, np.broadcast_shapes(s.shape, u.shape))
+def lagged_at(s: float, command: float, rate_start: float, lag_start: float, rate_limit: float, time_constant: float) -> float:
+    """a(s) before saturation: the first-order lag of the rate-limited command, in closed form."""
+    if time_constant == 0.0:
+        return rate_limited_at(s, command, rate_start, rate_limit)
+    tau = time_constant
+    if rate_limit == math.inf or command == rate_start:
+        s_star, rho = 0.0, 0.0
     else:
-        s_star = np.abs(u - c0) / R
-        rho = np.sign(u - c0) * R
-        c = np.where(s < s_star, c0 + rho * s, u)
-    if tau == 0.0:
-        a = c
+        s_star = abs(command - rate_start) / rate_limit
+        rho = math.copysign(rate_limit, command - rate_start)
+    if s < s_star:
+        return rate_start + rho * s - rho * tau + (lag_start - rate_start + rho * tau) * math.exp(-s / tau)
+    if s_star == 0.0:
+        a_star = lag_start
     else:
-        a_ramp = c0 + rho * s - rho * tau + (a0 - c0 + rho * tau) * np.exp(-s / tau)
-        a_star = c0 + rho * s_star - rho * tau + (a0 - c0 + rho * tau) * np.exp(-s_star / tau)
-        a_hold = u + (a_star - u) * np.exp(-np.maximum(s - s_star, 0.0) / tau)
-        a = np.where(s < s_star, a_ramp, a_hold)
-    return np.clip(a, -params.max_bias_angle, params.max_bias_angle)
+        a_star = command - rho * tau + (lag_start - rate_start + rho * tau) * math.exp(-s_star / tau)
+    return command + (a_star - command) * math.exp(-(s - s_star) / tau)
 
 
-def rate_limited_at(command, rate_limited, duration: float, params: ActuatorParams) -> np.ndarray:
-    """c(duration): the rate limiter's output after `duration` s of the held command."""
-    u = np.asarray(command, dtype=float)
-    if math.isinf(params.rate_limit):
-        return u.copy()
-    c0 = np.asarray(rate_limited, dtype=float)
-    return c0 + np.clip(u - c0, -params.rate_limit * duration, params.rate_limit * duration)
-
-
-def unsaturated_applied_at(command, rate_limited, applied, duration: float, params: ActuatorParams) -> np.ndarray:
-    """a(duration) before saturation: the lag state carried into the next step."""
-    if params.time_constant == 0.0:
-        return rate_limited_at(command, rate_limited, duration, params)
-    wide = params._replace(max_bias_angle=math.inf)
-    return applied_angles(command, rate_limited, applied, np.array([duration]), wide)[0]
-
-
-def actuator_step(state: ActuatorState, command, offsets: np.ndarray, params: ActuatorParams) -> tuple[np.ndarray, ActuatorState]:
-    """One control step: (applied angle at `offsets`, shape (S,) + batch; the state at the step end).
-
-    offsets[-1] must be the control period (the RK4 stage times run from 0 to T_c).
-    """
-    u, line = delayed_command(state.delay_line, command)
-    if params.holds_within_step:
-        held = np.clip(u, -params.max_bias_angle, params.max_bias_angle)
-        angles = np.broadcast_to(held, (len(offsets),) + np.shape(held))
-        return angles, ActuatorState(line, np.array(u, dtype=float), np.array(u, dtype=float))
-    angles = applied_angles(u, state.rate_limited, state.applied, offsets, params)
-    period = float(offsets[-1])
-    c_end = rate_limited_at(u, state.rate_limited, period, params)
-    a_end = unsaturated_applied_at(u, state.rate_limited, state.applied, period, params)
-    return angles, ActuatorState(line, c_end, a_end)
+def saturated(angle: float, max_bias_angle: float) -> float:
+    """Saturation at +-beta_max."""
+    return min(max(angle, -max_bias_angle), max_bias_angle)

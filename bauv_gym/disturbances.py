@@ -154,10 +154,20 @@ def draw_disturbance(rng: np.random.Generator, spec: DisturbanceSpec, fin_omega:
     return DisturbanceDraw(*draws, omega, phase, mean, start)
 
 
-def disturbance_load(times, draw: DisturbanceDraw) -> tuple[np.ndarray, np.ndarray]:
-    """(F_d, M_d) at `times` (s): the constant D_0 part plus the wave."""
-    wave = np.sin(draw.wave_omega * times + draw.wave_phase)
-    return draw.force + draw.wave_force * wave, draw.moment + draw.wave_moment * wave
+def disturbance_load(time: float, force: float, moment: float, wave_force: float, wave_moment: float, wave_omega: float, wave_phase: float) -> tuple[float, float]:
+    """(F_d, M_d) at `time` (s): the constant D_0 part plus the wave (scalars; numba compiles it)."""
+    wave = math.sin(wave_omega * time + wave_phase)
+    return force + wave_force * wave, moment + wave_moment * wave
+
+
+LOAD_FIELDS = ("force", "moment", "wave_force", "wave_moment", "wave_omega", "wave_phase")  # disturbance_load's order
+
+
+def load_parameters(draw: DisturbanceDraw | None) -> np.ndarray:
+    """The draw's load parameters as a (6,) array in disturbance_load's order (zeros: no load)."""
+    if draw is None:
+        return np.zeros(len(LOAD_FIELDS))
+    return np.array([getattr(draw, name) for name in LOAD_FIELDS], dtype=float)
 
 
 def current_decay(spec: DisturbanceSpec, control_period: float) -> tuple[float, float]:

@@ -11,10 +11,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .accel import control_step_kernel, net_fin_load_kernel
+from .accel import control_step_kernel, net_fin_load_kernel, stage_inputs_kernel
 from .dynamics import DIVE_STATE_NAMES, YAW_STATE_NAMES, dive_derivatives, yaw_derivatives
 from .actuator import rest_state
-from .disturbances import current_decay, current_step, disturbance_load
+from .disturbances import LOAD_FIELDS, current_decay, current_step, disturbance_load, load_parameters
 from .fins import fin_load_table, fourier_basis
 from .integrate import BIAS_ANGLE, DISTURBANCE_FORCE, DISTURBANCE_MOMENT, held_inputs
 from .linearize import HoldTransition, exosystem_hold, harmonic_generator, linear_model
@@ -31,7 +31,7 @@ from .params import (
     dive_coefficients,
     yaw_coefficients,
 )
-from .realism import EpisodeRealism, draw_episode_realism, realism_config, step_inputs
+from .realism import EpisodeRealism, draw_episode_realism, realism_config
 from .references import REFERENCE_KINDS, Reference
 from .sensors import NOISE_BLOCK_STEPS, measured_state, noise_block
 
@@ -45,6 +45,7 @@ EFFORT_WEIGHT = 0.01  # weight of (beta / max_bias_angle)^2 in the cost
 COST_CAP = 100.0  # per-second tracking cost is capped at this value; see Rewards
 MAX_FIN_FREQUENCY = 100.0  # Hz: far above any pectoral fin; bounds the per-episode tables
 MAX_EPISODE_STEPS = 2_000_000  # control steps per episode (the per-episode tables hold one row each)
+HUGE_STATE = 1e6  # a terminated state is clipped to +-this, so the last observation stays finite in float32
 
 
 @dataclass(frozen=True)
@@ -197,6 +198,11 @@ class ScalarOps:
 def outside_envelope(x: np.ndarray, envelope: np.ndarray):
     """True where any state leaves the safe envelope or is not finite; x has its components on axis 0."""
     return ~(np.abs(x) <= envelope).all(axis=0)  # NaN compares False, so it counts as outside
+
+
+def finite_last_state(x: np.ndarray) -> np.ndarray:
+    """A terminated state made finite and bounded (NaN -> 0, beyond +-HUGE_STATE -> +-HUGE_STATE), so the last observation stays finite."""
+    return np.clip(np.nan_to_num(x, nan=0.0, posinf=HUGE_STATE, neginf=-HUGE_STATE), -HUGE_STATE, HUGE_STATE)
 
 
 def step_reward(error, finite, terminated, bias_angle, time, p: RewardParams, xp=np):
@@ -395,6 +401,12 @@ class BAUVEnv(gym.Env):
         self._stage_offsets = np.arange(2 * self.substeps + 1) * (self._h / 2.0)
         self._stage_offsets[-1] = self.control_period  # the step's end, exactly
         self._current_decay = current_decay(self.realism.disturbance, self.control_period)
+        self._fill_stage_inputs = stage_inputs_kernel()
+        # what the step needs to know of the realism layer, decided once (the properties cost more than a step)
+        self._ideal_inputs = self.realism.actuator.is_ideal and self.realism.disturbance.is_off
+        self._has_load = self.realism.disturbance.has_load
+        self._has_current = self.realism.disturbance.has_current
+        self._has_sensor_noise = self.realism.has_sensor_noise
         # max |dr/dt| / |target| over an episode, for the feasibility warning (dive: |z_dot| <= U)
         shape_rate = np.abs(np.diff(self._reference_shape)) / self.control_period
         self._max_reference_rate = float(shape_rate.max()) if shape_rate.size else 0.0
@@ -421,7 +433,12 @@ class BAUVEnv(gym.Env):
         self._true_fins = self.nominal_plant.fins
         self._linear_tables: tuple[HoldTransition, tuple[np.ndarray, np.ndarray] | None] | None = None
         self._inputs = held_inputs(0.0, 2 * self.substeps + 1)  # reused: the kernel keeps nothing
-        self._actuator = rest_state(self.realism.actuator)
+        self._inputs_batch = self._inputs.reshape(self._inputs.shape + (1,))  # the same memory, as a batch of one vehicle
+        self._actuator = rest_state(self.realism.actuator, 1)
+        self._load_parameters = np.zeros((len(LOAD_FIELDS), 1))
+        self._command = np.zeros(1)  # the fill kernel's per-vehicle arguments, as a batch of one
+        self._step_of_vehicle = np.zeros(1, dtype=np.int64)
+        self._current_of_vehicle = np.zeros(1)
         self._episode_realism = EpisodeRealism(None, np.zeros(n_state), None)
         self._noise = None
         self._current = 0.0
@@ -445,7 +462,7 @@ class BAUVEnv(gym.Env):
     @property
     def applied_bias_angle(self) -> float:
         """The bias angle the actuator applies at the current time (rad)."""
-        return float(np.clip(self._actuator.applied, -self.max_bias_angle, self.max_bias_angle))
+        return float(self._inputs[-1, BIAS_ANGLE])
 
     @property
     def true_disturbance(self):
@@ -462,8 +479,9 @@ class BAUVEnv(gym.Env):
         self._step_index = 0
         self._clipped_actions = 0
         self._history = []
-        self._actuator = rest_state(self.realism.actuator)
+        self._actuator = rest_state(self.realism.actuator, 1)
         self._episode_realism = episode.realism
+        self._load_parameters[:, 0] = load_parameters(episode.realism.disturbance)
         self._noise = episode.realism.noise
         disturbance = episode.realism.disturbance
         self._current = 0.0 if disturbance is None else disturbance.current_start
@@ -481,12 +499,8 @@ class BAUVEnv(gym.Env):
         command, clipped = self._checked_action(action)
         k = self._step_index
         loads = self._stage_loads(k)
-        inputs, actuator = step_inputs(
-            command, self._actuator, self.realism, self._stage_offsets, k * self.control_period,
-            self._episode_realism.disturbance, self._current, self._inputs,
-        )
-        with np.errstate(over="ignore", invalid="ignore"):  # a vehicle past its envelope may overflow; it ends here
-            x = self._advance(self._x, inputs, loads, k)
+        inputs = self._stage_inputs(command, k)
+        x = self._advance(self._x, inputs, loads, k)
         k_next = k + 1
         t = k_next * self.control_period
         ref = self._ref_at(k_next)
@@ -494,16 +508,19 @@ class BAUVEnv(gym.Env):
         terminated = bool(outside_envelope(x, self._envelope))
         truncated = (not terminated) and k_next >= self.max_episode_steps
         finite = (not terminated) or bool(np.all(np.isfinite(x)))
-        with np.errstate(over="ignore", invalid="ignore"):
-            error = float(x[out]) - ref
+        error = float(x[out]) - ref
         reward = float(step_reward(error, finite, terminated, command, t, self._reward_params, ScalarOps))
-        if not finite:  # keep the last observation finite; the episode ends here
-            x = np.nan_to_num(x, nan=0.0, posinf=1e6, neginf=-1e6)
-        current = self._next_current(k)
-        # commit: nothing above changed the env, so an exception leaves it as it was
-        applied, end_load = float(inputs[-1, BIAS_ANGLE]), (float(inputs[-1, DISTURBANCE_FORCE]), float(inputs[-1, DISTURBANCE_MOMENT]))
+        if terminated:  # keep the last observation finite; the episode ends here
+            x = finite_last_state(x)
+        current = self._next_current(k) if self._has_current else self._current
+        # commit (the actuator's state advanced with the stage inputs; nothing after the action check raises)
+        if self._ideal_inputs:
+            applied, end_load = command, (0.0, 0.0)
+        else:
+            end = inputs[-1].tolist()
+            applied, end_load = end[BIAS_ANGLE], (end[DISTURBANCE_FORCE], end[DISTURBANCE_MOMENT])
         acting_current = self._current
-        self._x, self._step_index, self._actuator, self._current = x, k_next, actuator, current
+        self._x, self._step_index, self._current = x, k_next, current
         self._clipped_actions += clipped
         if self._noise is not None and k_next % NOISE_BLOCK_STEPS == 0:
             self._noise = noise_block(self.np_random, self._noise.shape[1])
@@ -586,8 +603,12 @@ class BAUVEnv(gym.Env):
 
     def _checked_action(self, action) -> tuple[float, bool]:
         """(bias angle within the action limit, whether it was clipped)."""
-        arr = checked_actions(action, 1, self.max_bias_angle)
-        beta = float(arr[0, 0])
+        arr = np.asarray(action)
+        if arr.dtype.kind not in "fiu" or arr.size != 1:
+            checked_actions(action, None, self.max_bias_angle)  # raises the error that names the problem
+        beta = float(arr.item())
+        if not math.isfinite(beta):
+            checked_actions(action, None, self.max_bias_angle)
         if abs(beta) > self.max_bias_angle:
             return math.copysign(self.max_bias_angle, beta), True
         return beta, False
@@ -612,16 +633,28 @@ class BAUVEnv(gym.Env):
         return float(f_p), float(m_p)
 
     def _disturbance_at(self, time: float) -> tuple[float, float]:
-        draw = self._episode_realism.disturbance
-        if draw is None:
+        if self._episode_realism.disturbance is None:
             return 0.0, 0.0
-        force, moment = disturbance_load(time, draw)
-        return float(force), float(moment)
+        return disturbance_load(time, *self._load_parameters[:, 0].tolist())
+
+    def _stage_inputs(self, command: float, step_index: int) -> np.ndarray:
+        """The step's stage-input table (integrate.BIAS_ANGLE ...): realism.fill_stage_inputs for one vehicle."""
+        if self._ideal_inputs:
+            self._inputs[:, BIAS_ANGLE] = command
+            return self._inputs
+        self._command[0], self._step_of_vehicle[0], self._current_of_vehicle[0] = command, step_index, self._current
+        a = self.realism.actuator
+        self._fill_stage_inputs(
+            self._inputs_batch, self._command, self._step_of_vehicle, *self._actuator, self._stage_offsets, self.control_period,
+            a.rate_limit, a.time_constant, a.max_bias_angle, self._load_parameters, self._current_of_vehicle,
+            self._has_load, self._has_current,
+        )
+        return self._inputs
 
     def _next_current(self, step_index: int) -> float:
         """The current held over the next step (Gauss-Markov update with this step's draw)."""
         draw = self._episode_realism.disturbance
-        if draw is None or self._noise is None:
+        if not self._has_current or self._noise is None:
             return self._current
         decay, drive = self._current_decay
         noise = self._noise[step_index % NOISE_BLOCK_STEPS, -1]
@@ -651,7 +684,7 @@ class BAUVEnv(gym.Env):
 
     def _measured(self) -> np.ndarray:
         """The state as the sensors report it (the plant state itself when they are exact)."""
-        if not self.realism.has_sensor_noise:
+        if not self._has_sensor_noise:
             return self._x
         row = self._noise[self._step_index % NOISE_BLOCK_STEPS, :-1] if self._noise is not None else 0.0
         return measured_state(self._x, self._episode_realism.sensor_bias, self.realism.noise_std, row)
@@ -668,8 +701,7 @@ class BAUVEnv(gym.Env):
         entries = observation_entries(y, ref, sin_phase, cos_phase, x)
         if self.observes_applied_angle:
             entries.append(self.applied_bias_angle)
-        with np.errstate(over="ignore", invalid="ignore"):
-            out = np.array(entries, dtype=np.float32)
+        out = np.array(entries, dtype=np.float32)
         space = self.observation_space
         return np.minimum(np.maximum(out, space.low, out=out), space.high, out=out)  # = np.clip, less overhead
 

@@ -12,7 +12,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from .actuator import ActuatorParams, ActuatorState, actuator_step
+from .actuator import ActuatorParams, lagged_at, rate_limited_at, saturated
 from .disturbances import DisturbanceDraw, DisturbanceSpec, disturbance_load, disturbance_spec, draw_disturbance
 from .integrate import BIAS_ANGLE, CURRENT, DISTURBANCE_FORCE, DISTURBANCE_MOMENT
 from .sensors import noise_block
@@ -221,29 +221,50 @@ def draw_episode_realism(rng: np.random.Generator, config: RealismConfig, fin_om
     return EpisodeRealism(disturbance, bias, noise)
 
 
-def step_inputs(
-    command,
-    actuator_state: ActuatorState,
-    config: RealismConfig,
-    offsets: np.ndarray,
-    start_time,
-    disturbance: DisturbanceDraw | None,
-    current,
+def fill_stage_inputs(
     out: np.ndarray,
-) -> tuple[np.ndarray, ActuatorState]:
-    """Fill `out` ((S, 4) + batch, integrate.BIAS_ANGLE ... CURRENT) for one control step; the actuator state at its end.
+    command: np.ndarray,
+    step_index: np.ndarray,
+    delay_line: np.ndarray,
+    rate_limited: np.ndarray,
+    applied: np.ndarray,
+    offsets: np.ndarray,
+    control_period: float,
+    rate_limit: float,
+    time_constant: float,
+    max_bias_angle: float,
+    load: np.ndarray,
+    current: np.ndarray,
+    has_load: bool,
+    has_current: bool,
+) -> None:
+    """Fill the stage-input table `out` (S, 4, N) of one control step of N vehicles (integrate.BIAS_ANGLE ...).
 
-    `offsets` (S,) are the RK4 stage times from the step start, `start_time` the step start (s).
+    Per vehicle i: the command leaves the delay line (ring slot k mod d), the applied angle at every
+    RK4 stage time is the closed form of actuator.lagged_at, saturated; the disturbance load is
+    disturbances.disturbance_load at the stage times, with load[:, i] its parameters (LOAD_FIELDS);
+    the current is held. The actuator state (delay_line (d, N), rate_limited and applied (N,)) is
+    advanced in place to the step's end, offsets[-1] = T_c. The single env passes N = 1.
     """
-    if config.actuator.is_ideal:
-        out[:, BIAS_ANGLE] = command
-        new_state = actuator_state
-    else:
-        angles, new_state = actuator_step(actuator_state, command, offsets, config.actuator)
-        out[:, BIAS_ANGLE] = angles
-    if config.disturbance.has_load:
-        times = np.asarray(start_time) + offsets.reshape((-1,) + (1,) * np.ndim(start_time))
-        out[:, DISTURBANCE_FORCE], out[:, DISTURBANCE_MOMENT] = disturbance_load(times, disturbance)
-    if config.disturbance.has_current:
-        out[:, CURRENT] = current
-    return out, new_state
+    n_slots = delay_line.shape[0]
+    end = offsets[offsets.shape[0] - 1]
+    for i in range(command.shape[0]):
+        u = command[i]
+        if n_slots > 0:
+            slot = step_index[i] % n_slots
+            delayed = delay_line[slot, i]
+            delay_line[slot, i] = u
+            u = delayed
+        c0, a0 = rate_limited[i], applied[i]
+        start = step_index[i] * control_period
+        for j in range(offsets.shape[0]):
+            s = offsets[j]
+            out[j, BIAS_ANGLE, i] = saturated(lagged_at(s, u, c0, a0, rate_limit, time_constant), max_bias_angle)
+            if has_load:
+                force, moment = disturbance_load(start + s, load[0, i], load[1, i], load[2, i], load[3, i], load[4, i], load[5, i])
+                out[j, DISTURBANCE_FORCE, i] = force
+                out[j, DISTURBANCE_MOMENT, i] = moment
+            if has_current:
+                out[j, CURRENT, i] = current[i]
+        rate_limited[i] = rate_limited_at(end, u, c0, rate_limit)
+        applied[i] = lagged_at(end, u, c0, a0, rate_limit, time_constant)

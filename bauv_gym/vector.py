@@ -24,21 +24,21 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .actuator import ActuatorState, rest_state
-from .disturbances import DisturbanceDraw, current_step, disturbance_load
+from .actuator import rest_state
+from .disturbances import LOAD_FIELDS, current_step, disturbance_load, load_parameters
 from .envs import (
     BAUVDiveEnv,
     BAUVEnv,
     BAUVYawEnv,
     Episode,
     checked_actions,
+    finite_last_state,
     observation_entries,
     outside_envelope,
     step_reward,
 )
 from .fins import fourier_basis
 from .integrate import BIAS_ANGLE, DISTURBANCE_FORCE, DISTURBANCE_MOMENT, held_inputs
-from .realism import step_inputs
 from .sensors import NOISE_BLOCK_STEPS, measured_state, noise_block
 
 RESET_MASK = "reset_mask"
@@ -88,8 +88,9 @@ class BAUVVectorEnv(VectorEnv):
         # the realism layer's per-vehicle state (see the single env's fields of the same names)
         realism = t.realism
         self._inputs = held_inputs(np.zeros(n), 2 * t.substeps + 1)  # (S, 4, N), reused
-        self._actuator = rest_state(realism.actuator, (n,))
-        self._disturbance = DisturbanceDraw(*(np.zeros(n) for _ in DisturbanceDraw._fields)) if not realism.disturbance.is_off else None
+        self._actuator = rest_state(realism.actuator, n)
+        self._load_parameters = np.zeros((len(LOAD_FIELDS), n))
+        self._current_mean = np.zeros(n)
         self._current = np.zeros(n)
         self._sensor_bias = np.zeros((n_state, n))
         self._noise_std = realism.noise_std[:, None]
@@ -157,9 +158,7 @@ class BAUVVectorEnv(VectorEnv):
 
         k = self._step_index
         loads = self._stage_loads(k)  # (2 substeps + 1, N, 4)
-        inputs, self._actuator = step_inputs(
-            beta, self._actuator, t.realism, t._stage_offsets, k * t.control_period, self._disturbance, self._current, self._inputs
-        )
+        inputs = self._stage_inputs(beta, k)
         with np.errstate(over="ignore", invalid="ignore"):  # a vehicle past its envelope may overflow; it ends here
             x = self._advance(self._x, inputs, loads, k)
         self._clipped_actions += clipped
@@ -175,8 +174,8 @@ class BAUVVectorEnv(VectorEnv):
         finite = ~terminated | np.isfinite(x).all(axis=0)
         with np.errstate(over="ignore", invalid="ignore"):
             reward = step_reward(x[out] - ref, finite, terminated, beta, time, t._reward_params)
-        if not finite.all():  # keep the last observation finite; the episode ends here
-            x = np.where(finite, x, np.nan_to_num(x, nan=0.0, posinf=1e6, neginf=-1e6))
+        if terminated.any():  # keep the last observation finite; the episode ends here
+            x = np.where(terminated, finite_last_state(x), x)
         self._x, self._step_index = x, k
         self._clock += 1
         if self._noise is not None:  # (a vehicle that autoresets draws its new episode instead, as a single env would)
@@ -217,9 +216,9 @@ class BAUVVectorEnv(VectorEnv):
         for i, episode in zip(indices, episodes):
             self._x[:, i] = episode.initial_state
             realism = episode.realism
+            self._load_parameters[:, i] = load_parameters(realism.disturbance)
             if realism.disturbance is not None:
-                for field, value in zip(self._disturbance, realism.disturbance):
-                    field[i] = value
+                self._current_mean[i] = realism.disturbance.current_mean
                 self._current[i] = realism.disturbance.current_start
             self._sensor_bias[:, i] = realism.sensor_bias
             if realism.noise is not None:
@@ -236,9 +235,9 @@ class BAUVVectorEnv(VectorEnv):
                     self._B_table[:, :, i], self._D_table[:, :, i] = (np.roll(table, shift, axis=0) for table in phase_tables)
         self._step_index[indices] = 0
         self._clipped_actions[indices] = 0
-        rest = rest_state(t.realism.actuator, (len(indices),))
-        for field, value in zip(self._actuator, rest):
-            field[..., indices] = value
+        for field in self._actuator:  # at rest
+            field[..., indices] = 0.0
+        self._inputs[:, :, indices] = 0.0  # the applied angle observed at reset is the rest angle
 
     def _stage_loads(self, step_index: np.ndarray) -> np.ndarray:
         """Fin load tables at the RK4 stage times of each vehicle's step, shape (2 substeps + 1, N, 4)."""
@@ -288,26 +287,37 @@ class BAUVVectorEnv(VectorEnv):
         x = measured if t.observation_mode == "state" else None
         entries = observation_entries(y, ref, sin_phase, cos_phase, x)
         if t.observes_applied_angle:
-            entries.append(np.clip(self._actuator.applied, -t.max_bias_angle, t.max_bias_angle))
+            entries.append(self._inputs[-1, BIAS_ANGLE])
         with np.errstate(over="ignore", invalid="ignore"):
             obs = np.stack(entries, axis=1).astype(np.float32)
         space = self.single_observation_space
         return np.minimum(np.maximum(obs, space.low, out=obs), space.high, out=obs)
 
+    def _stage_inputs(self, beta: np.ndarray, step_index: np.ndarray) -> np.ndarray:
+        """The step's stage-input table (S, 4, N): realism.fill_stage_inputs, as the single env's."""
+        t = self.template
+        if t._ideal_inputs:
+            self._inputs[:, BIAS_ANGLE] = beta
+            return self._inputs
+        a = t.realism.actuator
+        t._fill_stage_inputs(
+            self._inputs, beta, step_index, *self._actuator, t._stage_offsets, t.control_period,
+            a.rate_limit, a.time_constant, a.max_bias_angle, self._load_parameters, self._current, t._has_load, t._has_current,
+        )
+        return self._inputs
+
     def _start_disturbance_load(self, envs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The disturbance load at t = 0 (the reset info, as the single env's)."""
-        if self._disturbance is None:
-            return np.zeros(len(envs)), np.zeros(len(envs))
-        draw = DisturbanceDraw(*(field[envs] for field in self._disturbance))
-        return disturbance_load(np.zeros(len(envs)), draw)
+        loads = [disturbance_load(0.0, *self._load_parameters[:, i].tolist()) for i in envs]
+        return np.array([f for f, _ in loads], dtype=float).reshape(-1), np.array([m for _, m in loads], dtype=float).reshape(-1)
 
     def _next_current(self, step_index: np.ndarray) -> np.ndarray:
         """The current held over the next step (Gauss-Markov update with each vehicle's draw of this step)."""
-        if self._disturbance is None or self._noise is None:
+        if not self.template._has_current or self._noise is None:
             return self._current
         decay, drive = self.template._current_decay
         noise = self._noise[np.arange(self.num_envs), step_index % NOISE_BLOCK_STEPS, -1]
-        return current_step(self._current, self._disturbance.current_mean, decay, drive, noise)
+        return current_step(self._current, self._current_mean, decay, drive, noise)
 
     def _refill_noise(self, envs) -> None:
         """A new block of normal draws, from its own generator, for each vehicle that used up its block."""
@@ -316,7 +326,7 @@ class BAUVVectorEnv(VectorEnv):
 
     def _measured(self) -> np.ndarray:
         t = self.template
-        if not t.realism.has_sensor_noise:
+        if not t._has_sensor_noise:
             return self._x
         if self._noise is None:
             return measured_state(self._x, self._sensor_bias, self._noise_std, 0.0)

@@ -14,7 +14,7 @@ import pytest
 import scipy.linalg
 
 import bauv_gym  # noqa: F401  (registration)
-from bauv_gym import actuator
+from bauv_gym import accel, actuator
 from bauv_gym.dynamics import dive_derivatives, yaw_derivatives
 from bauv_gym.envs import BAUVDiveEnv, BAUVYawEnv
 from bauv_gym.linearize import _fin_input_map, linear_model
@@ -54,16 +54,25 @@ def test_step_command_gives_delayed_rate_limited_lag(env_id):
     assert info["applied_bias_angle"] > 0.12  # it got there
 
 
-def test_stage_angles_match_the_closed_form_inside_a_step():
-    """At every RK4 stage time, not just at step ends."""
+def _fill(kernel, state, command, step, offsets, rate, tau, delay_line=None):
+    """One call of realism.fill_stage_inputs for len(command) vehicles with the actuator only; the stage angles."""
+    n = len(command)
+    out = np.zeros((len(offsets), 4, n))
+    kernel(out, np.asarray(command, dtype=float), np.full(n, step, dtype=np.int64), *state, offsets, offsets[-1], rate, tau,
+           math.radians(70), np.zeros((6, n)), np.zeros(n), False, False)
+    return out[:, 0]
+
+
+@pytest.mark.parametrize("jit", [True, False])
+def test_stage_angles_match_the_closed_form_inside_a_step(jit):
+    """At every RK4 stage time, not just at step ends; the compiled and the numpy kernel alike."""
+    kernel = accel.stage_inputs_kernel(jit=jit)
     params = actuator.ActuatorParams(0, 2.0, 0.05, math.radians(70))
-    state = actuator.rest_state(params)
+    state = actuator.rest_state(params, 1)
     offsets = np.linspace(0.0, 0.0078125, 9)
-    angles, state = actuator.actuator_step(state, 0.5, offsets, params)
-    expected = [_step_response(s, 0.0, 0.5, 2.0, 0.05) for s in offsets]
-    np.testing.assert_allclose(angles, expected, rtol=0, atol=1e-12)
-    # the next step continues from the end state
-    angles2, _ = actuator.actuator_step(state, 0.5, offsets, params)
+    angles = _fill(kernel, state, [0.5], 0, offsets, 2.0, 0.05)[:, 0]
+    np.testing.assert_allclose(angles, [_step_response(s, 0.0, 0.5, 2.0, 0.05) for s in offsets], rtol=0, atol=1e-12)
+    angles2 = _fill(kernel, state, [0.5], 1, offsets, 2.0, 0.05)[:, 0]  # continues from the end state
     expected2 = [_step_response(0.0078125 + s, 0.0, 0.5, 2.0, 0.05) for s in offsets]
     np.testing.assert_allclose(angles2, expected2, rtol=0, atol=1e-12)
 
@@ -71,18 +80,18 @@ def test_stage_angles_match_the_closed_form_inside_a_step():
 @pytest.mark.parametrize("tau", [0.0, 0.02, 0.3])
 def test_rate_limit_is_never_exceeded(tau):
     rate = 3.0
+    kernel = accel.stage_inputs_kernel()
     params = actuator.ActuatorParams(2, rate, tau, math.radians(70))
     rng = np.random.default_rng(5)
-    state = actuator.rest_state(params, (6,))
+    state = actuator.rest_state(params, 6)
     offsets = np.linspace(0.0, 0.01, 41)
     previous = np.zeros(6)
-    for _ in range(300):
+    for step in range(300):
         command = rng.uniform(-1.2, 1.2, size=6) * (rng.random(6) < 0.3)
-        angles, state = actuator.actuator_step(state, command, offsets, params)
+        angles = _fill(kernel, state, command, step, offsets, rate, tau)
         path = np.vstack([previous[None], angles])
-        steps = np.abs(np.diff(path, axis=0))
         gaps = np.diff(np.concatenate([[0.0], offsets]))[:, None]
-        assert np.all(steps <= rate * gaps + 1e-12)
+        assert np.all(np.abs(np.diff(path, axis=0)) <= rate * gaps + 1e-12)
         previous = angles[-1]
 
 

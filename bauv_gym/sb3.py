@@ -1,0 +1,210 @@
+"""A stable-baselines3 ``VecEnv`` over the native vector env: N vehicles as arrays, one process.
+
+    from stable_baselines3 import PPO
+    from bauv_gym.sb3 import BAUVVecEnv
+
+    venv = BAUVVecEnv("BAUVDiveRL-v0", num_envs=64, seed=0)
+    model = PPO("MlpPolicy", venv).learn(1_000_000)
+
+It is the RL view of :mod:`bauv_gym.wrappers` (normalised action, features, action repeat,
+learner reward), applied batched through the same pure functions as :class:`~bauv_gym.wrappers.RLWrapper`,
+so it equals ``DummyVecEnv([lambda: gym.make(env_id) ...])`` given the same seeds and actions
+(tests/test_sb3_vecenv.py), at a fraction of the cost.
+
+Semantics, as SB3's own VecEnvs:
+
+- Same-step autoreset: an env whose episode ends returns ``done=True`` with its new episode's first
+  observation; the last one is in ``infos[i]["terminal_observation"]``, and
+  ``infos[i]["TimeLimit.truncated"]`` tells truncation from termination. (The native vector env
+  resets on the *next* step; this class resets ended vehicles at once with its ``reset_mask``.)
+- Action repeat: a vehicle whose episode ends within the repeat is not stepped again in that
+  agent step, as the single wrapper stops there.
+- Infos: a list of dicts. Only an ended env's dict is filled (the raw env's info of its last
+  control step, ``env_reward``, ``env_steps``, the two keys above); the others are empty, so the
+  per-step cost does not grow with the info. ``last_infos`` holds the raw vector env's info (dict of
+  arrays) of the last control step for every vehicle. Wrap in ``VecMonitor`` for episode statistics.
+- Seeding: ``seed(s)`` then ``reset()`` seeds vehicle i with ``s + i``, as ``DummyVecEnv``.
+
+Needs stable-baselines3 (``pip install bauv_gym[rl]``); ``import bauv_gym`` does not import this module.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.vec_env import VecMonitor
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
+
+from .vector import RESET_MASK, BAUVDiveVectorEnv, BAUVVectorEnv, BAUVYawVectorEnv
+from .wrappers import (
+    FEATURE_SPECS,
+    RLConfig,
+    bias_angle,
+    integrate_error,
+    learner_reward,
+    make_rl_env,
+    observation_space,
+    rl_features,
+    split_kwargs,
+)
+
+_VECTOR_CLASSES = {"dive": BAUVDiveVectorEnv, "yaw": BAUVYawVectorEnv}
+
+
+def rl_id_kwargs(env_id: str, kwargs: dict[str, Any]) -> tuple[str, dict[str, Any]]:
+    """(plane, merged kwargs) of a registered ``*RL-v0`` id called with `kwargs`."""
+    spec = gym.spec(env_id)
+    if spec.entry_point not in ("bauv_gym.wrappers:make_rl_env", make_rl_env):
+        raise ValueError(f"env_id={env_id!r} is not an RL id of bauv_gym (its entry point is {spec.entry_point!r}); "
+                         "use BAUVDiveRL-v0, BAUVYawRL-v0 or a realistic variant")
+    merged = {**spec.kwargs, **kwargs}
+    return merged.pop("plane"), merged
+
+
+class BAUVVecEnv(VecEnv):
+    """SB3 VecEnv of `num_envs` vehicles of an RL id (``BAUVDiveRL-v0``, ...); `kwargs` as ``gym.make(env_id, **kwargs)``.
+
+    `seed`: seeds the first reset (vehicle i gets seed + i); SB3 algorithms given `seed=` reseed it.
+    """
+
+    def __init__(self, env_id: str = "BAUVDiveRL-v0", num_envs: int = 64, seed: int | None = None, **kwargs: Any):
+        plane, merged = rl_id_kwargs(env_id, kwargs)
+        config, env_kwargs = split_kwargs(plane, merged)
+        self.vector_env: BAUVVectorEnv = _VECTOR_CLASSES[plane](num_envs=num_envs, **env_kwargs)
+        template = self.vector_env.template
+        self.env_id = env_id
+        self.config: RLConfig = config.checked(template)
+        self.spec_features = FEATURE_SPECS[plane]
+        self.reward_params = self.config.reward_params(template)
+        self.dt = template.control_period
+        self.render_mode = None
+        super().__init__(int(num_envs), observation_space(self.spec_features, self.config.applied_scale),
+                         gym.spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32))
+        n = self.num_envs
+        self._error_integral = np.zeros(n, dtype=np.float32)
+        self._raw_obs: np.ndarray | None = None
+        self._actions = np.zeros((n, 1), dtype=np.float32)
+        self.last_infos: dict[str, Any] = {}
+        if seed is not None:
+            self.seed(seed)
+
+    # ----- the RL view, batched --------------------------------------------------------
+    def _features(self, raw_obs: np.ndarray, error_integral: np.ndarray) -> np.ndarray:
+        return rl_features(raw_obs, error_integral, self.spec_features, self.config.applied_scale)
+
+    def reset(self) -> np.ndarray:
+        seeds = self._seeds
+        seed = None if all(s is None for s in seeds) else list(seeds)
+        options = self._options[0] if self._options[0] else None  # SB3 sets one options dict for all envs
+        raw_obs, info = self.vector_env.reset(seed=seed, options=options)
+        self._reset_seeds()
+        self._reset_options()
+        self._raw_obs = raw_obs
+        self._error_integral[:] = 0.0
+        self.last_infos = info
+        self.reset_infos = [{} for _ in range(self.num_envs)]
+        return self._features(raw_obs, self._error_integral)
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions)
+
+    def step_wait(self) -> VecEnvStepReturn:
+        if self._raw_obs is None:
+            raise RuntimeError("call reset() before step()")
+        venv, n, repeat = self.vector_env, self.num_envs, self.config.repeat
+        beta = bias_angle(self._actions.reshape(n, -1)[:, :1], self.config.bias_limit)
+        env_reward = np.zeros(n)
+        env_steps = np.zeros(n, dtype=np.int64)
+        terminated = np.zeros(n, dtype=bool)
+        truncated = np.zeros(n, dtype=bool)
+        active = np.ones(n, dtype=bool)
+        raw_obs = self._raw_obs
+        ended_infos: dict[int, dict[str, Any]] = {}
+        restarted: dict[int, Any] = {}  # vehicle -> its generator's state before the vector env restarted it
+        for j in range(repeat):
+            if j > 0 and not active.all():
+                restarted.update({int(i): _generator_state(venv, i) for i in np.flatnonzero(~active) if int(i) not in restarted})
+            obs, reward, term, trunc, info = venv.step(beta)
+            if active.all():
+                env_reward += reward
+                env_steps += 1
+                self._error_integral = integrate_error(self._error_integral, obs, self.dt, self.spec_features)
+                raw_obs = obs
+            else:  # vehicles whose episode ended earlier in this repeat are not part of this step
+                env_reward[active] += reward[active]
+                env_steps[active] += 1
+                self._error_integral[active] = integrate_error(self._error_integral[active], obs[active], self.dt, self.spec_features)
+                raw_obs = np.where(active[:, None], obs, raw_obs)
+            ended = active & (term | trunc)
+            self.last_infos = info
+            if ended.any():
+                terminated |= ended & term
+                truncated |= ended & trunc
+                for i in np.flatnonzero(ended):
+                    ended_infos[int(i)] = {k: v[i] for k, v in info.items() if not k.startswith("_")}
+                active &= ~ended
+                if not active.any():
+                    break
+        rewards = learner_reward(env_reward, env_steps, terminated, self.reward_params).astype(np.float32)
+        features = self._features(raw_obs, self._error_integral)
+        dones = terminated | truncated
+        infos: list[dict[str, Any]] = [{} for _ in range(n)]
+        if dones.any():
+            ended = np.flatnonzero(dones)
+            for i in restarted:  # the vector env already drew their next episode: draw the same one again, now
+                _set_generator_state(venv, i, restarted[i])
+            first_obs, _ = venv.reset(options={RESET_MASK: dones})
+            for i in ended:
+                infos[i] = dict(ended_infos[int(i)], env_reward=float(env_reward[i]), env_steps=int(env_steps[i]),
+                                terminal_observation=features[i].copy())
+                infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+            raw_obs = np.where(dones[:, None], first_obs, raw_obs)
+            self._error_integral[dones] = 0.0
+            features[dones] = self._features(raw_obs[dones], self._error_integral[dones])
+        self._raw_obs = raw_obs
+        return features, rewards, dones, infos
+
+    # ----- the rest of the VecEnv API ------------------------------------------------------
+    def close(self) -> None:
+        self.vector_env.close()
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        """An attribute of the RL view (`config`, `dt`, `render_mode`) or of the vector env's template env, per index."""
+        if attr_name in ("config", "dt", "render_mode", "spec_features", "reward_params"):
+            value = getattr(self, attr_name)
+        else:
+            value = getattr(self.vector_env.template, attr_name)
+        return [value for _ in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        raise AttributeError("BAUVVecEnv: the vehicles share one configuration; make a new BAUVVecEnv instead of set_attr")
+
+    def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any) -> list[Any]:
+        raise AttributeError(f"BAUVVecEnv has no per-vehicle env to call {method_name!r} on; see `vector_env`")
+
+    def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        return [None for _ in range(self.num_envs)]
+
+
+def _generator_state(venv: BAUVVectorEnv, i: int) -> Any:
+    """The state of vehicle i's generator. The native vector env restarts a vehicle on the control
+    step after its episode ends; within an action repeat that draw comes early, so it is undone
+    (this state restored) and made again when the agent step ends. Needs the vector env's per-vehicle
+    generators (`_rngs`); tests/test_sb3_vecenv.py checks the result against single envs."""
+    return venv._rngs[i].bit_generator.state
+
+
+def _set_generator_state(venv: BAUVVectorEnv, i: int, state: Any) -> None:
+    venv._rngs[i].bit_generator.state = state
+
+
+def make_vec_env(env_id: str = "BAUVDiveRL-v0", n_envs: int = 64, seed: int | None = None, monitor: bool = True, **kwargs: Any) -> VecEnv:
+    """:class:`BAUVVecEnv`, wrapped in ``VecMonitor`` (episode return and length in the infos, as
+    ``stable_baselines3.common.env_util.make_vec_env`` gives with ``Monitor``) unless `monitor=False`."""
+    venv = BAUVVecEnv(env_id, num_envs=n_envs, seed=seed, **kwargs)
+    return VecMonitor(venv) if monitor else venv
