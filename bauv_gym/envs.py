@@ -742,9 +742,18 @@ _COMMON_ARGUMENTS = """
     | `episode_duration` | 60.0 | seconds before truncation |
     | `max_bias_angle` | 70 deg | action limit (rad); the thesis's largest reported bias angle is 60 deg (sec. 6.4) |
     | `model` | "nonlinear" | "nonlinear": eq. 2.3 / 2.9 by RK4; "linear": the plant linearised at x = 0 (sec. 2.1, 2.3; for yaw X, Y by eq. 2.10 at psi = 0), stepped exactly (Van Loan exponential, beta held; no sub-steps) |
+    | `realism` | "thesis" | "thesis": the ideal world below (every realism feature off); "realistic": the preset of docs/model.md (any kwarg below overrides it) |
+    | `actuator_delay_steps` | 0 | transport delay of the bias angle (control steps, int >= 0) |
+    | `actuator_rate_limit` | inf | rate limit of the applied angle (rad/s, > 0; inf = none) |
+    | `actuator_time_constant` | 0 | first-order fin lag (s, >= 0; 0 = none), solved exactly inside the RK4 sub-steps |
+    | `sensor_noise_std` | 0 | white noise on the observed output (m or rad), or `{state name: std}` for `observation="state"` entries |
+    | `sensor_bias_std` | 0 | per-episode constant offset (as `sensor_noise_std`) |
+    | `disturbance` | None | `{"force": F_0, "moment": M_0, "wave": {"force", "moment", "frequency" (Hz or "fin"), "phase"}, "current": {"speed", "std", "time_constant"}}`; each amplitude a number or a (low, high) range drawn per episode |
+    | `initial_state_range` | None | `{state name: bound or (low, high)}` drawn per episode (the thesis starts at rest) |
 
-    `reset(options=...)` accepts `target` (set point), `fin_scale` (a number, or a (9, 4) array of
-    per-coefficient factors for columns f_a, f_b, m_a, m_b) and `initial_state`.
+    `reset(options=...)` accepts `target` (set point, inside the safe envelope), `fin_scale` (a
+    number, or a (9, 4) array of per-coefficient factors for columns f_a, f_b, m_a, m_b) and
+    `initial_state` (inside the safe envelope).
 
     ## Rewards
 
@@ -761,9 +770,13 @@ _COMMON_ARGUMENTS = """
 
     ## Info
 
-    `time`, `reference`, `tracking_error`, `bias_angle` (applied, rad), `fin_scale`, `fin_force`
-    and `fin_moment` (net of both fins at the end of the step, N and N m), `clipped_actions`
-    (out-of-range actions this episode), `target`.
+    `time`, `reference`, `tracking_error` (true, noise-free), `bias_angle` (commanded, after
+    clipping, rad), `applied_bias_angle` (what the actuator applies at the end of the step),
+    `true_output` (noise-free depth or yaw), `fin_scale`, `fin_force` and `fin_moment` (net of both
+    fins at the end of the step, N and N m), `disturbance_force` and `disturbance_moment` (at the end
+    of the step), `current` (m/s, during the step), `clipped_actions` (out-of-range actions this
+    episode), `target`. Without realism features the applied angle is the commanded one and the
+    disturbances are zero.
 """
 
 
@@ -790,15 +803,20 @@ class BAUVDiveEnv(BAUVEnv):
     | 2 | tracking error z - z_r | m | +-200 |
     | 3, 4 | sin(w_f t), cos(w_f t): fin phase | - | +-1 |
     | 5-8 | (`observation="state"`) w (m/s), q (rad/s), z (m), theta (rad) | | +-5, +-5, +-100, +-80 deg |
+    | 9 | (`observation="state"` with a non-ideal actuator) applied bias angle | rad | +-beta_max |
+
+    With sensor noise, entries 0 and 5-8 are the measured values and entry 2 is measured minus reference.
 
     ## Starting State
 
-    x(0) = 0 (thesis). Set point drawn from U[-3, 3] m; fin scale drawn as in Arguments.
+    x(0) = 0 (thesis; `initial_state_range` draws a start). Set point drawn from U[-3, 3] m; fin scale drawn as in Arguments.
     Error scale e_s = 0.5 m. Safe envelope |w| <= 5 m/s, |q| <= 5 rad/s, |z| <= 100 m, |theta| <= 80 deg.
     """ + _COMMON_ARGUMENTS + """
     ## Version History
 
-    * v0: initial version.
+    * v0: initial version. Later, with every default number unchanged: the realism kwargs
+      (`realism`, `actuator_*`, `sensor_*`, `disturbance`, `initial_state_range`), the info keys
+      they report, and a `ValueError` for targets and initial states outside the safe envelope.
     """
     spec_plane = DIVE
 
@@ -825,14 +843,19 @@ class BAUVYawEnv(BAUVEnv):
     | 2 | tracking error psi - psi_r | rad | +-4 pi |
     | 3, 4 | sin(w_f t), cos(w_f t): fin phase | - | +-1 |
     | 5-9 | (`observation="state"`) v (m/s), r (rad/s), psi (rad), X (m), Y (m) | | +-5, +-5, +-2 pi, +-1000, +-1000 |
+    | 10 | (`observation="state"` with a non-ideal actuator) applied bias angle | rad | +-beta_max |
+
+    With sensor noise, entries 0 and 5-9 are the measured values and entry 2 is measured minus reference.
 
     ## Starting State
 
-    x(0) = 0 (thesis). Set point drawn from U[-45, 45] deg; fin scale drawn as in Arguments.
+    x(0) = 0 (thesis; `initial_state_range` draws a start). Set point drawn from U[-45, 45] deg; fin scale drawn as in Arguments.
     Error scale e_s = 0.05 rad. Safe envelope |v| <= 5 m/s, |r| <= 5 rad/s, |psi| <= 2 pi, |X|, |Y| <= 1000 m.
     """ + _COMMON_ARGUMENTS + """
     ## Version History
 
-    * v0: initial version.
+    * v0: initial version. Later, with every default number unchanged: the realism kwargs
+      (`realism`, `actuator_*`, `sensor_*`, `disturbance`, `initial_state_range`), the info keys
+      they report, and a `ValueError` for targets and initial states outside the safe envelope.
     """
     spec_plane = YAW
