@@ -122,12 +122,16 @@ class BAUVVectorEnv(VectorEnv):
         n = self.num_envs
         if seed is None:
             seeds: list[int | None] = [None] * n
-        elif isinstance(seed, (int, np.integer)):
+        elif _is_seed(seed):
             seeds = [int(seed) + i for i in range(n)]
-        else:
-            seeds = list(seed)
+        elif isinstance(seed, (list, tuple, np.ndarray)) and all(s is None or _is_seed(s) for s in seed):
+            seeds = [None if s is None else int(s) for s in seed]
             if len(seeds) != n:
                 raise ValueError(f"seed list has {len(seeds)} entries; expected num_envs={n}")
+        else:
+            raise ValueError(f"seed={seed!r} is not valid; give None, an integer >= 0 or a list of {n} of them (or None)")
+        if options is not None and not isinstance(options, dict):
+            raise ValueError(f"options={options!r} is not valid; it must be a dict")
         options = {} if options is None else dict(options)
         mask = options.pop(RESET_MASK, None)
         if mask is None:
@@ -366,6 +370,10 @@ class BAUVVectorEnv(VectorEnv):
             infos[key] = np.asarray(value)
             infos[f"_{key}"] = mask.copy()
         return infos
+
+
+def _is_seed(value: Any) -> bool:
+    return isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value >= 0
 
 
 def fin_load_table_row(fins_matrix: np.ndarray, template: BAUVEnv, time: float) -> np.ndarray:
