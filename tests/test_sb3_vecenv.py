@@ -1,0 +1,87 @@
+"""The SB3 VecEnv over the native vector env equals DummyVecEnv over single RL-wrapped envs."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+import bauv_gym  # noqa: F401,E402
+
+
+def _pair(env_id, n, seed, **kwargs):
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from bauv_gym.sb3 import BAUVVecEnv
+
+    native = BAUVVecEnv(env_id, num_envs=n, **kwargs)
+    dummy = DummyVecEnv([lambda: gym.make(env_id, **kwargs) for _ in range(n)])
+    native.seed(seed)
+    dummy.seed(seed)
+    return native, dummy
+
+
+def _compare(native, dummy, actions):
+    obs_n, obs_d = native.reset(), dummy.reset()
+    np.testing.assert_allclose(obs_n, obs_d, rtol=0, atol=1e-6)
+    dones_seen = truncs_seen = mid_repeat = 0
+    for a in actions:
+        on, rn, dn, infos_n = native.step(a)
+        od, rd, dd, infos_d = dummy.step(a)
+        np.testing.assert_array_equal(dn, dd)
+        np.testing.assert_allclose(rn, rd, rtol=0, atol=1e-6)
+        np.testing.assert_allclose(on, od, rtol=0, atol=1e-6)
+        assert rn.dtype == rd.dtype and on.dtype == od.dtype
+        for i in np.flatnonzero(dd):
+            np.testing.assert_allclose(infos_n[i]["terminal_observation"], infos_d[i]["terminal_observation"], rtol=0, atol=1e-6)
+            assert infos_n[i]["TimeLimit.truncated"] == infos_d[i]["TimeLimit.truncated"]
+            assert infos_n[i]["env_steps"] == infos_d[i]["env_steps"]
+            assert infos_n[i]["env_reward"] == pytest.approx(infos_d[i]["env_reward"], abs=1e-6)
+            truncs_seen += infos_d[i]["TimeLimit.truncated"]
+            mid_repeat += infos_d[i]["env_steps"] < native.config.repeat
+        dones_seen += int(dd.sum())
+    return dones_seen, truncs_seen, mid_repeat
+
+
+@pytest.mark.parametrize("env_id, repeat, duration, steps",
+                         [("BAUVDiveRL-v0", 8, 4.0, 200), ("BAUVYawRL-v0", 3, 5.0, 400), ("BAUVDiveRealisticRL-v0", 5, 4.0, 200)])
+def test_matches_dummy_vec_env(env_id, repeat, duration, steps):
+    """Random actions end episodes by termination, mid-repeat included (repeat 3 and 5 do not divide
+    the episode either), and short episodes end by truncation; both autoreset as DummyVecEnv's."""
+    n = 4
+    native, dummy = _pair(env_id, n, seed=7, repeat=repeat, episode_duration=duration)
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, size=(steps, n, 1)).astype(np.float32)
+    actions[:, 0] *= 0.05  # vehicle 0 stays in: its episodes truncate
+    dones, truncs, mid_repeat = _compare(native, dummy, actions)
+    assert dones >= 4 and truncs >= 1 and mid_repeat >= 1, (dones, truncs, mid_repeat)
+
+
+def test_seeded_reset_and_spaces():
+    from bauv_gym.sb3 import BAUVVecEnv
+
+    venv = BAUVVecEnv("BAUVYawRL-v0", num_envs=3, seed=5)
+    single = gym.make("BAUVYawRL-v0")
+    assert venv.observation_space == single.observation_space and venv.action_space == single.action_space
+    obs = venv.reset()
+    for i in range(3):
+        np.testing.assert_allclose(obs[i], single.reset(seed=5 + i)[0], rtol=0, atol=1e-6)
+    with pytest.raises(ValueError, match="not an RL id"):
+        BAUVVecEnv("BAUVDive-v0", num_envs=2)
+
+
+def test_ppo_learns_on_it():
+    """A tiny PPO run on the native VecEnv (with VecMonitor) goes through rollouts, updates and evaluation."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    from bauv_gym.sb3 import make_vec_env
+
+    torch.set_num_threads(1)
+    venv = make_vec_env("BAUVDiveRL-v0", n_envs=8, seed=0, episode_duration=2.0)
+    model = PPO("MlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=1, seed=0, device="cpu")
+    model.learn(512)
+    assert model.num_timesteps >= 512
+    mean, _ = evaluate_policy(model, venv, n_eval_episodes=2)
+    assert np.isfinite(mean)
