@@ -7,10 +7,10 @@
 (which `make speed` re-writes) is replaced only with --force.
 
 Measures (all with a fixed action, episodes reset when they end, as a training loop would):
-  * single-env steps/s through gym.make: BAUVDive-v0 / BAUVYaw-v0 (nonlinear, linear, and the
-    nonlinear env on the pure-numpy path, i.e. without numba) and Pendulum-v1;
-  * native vector env-steps/s at N = 1, 64, 1024, 4096, 16384 (and N = 4096 for yaw, linear and the
-    numpy path), and SyncVectorEnv of Pendulum-v1 at N = 64;
+  * single-env steps/s through gym.make: BAUVDive-v0 / BAUVYaw-v0 (nonlinear, linear, the
+    nonlinear env on the pure-numpy path, i.e. without numba, and realism="realistic") and Pendulum-v1;
+  * native vector env-steps/s at N = 1, 64, 1024, 4096, 16384 (and N = 4096 for yaw, linear, the
+    numpy path and realism="realistic" in both planes), and SyncVectorEnv of Pendulum-v1 at N = 64;
   * stable-baselines3 PPO frames/s on BAUVDive-v0 and Pendulum-v1 with identical settings;
   * step cost against the number of RK4 sub-steps (single env and vector env).
 Single-env and PPO rates are the best of `--repeats` interleaved rounds, so that load from other
@@ -41,6 +41,9 @@ TARGETS = {
     "single_nonlinear_vs_pendulum": 0.5,  # BAUVDive-v0 steps/s / Pendulum-v1 steps/s
     "vector_nonlinear_n4096_env_steps_per_s": 1_000_000.0,
     "ppo_dive_vs_pendulum": 0.9,  # frames/s ratio
+    "single_realistic_vs_pendulum": 0.7,  # BAUVDive-v0 realism="realistic" steps/s / Pendulum-v1 (issue 8)
+    "vector_realistic_vs_default_n4096": 0.7,  # realistic / default vector env-steps/s, dive (issue 8)
+    "vector_yaw_realistic_vs_default_n4096": 0.7,
 }
 
 
@@ -112,6 +115,8 @@ def single_env_rates(args: Args) -> dict[str, Any]:
         "BAUVDive-v0 linear": lambda: _single_env("BAUVDive-v0", model="linear"),
         "BAUVYaw-v0 linear": lambda: _single_env("BAUVYaw-v0", model="linear"),
         "BAUVDive-v0 numpy path": lambda: _single_env("BAUVDive-v0", numpy_path=True),
+        "BAUVDive-v0 realistic": lambda: _single_env("BAUVDive-v0", realism="realistic"),
+        "BAUVYaw-v0 realistic": lambda: _single_env("BAUVYaw-v0", realism="realistic"),
     }
     envs = {}
     for name, make in configs.items():
@@ -161,6 +166,8 @@ def vector_rates(args: Args) -> dict[str, Any]:
     for n in sizes:
         out["BAUVDive-v0"][str(n)] = vector_rate("BAUVDive-v0", n, args.vector_seconds, args.seed)
     out["extra"][f"BAUVYaw-v0 N={big}"] = vector_rate("BAUVYaw-v0", big, args.vector_seconds, args.seed)
+    out["extra"][f"BAUVDive-v0 realistic N={big}"] = vector_rate("BAUVDive-v0", big, args.vector_seconds, args.seed, realism="realistic")
+    out["extra"][f"BAUVYaw-v0 realistic N={big}"] = vector_rate("BAUVYaw-v0", big, args.vector_seconds, args.seed, realism="realistic")
     out["extra"][f"BAUVDive-v0 linear N={big}"] = vector_rate("BAUVDive-v0", big, args.vector_seconds, args.seed, model="linear")
     out["extra"][f"BAUVDive-v0 numpy path N={big}"] = vector_rate("BAUVDive-v0", big, args.vector_seconds, args.seed, numpy_path=True)
     pendulum = gym.make_vec("Pendulum-v1", num_envs=64, vectorization_mode="sync")
@@ -257,6 +264,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "vector_nonlinear_n4096_env_steps_per_s": vector["BAUVDive-v0"][big]["env_steps_per_s"],
         "vector_n4096_vs_pendulum_sync_n64": vector["BAUVDive-v0"][big]["env_steps_per_s"] / vector["Pendulum-v1 SyncVectorEnv N=64"]["env_steps_per_s"],
         "ppo_dive_vs_pendulum": ppo["frames_per_s"]["BAUVDive-v0"] / ppo["frames_per_s"]["Pendulum-v1"],
+        "single_realistic_vs_pendulum": rates["BAUVDive-v0 realistic"] / rates["Pendulum-v1"],
+        "single_yaw_realistic_vs_pendulum": rates["BAUVYaw-v0 realistic"] / rates["Pendulum-v1"],
+        "vector_realistic_vs_default_n4096": vector["extra"][f"BAUVDive-v0 realistic N={big}"]["env_steps_per_s"]
+        / vector["BAUVDive-v0"][big]["env_steps_per_s"],
+        "vector_yaw_realistic_vs_default_n4096": vector["extra"][f"BAUVYaw-v0 realistic N={big}"]["env_steps_per_s"]
+        / vector["extra"][f"BAUVYaw-v0 N={big}"]["env_steps_per_s"],
     }
     payload = {
         "command": "python -m benchmarks.speed " + " ".join(sys.argv[1:] if argv is None else argv),
