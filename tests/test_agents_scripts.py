@@ -127,7 +127,7 @@ def test_compare_writes_table_csv_json_and_plots(trained, tmp_path):
     from benchmarks.compare import main
 
     out = tmp_path / "compare"
-    assert main(["--out", str(out), "--draws", "1", "--fin-frequencies", "8", "--policies", "zero", "ppo",
+    assert main(["--out", str(out), "--track", "nominal", "--draws", "1", "--fin-frequencies", "8", "--policies", "zero", "ppo",
                  "--models", str(trained), "--episode-duration", "21", "--workers", "1"]) == 0
     data = json.loads((out / "compare.json").read_text())
     episodes = data["episodes"]

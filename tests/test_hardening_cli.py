@@ -37,8 +37,8 @@ def _listing(folder):
     return {p.name: p.read_text() for p in folder.iterdir()}
 
 
-TINY_COMPARE = ["--draws", "0", "--fin-frequencies", "8", "--policies", "zero", "--episode-duration", "0.25",
-                "--workers", "1"]
+TINY_COMPARE = ["--track", "nominal", "--draws", "0", "--fin-frequencies", "8", "--policies", "zero",
+                "--episode-duration", "0.25", "--workers", "1"]
 
 
 # ----- defect 3: settings that run nothing are argument errors; no overwrite without --force ------
@@ -72,7 +72,7 @@ def test_compare_exits_non_zero_and_writes_nothing_when_no_episode_ran(tmp_path,
 
     out = tmp_path / "compare"
     before = _old_run(out)
-    argv = ["--out", str(out), "--force", "--draws", "0", "--fin-frequencies", "8", "--policies", "ppo",
+    argv = ["--out", str(out), "--force", "--track", "nominal", "--draws", "0", "--fin-frequencies", "8", "--policies", "ppo",
             "--models", str(tmp_path / "no_models"), "--episode-duration", "0.25", "--workers", "1"]
     assert main(argv) == 1
     assert "no episode ran" in capsys.readouterr().err
