@@ -1,0 +1,131 @@
+"""The public RL view (bauv_gym.wrappers): spaces, transforms against hand computations, the
+registered ids, and the shipped agents' wrapper built on it."""
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import bauv_gym  # noqa: F401
+from bauv_gym.envs import COST_CAP
+from bauv_gym.wrappers import FEATURE_SPECS, RLConfig, RLWrapper, bias_angle, integrate_error, learner_reward, rl_features
+
+RL_IDS = ("BAUVDiveRL-v0", "BAUVYawRL-v0", "BAUVDiveRealisticRL-v0", "BAUVYawRealisticRL-v0")
+
+
+@pytest.mark.filterwarnings("ignore:.*is different from the unwrapped version")
+@pytest.mark.parametrize("env_id", RL_IDS)
+def test_registered_ids_pass_the_checker(env_id):
+    env = gym.make(env_id, episode_duration=2.0)
+    check_env(env, skip_render_check=True)
+    assert env.action_space == gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+    obs, _ = env.reset(seed=0)
+    assert obs.dtype == np.float32 and env.observation_space.contains(obs)
+    realistic = "Realistic" in env_id
+    assert obs.shape[0] == (9 if "Dive" in env_id else 8) + realistic  # + the applied angle
+
+
+def test_action_scale_and_repeat():
+    env = gym.make("BAUVDiveRL-v0")
+    env.reset(seed=1)
+    cfg = env.get_wrapper_attr("config")
+    assert cfg.bias_limit == 0.1 and cfg.repeat == 8
+    _, _, _, _, info = env.step(np.array([0.5], dtype=np.float32))
+    assert info["bias_angle"] == pytest.approx(0.05, abs=1e-7) and info["env_steps"] == 8
+    assert info["time"] == pytest.approx(8 * env.unwrapped.control_period)
+    _, _, _, _, info = env.step(np.array([7.0], dtype=np.float32))  # clipped to 1
+    assert info["bias_angle"] == pytest.approx(0.1, abs=1e-7)
+    np.testing.assert_array_equal(bias_angle(np.array([[-3.0], [0.25]]), 0.2), np.float32([[-0.2], [0.05]]))
+    assert gym.make("BAUVYawRL-v0").get_wrapper_attr("config").bias_limit == 0.15
+
+
+def test_features_by_hand():
+    spec = FEATURE_SPECS["dive"]
+    # y, r, e, sin, cos, w, q, z, theta
+    obs = np.float32([1.2, 1.0, 0.2, 0.6, 0.8, 0.1, -0.2, 1.2, 0.03])
+    f = rl_features(obs, np.float32(0.5), spec)
+    expected = [0.2 / 0.5, 0.5 / (0.5 * 5.0), 0.1 / 0.5, -0.2 / 0.5, 1.2 / 10.0, 0.03 / 0.3, 1.0 / 10.0, 0.6, 0.8]
+    np.testing.assert_allclose(f, expected, rtol=1e-6)
+    big = obs.copy()
+    big[2] = 100.0
+    assert rl_features(big, np.float32(0.0), spec)[0] == 10.0  # clipped
+    integral = integrate_error(np.float32(0.0), obs, 0.01, spec)
+    assert integral == pytest.approx(0.002, rel=1e-6)
+    assert integrate_error(np.float32(24.99), big, 1.0, spec) == 25.0  # saturates with its feature
+    # batched = per row
+    rows = np.stack([obs, big])
+    np.testing.assert_array_equal(rl_features(rows, np.float32([0.5, 0.0]), spec),
+                                  np.stack([rl_features(obs, np.float32(0.5), spec), rl_features(big, np.float32(0.0), spec)]))
+
+
+def test_learner_reward_has_no_cliff():
+    env = gym.make("BAUVDiveRL-v0")
+    p = env.get_wrapper_attr("reward_params")
+    dt = env.unwrapped.control_period
+    assert learner_reward(0.0, 8, False, p) == 1.0
+    # error 0.25 m (e / e_s = 0.5): cost rate 0.25 (effort 0), reward 1 - 0.1 sqrt(0.25)
+    assert learner_reward(-0.25 * 8 * dt, 8, False, p) == pytest.approx(0.95)
+    assert learner_reward(-COST_CAP * 8 * dt, 8, False, p) == pytest.approx(0.0)
+    assert learner_reward(-6000.0, 3, True, p) == 0.0  # termination: the worst step, no penalty
+    # in an episode driven out of the envelope, every learner reward lies in [0, 1]
+    env.reset(seed=0)
+    rewards = []
+    while True:
+        _, r, term, trunc, info = env.step(np.array([1.0], dtype=np.float32))
+        rewards.append(r)
+        if term or trunc:
+            break
+    assert term and info["env_reward"] < -100 and min(rewards) >= 0.0 and max(rewards) <= 1.0
+
+
+def test_error_integral_resets_and_follows_every_control_step():
+    raw = gym.make("BAUVDive-v0", observation="state").unwrapped
+    env = RLWrapper(raw, RLConfig(bias_limit=0.1, repeat=3))
+    env.reset(seed=2)
+    spec = FEATURE_SPECS["dive"]
+    ref = gym.make("BAUVDive-v0", observation="state")
+    ref.reset(seed=2)
+    integral = np.float32(0.0)
+    for _ in range(4):
+        feats, *_ = env.step(np.array([0.3], dtype=np.float32))
+        for _ in range(3):
+            obs, *_ = ref.step(bias_angle(np.float32([0.3]), 0.1))
+            integral = integrate_error(integral, obs, raw.control_period, spec)
+        np.testing.assert_array_equal(feats, rl_features(obs, integral, spec))
+    feats, _ = env.reset(seed=3)
+    assert feats[1] == 0.0
+
+
+def test_kwargs_and_bad_settings():
+    env = gym.make("BAUVYawRL-v0", fin_frequency=6.0, repeat=2, bias_limit=0.2, episode_duration=1.0)
+    assert env.unwrapped.control_period == pytest.approx(1 / 96)  # 16 steps a 6 Hz fin period
+    assert env.get_wrapper_attr("config").repeat == 2 and env.unwrapped.episode_duration == 1.0
+    with pytest.raises(ValueError, match="bias_limit"):
+        gym.make("BAUVDiveRL-v0", bias_limit=2.0)
+    with pytest.raises(ValueError, match="repeat"):
+        gym.make("BAUVDiveRL-v0", repeat=0)
+    with pytest.raises(ValueError, match="observation"):
+        gym.make("BAUVDiveRL-v0", observation="output")
+    with pytest.raises(ValueError, match="observation='state'"):
+        RLWrapper(gym.make("BAUVDive-v0"))
+    assert math.isclose(RLConfig(bias_limit=0.1).reward_scale, 0.1)
+
+
+def test_agent_env_is_the_public_wrapper_with_the_shipped_settings():
+    """agents.wrappers.AgentEnv: minus the cost rate times the scale, the given penalty on termination."""
+    from agents.wrappers import AgentEnv
+
+    env = AgentEnv(gym.make("BAUVDive-v0", observation="state"), repeat=4, bias_limit=0.1, terminal_penalty=-500.0,
+                   reward_kind="sqrt")
+    assert isinstance(env, RLWrapper) and env.observation_space.shape == (9,)
+    env.reset(seed=0)
+    _, r, _, _, info = env.step(np.array([0.0], dtype=np.float32))
+    dt = env.unwrapped.control_period
+    assert r == pytest.approx(-0.1 * math.sqrt(-info["env_reward"] / (4 * dt)))
+    while True:
+        _, r, term, trunc, _ = env.step(np.array([1.0], dtype=np.float32))
+        if term or trunc:
+            break
+    assert term and r == -500.0
