@@ -61,6 +61,7 @@ DESIGN_ARGUMENTS = {
     "reference_model": "'ramp' (the reference keeps its observed rate) or 'hold' (constant over the horizon)",
     "moves": "QP variables: 'prestabilised' (du = -K dx + v, diagonal Hessian), 'plain' (du itself) or 'auto'",
     "rate_weight": "with a rate limit R: weight of (dbeta / (R T_c))^2 relative to the env's effort term, > 0",
+    "state_weight": "weight of (x_i / envelope_i)^2 on the plant states other than the output, >= 0 (0: the env's cost)",
 }
 DEFAULT_DESIGN = {
     "horizon_periods": 3,
@@ -73,6 +74,7 @@ DEFAULT_DESIGN = {
     "reference_model": "ramp",
     "moves": "auto",  # prestabilised without a rate limit, plain with one (fewer iterations when bounds bind)
     "rate_weight": 2.0,
+    "state_weight": 0.0,  # the env's reward as it is; see docs for the D_0 case it does not fix
 }
 SLACK_LINEAR, SLACK_QUADRATIC = 1e4, 1e4  # exact penalty on the envelope slack (dimensionless)
 OSQP_SETTINGS = {"verbose": False, "warm_starting": True, "polishing": False, "max_iter": 1000,
@@ -248,6 +250,9 @@ class ModelPredictiveController(Controller):
         if d["moves"] not in ("prestabilised", "plain", "auto"):
             raise ValueError(f"moves={d['moves']!r} is not valid; choose 'prestabilised', 'plain' or 'auto'")
         self.rate_weight = positive_float("rate_weight", d["rate_weight"])
+        self.state_weight = float(d["state_weight"])
+        if not (math.isfinite(self.state_weight) and self.state_weight >= 0.0):
+            raise ValueError(f"state_weight={d['state_weight']!r} is not valid; it must be a finite number >= 0")
         base = self._env_base
         self.q = output_weight(base.spec_plane.error_scale)
         self.r = effort_weight(EFFORT_WEIGHT, self.max_bias_angle) * self.effort_scale
@@ -272,17 +277,20 @@ class ModelPredictiveController(Controller):
         self.steps, self.n = self.model.B.shape
         self.horizon = self.horizon_periods * self.steps
         C = self.model.C
+        # the env's tracking term; optionally a weight on the other states (a steadier, smaller-angle
+        # target at some cost in the env's reward; off by default)
+        Q_plant = self.q * np.outer(C, C) + np.diag(self.state_weight * (C == 0) / self.envelope**2)
         if math.isfinite(self.rate_limit):  # input = change of angle; the angle is a state
             step = self.rate_limit * self.control_period
             self.design_model = rate_augmented(self.model)
             Q = np.zeros((self.n + 1, self.n + 1))
-            Q[: self.n, : self.n] = self.q * np.outer(C, C)
+            Q[: self.n, : self.n] = Q_plant
             Q[self.n, self.n] = self.r  # the env's effort term, on the angle now a state
             r_input = self.rate_weight * EFFORT_WEIGHT / step**2
             input_limit, angle_limit = step, self.max_bias_angle
         else:
             self.design_model = self.model
-            Q, r_input = self.q * np.outer(C, C), self.r
+            Q, r_input = Q_plant, self.r
             input_limit, angle_limit = self.max_bias_angle, None
         self.riccati = periodic_riccati(self.design_model, Q, r_input)
         self.gains = periodic_gains(self.design_model, self.riccati, r_input)
