@@ -119,10 +119,12 @@ def stage_inputs_kernel(jit: bool | None = None) -> Callable:
     if jit not in _STAGE_INPUTS:
         if jit:
             compiled = {
-                "lagged_at": _compiled(actuator.lagged_at, rate_limited_at=numba.njit(actuator.rate_limited_at)),
+                "lag_knee": numba.njit(actuator.lag_knee),
+                "lagged_at": numba.njit(actuator.lagged_at),
                 "rate_limited_at": numba.njit(actuator.rate_limited_at),
                 "saturated": numba.njit(actuator.saturated),
                 "disturbance_load": numba.njit(disturbances.disturbance_load),
+                "wave_sine": numba.njit(disturbances.wave_sine),
             }
             _STAGE_INPUTS[jit] = _compiled(realism.fill_stage_inputs, **compiled)
         else:

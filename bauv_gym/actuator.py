@@ -56,7 +56,7 @@ def rest_state(params: ActuatorParams, num_vehicles: int) -> ActuatorState:
     return ActuatorState(np.zeros((params.delay_steps, num_vehicles)), np.zeros(num_vehicles), np.zeros(num_vehicles))
 
 
-def rate_limited_at(s: float, command: float, start: float, rate_limit: float) -> float:
+def rate_limited_at(s: float, command: float, start: float, rate_limit: float) -> float:  # c(s)
     """c(s): the rate limiter's output s seconds into a step with `command` held, from `start`."""
     if rate_limit == math.inf:
         return command
@@ -68,22 +68,37 @@ def rate_limited_at(s: float, command: float, start: float, rate_limit: float) -
     return command
 
 
-def lagged_at(s: float, command: float, rate_start: float, lag_start: float, rate_limit: float, time_constant: float) -> float:
-    """a(s) before saturation: the first-order lag of the rate-limited command, in closed form."""
-    if time_constant == 0.0:
-        return rate_limited_at(s, command, rate_start, rate_limit)
-    tau = time_constant
+def lag_knee(command: float, rate_start: float, lag_start: float, rate_limit: float, time_constant: float, step_end: float) -> tuple[float, float, float]:
+    """(s*, rho, a(s*)) of a step: when the rate limiter reaches the command, its ramp rate, the lag then.
+
+    s* = 0 without a rate limit (or when c0 = u already); a(s*) is needed only when s* falls inside
+    the step (s* <= step_end), so it is not computed otherwise.
+    """
     if rate_limit == math.inf or command == rate_start:
-        s_star, rho = 0.0, 0.0
-    else:
-        s_star = abs(command - rate_start) / rate_limit
-        rho = math.copysign(rate_limit, command - rate_start)
-    if s < s_star:
-        return rate_start + rho * s - rho * tau + (lag_start - rate_start + rho * tau) * math.exp(-s / tau)
-    if s_star == 0.0:
-        a_star = lag_start
-    else:
-        a_star = command - rho * tau + (lag_start - rate_start + rho * tau) * math.exp(-s_star / tau)
+        return 0.0, 0.0, lag_start
+    s_star = abs(command - rate_start) / rate_limit
+    rho = math.copysign(rate_limit, command - rate_start)
+    if s_star > step_end:  # the ramp lasts the whole step (at s = s* = step_end the hold formula needs a(s*))
+        return s_star, rho, math.nan
+    if time_constant == 0.0:
+        return s_star, rho, command
+    tau = time_constant
+    return s_star, rho, command - rho * tau + (lag_start - rate_start + rho * tau) * math.exp(-s_star / tau)
+
+
+def lagged_at(s: float, decay: float, command: float, rate_start: float, lag_start: float, time_constant: float,
+              s_star: float, rho: float, a_star: float) -> float:
+    """a(s) before saturation: the first-order lag of the rate-limited command, in closed form.
+
+    `decay` = exp(-s / tau) (any value when tau = 0); (s_star, rho, a_star) from `lag_knee`.
+    """
+    if time_constant == 0.0:
+        return rate_start + rho * s if s < s_star else command
+    tau = time_constant
+    if s < s_star:  # ramp
+        return rate_start + rho * s - rho * tau + (lag_start - rate_start + rho * tau) * decay
+    if s_star == 0.0:  # the whole step holds the command
+        return command + (lag_start - command) * decay
     return command + (a_star - command) * math.exp(-(s - s_star) / tau)
 
 

@@ -154,13 +154,17 @@ def draw_disturbance(rng: np.random.Generator, spec: DisturbanceSpec, fin_omega:
     return DisturbanceDraw(*draws, omega, phase, mean, start)
 
 
-def disturbance_load(time: float, force: float, moment: float, wave_force: float, wave_moment: float, wave_omega: float, wave_phase: float) -> tuple[float, float]:
-    """(F_d, M_d) at `time` (s): the constant D_0 part plus the wave (scalars; numba compiles it)."""
-    wave = math.sin(wave_omega * time + wave_phase)
-    return force + wave_force * wave, moment + wave_moment * wave
+def wave_sine(time: float, wave_omega: float, wave_phase: float) -> float:
+    """sin(w_w t + phi), the wave's shape at `time` (s)."""
+    return math.sin(wave_omega * time + wave_phase)
 
 
-LOAD_FIELDS = ("force", "moment", "wave_force", "wave_moment", "wave_omega", "wave_phase")  # disturbance_load's order
+def disturbance_load(sine: float, force: float, moment: float, wave_force: float, wave_moment: float) -> tuple[float, float]:
+    """(F_d, M_d) = (F_0 + A_F sine, M_0 + A_M sine): the constant D_0 part plus the wave (scalars; numba compiles it)."""
+    return force + wave_force * sine, moment + wave_moment * sine
+
+
+LOAD_FIELDS = ("force", "moment", "wave_force", "wave_moment", "wave_omega", "wave_phase")  # disturbance_load, then wave_sine
 
 
 def load_parameters(draw: DisturbanceDraw | None) -> np.ndarray:

@@ -14,7 +14,7 @@ from gymnasium import spaces
 from .accel import control_step_kernel, net_fin_load_kernel, stage_inputs_kernel
 from .dynamics import DIVE_STATE_NAMES, YAW_STATE_NAMES, dive_derivatives, yaw_derivatives
 from .actuator import rest_state
-from .disturbances import LOAD_FIELDS, current_decay, current_step, disturbance_load, load_parameters
+from .disturbances import LOAD_FIELDS, current_decay, current_step, disturbance_load, load_parameters, wave_sine
 from .fins import fin_load_table, fourier_basis
 from .integrate import BIAS_ANGLE, DISTURBANCE_FORCE, DISTURBANCE_MOMENT, held_inputs
 from .linearize import HoldTransition, exosystem_hold, harmonic_generator, linear_model
@@ -400,6 +400,8 @@ class BAUVEnv(gym.Env):
         self._net_fin_load_of_row = net_fin_load_kernel()
         self._stage_offsets = np.arange(2 * self.substeps + 1) * (self._h / 2.0)
         self._stage_offsets[-1] = self.control_period  # the step's end, exactly
+        tau = self.realism.actuator.time_constant
+        self._lag_decay = np.exp(-self._stage_offsets / tau) if tau > 0.0 else np.ones_like(self._stage_offsets)  # actuator.lagged_at
         self._current_decay = current_decay(self.realism.disturbance, self.control_period)
         self._fill_stage_inputs = stage_inputs_kernel()
         # what the step needs to know of the realism layer, decided once (the properties cost more than a step)
@@ -635,7 +637,8 @@ class BAUVEnv(gym.Env):
     def _disturbance_at(self, time: float) -> tuple[float, float]:
         if self._episode_realism.disturbance is None:
             return 0.0, 0.0
-        return disturbance_load(time, *self._load_parameters[:, 0].tolist())
+        force, moment, wave_force, wave_moment, omega, phase = self._load_parameters[:, 0].tolist()
+        return disturbance_load(wave_sine(time, omega, phase), force, moment, wave_force, wave_moment)
 
     def _stage_inputs(self, command: float, step_index: int) -> np.ndarray:
         """The step's stage-input table (integrate.BIAS_ANGLE ...): realism.fill_stage_inputs for one vehicle."""
@@ -645,7 +648,7 @@ class BAUVEnv(gym.Env):
         self._command[0], self._step_of_vehicle[0], self._current_of_vehicle[0] = command, step_index, self._current
         a = self.realism.actuator
         self._fill_stage_inputs(
-            self._inputs_batch, self._command, self._step_of_vehicle, *self._actuator, self._stage_offsets, self.control_period,
+            self._inputs_batch, self._command, self._step_of_vehicle, *self._actuator, self._stage_offsets, self._lag_decay, self.control_period,
             a.rate_limit, a.time_constant, a.max_bias_angle, self._load_parameters, self._current_of_vehicle,
             self._has_load, self._has_current,
         )

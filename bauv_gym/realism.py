@@ -12,8 +12,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from .actuator import ActuatorParams, lagged_at, rate_limited_at, saturated
-from .disturbances import DisturbanceDraw, DisturbanceSpec, disturbance_load, disturbance_spec, draw_disturbance
+from .actuator import ActuatorParams, lag_knee, lagged_at, rate_limited_at, saturated
+from .disturbances import DisturbanceDraw, DisturbanceSpec, disturbance_load, disturbance_spec, draw_disturbance, wave_sine
 from .integrate import BIAS_ANGLE, CURRENT, DISTURBANCE_FORCE, DISTURBANCE_MOMENT
 from .sensors import noise_block
 
@@ -229,6 +229,7 @@ def fill_stage_inputs(
     rate_limited: np.ndarray,
     applied: np.ndarray,
     offsets: np.ndarray,
+    lag_decay: np.ndarray,
     control_period: float,
     rate_limit: float,
     time_constant: float,
@@ -241,30 +242,50 @@ def fill_stage_inputs(
     """Fill the stage-input table `out` (S, 4, N) of one control step of N vehicles (integrate.BIAS_ANGLE ...).
 
     Per vehicle i: the command leaves the delay line (ring slot k mod d), the applied angle at every
-    RK4 stage time is the closed form of actuator.lagged_at, saturated; the disturbance load is
-    disturbances.disturbance_load at the stage times, with load[:, i] its parameters (LOAD_FIELDS);
-    the current is held. The actuator state (delay_line (d, N), rate_limited and applied (N,)) is
-    advanced in place to the step's end, offsets[-1] = T_c. The single env passes N = 1.
+    RK4 stage time is the closed form of actuator.lagged_at (lag_decay[j] = exp(-offsets[j] / tau)),
+    saturated; the disturbance load is disturbances.disturbance_load at the stage times, with
+    load[:, i] its parameters (LOAD_FIELDS) and the wave's sine rotated stage by stage (offsets must
+    be uniform, as RK4 half steps are); the current is held. The actuator state (delay_line
+    (d, N), rate_limited and applied (N,)) is advanced in place to the step's end, offsets[-1] = T_c.
+    The single env passes N = 1.
     """
-    n_slots = delay_line.shape[0]
-    end = offsets[offsets.shape[0] - 1]
-    for i in range(command.shape[0]):
+    n_vehicles, n_slots, last = command.shape[0], delay_line.shape[0], offsets.shape[0] - 1
+    end = offsets[last]
+    held, rate_start, lag_start = np.empty(n_vehicles), np.empty(n_vehicles), np.empty(n_vehicles)
+    knee, ramp_rate, knee_angle = np.empty(n_vehicles), np.empty(n_vehicles), np.empty(n_vehicles)
+    for i in range(n_vehicles):  # per vehicle: the command out of the delay line, the step's rate-limit knee
         u = command[i]
         if n_slots > 0:
             slot = step_index[i] % n_slots
             delayed = delay_line[slot, i]
             delay_line[slot, i] = u
             u = delayed
-        c0, a0 = rate_limited[i], applied[i]
-        start = step_index[i] * control_period
-        for j in range(offsets.shape[0]):
-            s = offsets[j]
-            out[j, BIAS_ANGLE, i] = saturated(lagged_at(s, u, c0, a0, rate_limit, time_constant), max_bias_angle)
-            if has_load:
-                force, moment = disturbance_load(start + s, load[0, i], load[1, i], load[2, i], load[3, i], load[4, i], load[5, i])
+        held[i], rate_start[i], lag_start[i] = u, rate_limited[i], applied[i]
+        knee[i], ramp_rate[i], knee_angle[i] = lag_knee(u, rate_limited[i], applied[i], rate_limit, time_constant, end)
+        rate_limited[i] = rate_limited_at(end, u, rate_start[i], rate_limit)
+    if has_load:  # the wave's sine at the step start and its rotation over half a sub-step, per vehicle
+        half = offsets[1] - offsets[0]
+        sine, cosine = np.empty(n_vehicles), np.empty(n_vehicles)
+        sin_half, cos_half = np.empty(n_vehicles), np.empty(n_vehicles)
+        for i in range(n_vehicles):
+            start = step_index[i] * control_period
+            sine[i] = wave_sine(start, load[4, i], load[5, i])
+            cosine[i] = wave_sine(start, load[4, i], load[5, i] + 0.5 * math.pi)
+            sin_half[i], cos_half[i] = math.sin(load[4, i] * half), math.cos(load[4, i] * half)
+    for j in range(last + 1):  # stage-major, so that every write runs along the vehicles
+        s, decay = offsets[j], lag_decay[j]
+        for i in range(n_vehicles):
+            angle = lagged_at(s, decay, held[i], rate_start[i], lag_start[i], time_constant, knee[i], ramp_rate[i], knee_angle[i])
+            if j == last:
+                applied[i] = angle  # the lag state carried into the next step, before saturation
+            out[j, BIAS_ANGLE, i] = saturated(angle, max_bias_angle)
+        if has_load:
+            for i in range(n_vehicles):
+                force, moment = disturbance_load(sine[i], load[0, i], load[1, i], load[2, i], load[3, i])
                 out[j, DISTURBANCE_FORCE, i] = force
                 out[j, DISTURBANCE_MOMENT, i] = moment
-            if has_current:
+                # wave_sine at the next stage, t + h/2, by angle addition (the stage times are uniform)
+                sine[i], cosine[i] = sine[i] * cos_half[i] + cosine[i] * sin_half[i], cosine[i] * cos_half[i] - sine[i] * sin_half[i]
+        if has_current:
+            for i in range(n_vehicles):
                 out[j, CURRENT, i] = current[i]
-        rate_limited[i] = rate_limited_at(end, u, c0, rate_limit)
-        applied[i] = lagged_at(end, u, c0, a0, rate_limit, time_constant)

@@ -25,7 +25,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from .actuator import rest_state
-from .disturbances import LOAD_FIELDS, current_step, disturbance_load, load_parameters
+from .disturbances import LOAD_FIELDS, current_step, disturbance_load, load_parameters, wave_sine
 from .envs import (
     BAUVDiveEnv,
     BAUVEnv,
@@ -305,14 +305,14 @@ class BAUVVectorEnv(VectorEnv):
             return self._inputs
         a = t.realism.actuator
         t._fill_stage_inputs(
-            self._inputs, beta, step_index, *self._actuator, t._stage_offsets, t.control_period,
+            self._inputs, beta, step_index, *self._actuator, t._stage_offsets, t._lag_decay, t.control_period,
             a.rate_limit, a.time_constant, a.max_bias_angle, self._load_parameters, self._current, t._has_load, t._has_current,
         )
         return self._inputs
 
     def _start_disturbance_load(self, envs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The disturbance load at t = 0 (the reset info, as the single env's)."""
-        loads = [disturbance_load(0.0, *self._load_parameters[:, i].tolist()) for i in envs]
+        loads = [disturbance_load(wave_sine(0.0, p[4], p[5]), *p[:4]) for p in (self._load_parameters[:, i].tolist() for i in envs)]
         return np.array([f for f, _ in loads], dtype=float).reshape(-1), np.array([m for _, m in loads], dtype=float).reshape(-1)
 
     def _next_current(self, step_index: np.ndarray) -> np.ndarray:

@@ -58,7 +58,8 @@ def _fill(kernel, state, command, step, offsets, rate, tau, delay_line=None):
     """One call of realism.fill_stage_inputs for len(command) vehicles with the actuator only; the stage angles."""
     n = len(command)
     out = np.zeros((len(offsets), 4, n))
-    kernel(out, np.asarray(command, dtype=float), np.full(n, step, dtype=np.int64), *state, offsets, offsets[-1], rate, tau,
+    decay = np.exp(-offsets / tau) if tau > 0 else np.ones_like(offsets)
+    kernel(out, np.asarray(command, dtype=float), np.full(n, step, dtype=np.int64), *state, offsets, decay, offsets[-1], rate, tau,
            math.radians(70), np.zeros((6, n)), np.zeros(n), False, False)
     return out[:, 0]
 
