@@ -5,7 +5,7 @@ SubprocVecEnv of single RL-wrapped envs, same PPO settings, one process, one run
 
 Each pipeline trains a fresh PPO for `iterations` rollout/update cycles (n_steps per env, then
 n_epochs over the buffer); frames/s = learner steps / wall time of `learn` (rollouts and updates
-both). Torch runs on one thread. Prints one line per pipeline and the ratios; `--out` writes JSON.
+both), after a warm-up step that builds the compiled kernels in every process. Torch runs on one thread. Prints one line per pipeline and the ratios; `--out` writes JSON.
 """
 
 from __future__ import annotations
@@ -15,6 +15,8 @@ import dataclasses
 import json
 import time
 from dataclasses import dataclass
+
+import numpy as np
 
 from benchmarks import cli
 
@@ -59,6 +61,9 @@ def measure(pipeline: str, args: Args) -> dict:
 
     torch.set_num_threads(1)
     venv = make_venv(pipeline, args)
+    venv.reset()  # warm-up outside the timing: the compiled kernels are built on first use, in every process
+    for _ in range(2):
+        venv.step(np.zeros((venv.num_envs, 1), dtype=np.float32))
     model = PPO("MlpPolicy", venv, n_steps=args.n_steps, batch_size=args.batch_size, n_epochs=args.n_epochs,
                 seed=args.seed, device="cpu", verbose=0)
     steps = args.iterations * args.n_steps * venv.num_envs
