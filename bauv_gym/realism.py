@@ -30,8 +30,10 @@ REALISM_KWARGS = (
 
 # The "realistic" preset. Sources and reasoning: docs/model.md, "Realism layer".
 ACTUATOR_DELAY = 0.03125  # s: 4 control steps at the default 128 Hz (servo command + sensor latency)
-ACTUATOR_RATE_LIMIT = math.radians(60.0) / 0.2  # rad/s: a waterproof hobby-class servo, 0.2 s per 60 deg
-ACTUATOR_TIME_CONSTANT = 0.1  # s: fin time constant T_delta of Fossen's PythonVehicleSimulator fin model
+# The bias angle is set by the same pitch (yaw) actuator that oscillates the fin at f = 8 Hz (eq. 2.2),
+# so that actuator has a bandwidth above f and rate to spare only beyond the oscillation's own rate:
+ACTUATOR_RATE_LIMIT = 10.0  # rad/s: bias-rate headroom of a fast servo (~30 rad/s) after a +-20 deg, 8 Hz oscillation (~18 rad/s)
+ACTUATOR_TIME_CONSTANT = 0.01  # s: a first-order lag passing 8 Hz with <= 10 % amplitude loss needs tau < 1 / (2 pi 8 * 2.1)
 REALISTIC = {
     "dive": {
         "sensor_noise_std": {"z": 0.01, "w": 0.01, "q": math.radians(0.5), "theta": math.radians(0.2)},
