@@ -386,3 +386,34 @@ BAD_KWARGS = [
 def test_bad_realism_kwargs_name_the_value(kwargs, match):
     with pytest.raises(ValueError, match=match):
         gym.make("BAUVDive-v0", **kwargs)
+
+
+def test_numpy_path_equals_the_compiled_path_with_every_feature_on():
+    """BAUV_GYM_DISABLE_JIT=1 (plain Python / numpy kernels) gives the compiled path's numbers."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import json, numpy as np, gymnasium as gym, bauv_gym\n"
+        "from bauv_gym import accel\n"
+        "out = []\n"
+        "for env_id in ('BAUVDive-v0', 'BAUVYaw-v0'):\n"
+        "    env = gym.make(env_id, realism='realistic', observation='state', episode_duration=1.0)\n"
+        "    obs, _ = env.reset(seed=4)\n"
+        "    for k in range(300):\n"
+        "        obs, r, te, tr, info = env.step(np.array([0.2 * np.sin(0.2 * k)], np.float32))\n"
+        "        out.append([float(v) for v in obs] + [r, info['applied_bias_angle'], info['disturbance_force'], info['current']])\n"
+        "        if te or tr:\n"
+        "            obs, _ = env.reset()\n"
+        "print(json.dumps({'jit': accel.JIT_ENABLED, 'rows': out}))\n"
+    )
+    runs = {}
+    for flag in ("0", "1"):
+        result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
+                                env={**os.environ, "BAUV_GYM_DISABLE_JIT": flag}, check=True)
+        runs[flag] = json.loads(result.stdout.strip().splitlines()[-1])
+    assert runs["1"]["jit"] is False
+    flat = {flag: np.concatenate([np.array(row) for row in run["rows"]]) for flag, run in runs.items()}
+    np.testing.assert_allclose(flat["0"], flat["1"], rtol=0, atol=1e-9)
