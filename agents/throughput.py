@@ -32,6 +32,7 @@ class Args:
     batch_size: int = 256
     n_epochs: int = 10
     seed: int = 0
+    rollout_only: bool = False  # time SB3's collect_rollouts alone (no PPO update)
     out: str = ""
 
 
@@ -67,9 +68,22 @@ def measure(pipeline: str, args: Args) -> dict:
     model = PPO("MlpPolicy", venv, n_steps=args.n_steps, batch_size=args.batch_size, n_epochs=args.n_epochs,
                 seed=args.seed, device="cpu", verbose=0)
     steps = args.iterations * args.n_steps * venv.num_envs
-    start = time.perf_counter()
-    model.learn(total_timesteps=steps)
-    wall = time.perf_counter() - start
+    if args.rollout_only:
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        class _Continue(BaseCallback):
+            def _on_step(self) -> bool:
+                return True
+
+        _, callback = model._setup_learn(steps, _Continue())
+        start = time.perf_counter()
+        for _ in range(args.iterations):
+            model.collect_rollouts(model.env, callback, model.rollout_buffer, n_rollout_steps=args.n_steps)
+        wall = time.perf_counter() - start
+    else:
+        start = time.perf_counter()
+        model.learn(total_timesteps=steps)
+        wall = time.perf_counter() - start
     repeat = venv.get_attr("config")[0].repeat
     venv.close()
     return {"pipeline": pipeline, "n_envs": venv.num_envs, "learner_steps": int(model.num_timesteps), "wall_s": wall,
@@ -84,6 +98,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--batch-size", type=cli.number(2, integer=True), default=Args.batch_size)
     parser.add_argument("--seed", type=cli.number(0, 2**31 - 1, integer=True), default=Args.seed)
     parser.add_argument("--pipelines", nargs="+", choices=("native", "dummy", "subproc"), default=list(Args.pipelines))
+    parser.add_argument("--rollout-only", type=cli.boolean, default=False, metavar="{true,false}",
+                        help="time rollout collection alone (no PPO update)")
     parser.add_argument("--out", default="", help="JSON file for the results (optional)")
     ns = parser.parse_args(argv)
     args = Args(**{f.name: (tuple(v) if isinstance(v := getattr(ns, f.name), list) else v) for f in dataclasses.fields(Args)})
