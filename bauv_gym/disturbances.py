@@ -18,6 +18,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from .validation import checked_number
+
 DISTURBANCE_KEYS = ("force", "moment", "wave", "current")
 WAVE_KEYS = ("force", "moment", "frequency", "phase")
 CURRENT_KEYS = ("speed", "std", "time_constant")
@@ -93,15 +95,7 @@ def _range(name: str, value: Any, low_limit: float = -math.inf) -> Range:
 
 
 def _number(name: str, value: Any, low: float, high: float = math.inf, allow_high: bool = False) -> float:
-    if isinstance(value, bool):
-        raise ValueError(f"{name}={value!r} is not valid; it must be a number in [{low}, {high}]")
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}={value!r} is not valid; it must be a number in [{low}, {high}]") from None
-    if math.isnan(number) or number < low or number > high or (math.isinf(number) and not allow_high):
-        raise ValueError(f"{name}={value!r} is not valid; it must be a number in [{low}, {high}]")
-    return number
+    return checked_number(name, value, low, high, allow_inf=allow_high)
 
 
 def _mapping(name: str, value: Any, keys: tuple[str, ...]) -> dict[str, Any]:

@@ -34,6 +34,7 @@ from .params import (
 from .realism import EpisodeRealism, draw_episode_realism, realism_config
 from .references import REFERENCE_KINDS, Reference
 from .sensors import NOISE_BLOCK_STEPS, measured_state, noise_block
+from .validation import checked_number
 
 OBSERVATION_MODES = ("output", "state")
 RANDOMIZATION_MODES = ("scalar", "per-coefficient")
@@ -117,15 +118,7 @@ def _choice(name: str, value: str, valid: tuple[str, ...]) -> str:
 
 
 def _finite_number(name: str, value: Any) -> float:
-    if isinstance(value, bool):
-        raise ValueError(f"{name}={value!r} is not valid; it must be a finite number")
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}={value!r} is not valid; it must be a finite number") from None
-    if not math.isfinite(number):
-        raise ValueError(f"{name}={value!r} is not valid; it must be a finite number")
-    return number
+    return checked_number(name, value)
 
 
 def _target_range(value: Any, default: tuple[float, float], limit: float, output: str) -> tuple[float, float]:

@@ -16,6 +16,7 @@ from .actuator import ActuatorParams, lag_knee, lagged_at, rate_limited_at, satu
 from .disturbances import DisturbanceDraw, DisturbanceSpec, disturbance_load, disturbance_spec, draw_disturbance, wave_sine
 from .integrate import BIAS_ANGLE, CURRENT, DISTURBANCE_FORCE, DISTURBANCE_MOMENT
 from .sensors import noise_block
+from .validation import checked_number
 
 REALISM_PRESETS = ("thesis", "realistic")
 REALISM_KWARGS = (
@@ -97,16 +98,7 @@ def _int_steps(value: Any) -> int:
 
 
 def _nonnegative(name: str, value: Any, allow_inf: bool, unit: str) -> float:
-    text = f"{name}={value!r} is not valid; it must be a number >= 0 ({unit}{', inf = none' if allow_inf else ''})"
-    if isinstance(value, bool):
-        raise ValueError(text)
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(text) from None
-    if math.isnan(number) or number < 0.0 or (math.isinf(number) and not allow_inf):
-        raise ValueError(text)
-    return number
+    return checked_number(name, value, 0.0, math.inf, allow_inf=allow_inf, unit=unit)
 
 
 def _per_state(name: str, value: Any, state_names: tuple[str, ...], output_index: int, observed: tuple[str, ...]) -> np.ndarray:

@@ -1,0 +1,25 @@
+"""Argument checks shared by the envs and the realism layer: one message format for every bad value."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+
+def checked_number(name: str, value: Any, low: float = -math.inf, high: float = math.inf, allow_inf: bool = False, unit: str = "") -> float:
+    """`value` as a float in [low, high] (NaN, bools, non-numbers and, unless allowed, infinities refused).
+
+    The ValueError names the argument, the value and the valid range.
+    """
+    valid = "a finite number" if (low, high) == (-math.inf, math.inf) else f"a number in [{low}, {high}]"
+    suffix = f" ({unit}{', inf = none' if allow_inf else ''})" if unit else ""
+    text = f"{name}={value!r} is not valid; it must be {valid}{suffix}"
+    if isinstance(value, bool):
+        raise ValueError(text)
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(text) from None
+    if math.isnan(number) or number < low or number > high or (math.isinf(number) and not allow_inf):
+        raise ValueError(text)
+    return number
