@@ -362,7 +362,7 @@ class AdaptiveDiveController(Controller):
 
     def _act(self, obs: np.ndarray) -> float:
         if self.step_count % self.hold_steps == 0:
-            self.update(float(obs[0]), float(obs[1]))
+            self.update(float(obs[self.layout.output]), float(obs[self.layout.reference]))
         self.step_count += 1
         return self.bias_angle
 

@@ -49,7 +49,6 @@ class AdaptiveYaw(Controller):
     observation_mode = "state"
     observes = "yaw psi and yaw rate r (from the state observation) and the reference psi_r"
 
-    _R_INDEX = 5 + 1  # obs = [y, y_ref, e, sin, cos, v, r, psi, X, Y]
 
     def _design(self, **design: Any) -> None:
         check_design_keys(self.name, design, DESIGN_ARGUMENTS)
@@ -69,7 +68,9 @@ class AdaptiveYaw(Controller):
         self.e1 = 0.0
 
     def _act(self, obs) -> float:
-        psi, psi_ref, yaw_rate = float(obs[0]), float(obs[1]), float(obs[self._R_INDEX])
+        layout = self.layout
+        psi, psi_ref = float(obs[layout.output]), float(obs[layout.reference])
+        yaw_rate = float(obs[layout.state][self.state_names.index("r")])
         ref_rate = 0.0
         if self.reference_rate and self.previous_reference is not None:
             ref_rate = (psi_ref - self.previous_reference) / self.control_period

@@ -78,6 +78,7 @@ class Controller(ABC):
         self.control_period = float(base.control_period)
         self.max_bias_angle = float(base.max_bias_angle)
         self.state_names = base.spec_plane.state_names
+        self.layout = base.observation_layout  # where each signal sits in the observation
         self.design = dict(design)
         self._design(**design)
         self._copies: list[Controller] = []

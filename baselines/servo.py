@@ -150,8 +150,8 @@ class ServoRegulator(Controller):
         self.x_s = np.zeros(len(self.servo.G2))  # thesis: x_s(0) = 0
 
     def _act(self, obs: np.ndarray) -> float:
-        x = obs[5 : 5 + self.n_plant]
-        tracking_error = obs[2]
+        x = obs[self.layout.state][: self.n_plant]
+        tracking_error = obs[self.layout.tracking_error]
         K = self.servo.K
         bias_angle = -K[: self.n_plant] @ x - K[self.n_plant :] @ self.x_s  # eq. 4.24
         self.x_s = self.servo.Phi_s @ self.x_s + self.servo.Gamma_s * tracking_error  # eq. 4.18, held e

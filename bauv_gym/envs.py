@@ -213,6 +213,24 @@ def fin_phase_table(omega: float, control_period: float, n_steps: int, first: in
     return np.stack([np.sin(phase), np.cos(phase)])
 
 
+class ObservationLayout(NamedTuple):
+    """Where each signal sits in an observation (the order of `observation_entries`)."""
+
+    output: int  # y, measured
+    reference: int  # r
+    tracking_error: int  # y - r (measured y)
+    fin_phase: slice  # sin, cos of w_f t
+    state: slice | None  # the plant state (observation="state"), order spec_plane.state_names
+    applied_bias_angle: int | None  # observation="state" with a non-ideal actuator
+
+
+def observation_layout(n_state: int, observation_mode: str, observes_applied_angle: bool) -> ObservationLayout:
+    """The layout of an env's observations (also `env.unwrapped.observation_layout`)."""
+    state = slice(5, 5 + n_state) if observation_mode == "state" else None
+    applied = 5 + n_state if observes_applied_angle else None
+    return ObservationLayout(0, 1, 2, slice(3, 5), state, applied)
+
+
 def observation_entries(y, reference, sin_phase, cos_phase, x=None) -> list:
     """Observation entries (float64) before the float32 cast and clip: y, r, y - r, fin phase[, x]."""
     entries = [y, reference, y - reference, sin_phase, cos_phase]
@@ -416,6 +434,7 @@ class BAUVEnv(gym.Env):
         if self.observes_applied_angle:
             out_low = np.append(out_low, -self.max_bias_angle)
         self.observation_space = spaces.Box(out_low.astype(np.float32), -out_low.astype(np.float32), dtype=np.float32)
+        self.observation_layout = observation_layout(n_state, self.observation_mode, self.observes_applied_angle)
 
         self._true_plant = self.nominal_plant
         self.fin_scale: float | np.ndarray = 1.0

@@ -417,3 +417,20 @@ def test_numpy_path_equals_the_compiled_path_with_every_feature_on():
     assert runs["1"]["jit"] is False
     flat = {flag: np.concatenate([np.array(row) for row in run["rows"]]) for flag, run in runs.items()}
     np.testing.assert_allclose(flat["0"], flat["1"], rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_observation_layout_names_every_entry(env_id):
+    env = gym.make(env_id, observation="state", actuator_time_constant=0.05)
+    layout = env.unwrapped.observation_layout
+    obs, _ = env.reset(seed=0, options={"target": 0.5})
+    for _ in range(20):
+        obs, _, _, _, info = env.step(np.array([0.2], dtype=np.float32))
+    assert obs[layout.output] == pytest.approx(info["true_output"], abs=1e-6)
+    assert obs[layout.reference] == pytest.approx(info["reference"], abs=1e-6)
+    assert obs[layout.tracking_error] == pytest.approx(info["tracking_error"], abs=1e-6)
+    np.testing.assert_allclose(obs[layout.state], env.unwrapped.state.astype(np.float32))
+    assert obs[layout.applied_bias_angle] == pytest.approx(info["applied_bias_angle"], abs=1e-7)
+    assert layout.applied_bias_angle == obs.shape[0] - 1 and layout.fin_phase == slice(3, 5)
+    plain = gym.make(env_id).unwrapped.observation_layout
+    assert plain.state is None and plain.applied_bias_angle is None
