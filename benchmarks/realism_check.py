@@ -1,12 +1,17 @@
 """Every baseline and the shipped PPO agents on the thesis env and on `realism="realistic"`.
 
     python -m benchmarks.realism_check --episodes 20 --out results/realism_check.json
+    python -m benchmarks.realism_check --ablation --episodes 5 --out results/realism_ablation.json
 
 The same seeds (and hence set points, fin scales and, on the realistic env, the same actuator,
 sensor, disturbance and start-state draws) for every policy; 60 s episodes at 8 Hz. Prints one
 markdown table per plane: steady RMS error (last 20 s, episodes that ran to the end), failure rate
 (left the safe envelope) and "reached 5 %", on each env. The full comparison with confidence
 intervals and held-out conditions is `benchmarks.compare`.
+
+--ablation switches on one part of the preset at a time (the delay, the rate limit, the lag, the
+sensor noise, the sensor bias, the constant load, the wave, the current, the start offsets) and
+prints each policy's failure rate per part: which feature breaks which controller.
 """
 
 from __future__ import annotations
@@ -40,6 +45,26 @@ ENV_IDS = {"dive": "BAUVDive-v0", "yaw": "BAUVYaw-v0"}
 REALISMS = ("thesis", "realistic")
 
 
+def ablation_parts(plane: str) -> dict[str, dict]:
+    """Each part of the realistic preset alone, as env kwargs (bauv_gym.realism)."""
+    from bauv_gym import realism
+
+    preset = realism.REALISTIC[plane]
+    disturbance = preset["disturbance"]
+    output = {"dive": "z", "yaw": "psi"}[plane]
+    return {
+        "delay": {"actuator_delay_steps": round(realism.ACTUATOR_DELAY / (1 / 128))},
+        "rate limit": {"actuator_rate_limit": realism.ACTUATOR_RATE_LIMIT},
+        "lag": {"actuator_time_constant": realism.ACTUATOR_TIME_CONSTANT},
+        "noise": {"sensor_noise_std": preset["sensor_noise_std"][output]},
+        "bias": {"sensor_bias_std": preset["sensor_bias_std"][output]},
+        "D_0": {"disturbance": {"force": disturbance["force"], "moment": disturbance["moment"]}},
+        "wave": {"disturbance": {"wave": disturbance["wave"]}},
+        "current": {"disturbance": {"current": disturbance["current"]}},
+        "start": {"initial_state_range": preset["initial_state_range"]},
+    }
+
+
 def _policy(label: str, env, models_dir: str):
     name, design, _ = POLICIES[label]
     if name == "ppo":
@@ -57,7 +82,10 @@ def run_job(job: tuple[str, str, str, int, str]) -> dict:
 
     name = POLICIES[label][0]
     observation = "state" if name == "ppo" else controller_class(name).observation_mode
-    env = gym.make(ENV_IDS[plane], observation=observation, realism=realism)
+    if realism in REALISMS:
+        env = gym.make(ENV_IDS[plane], observation=observation, realism=realism)
+    else:  # one part of the preset (--ablation)
+        env = gym.make(ENV_IDS[plane], observation=observation, **ablation_parts(plane)[realism])
     policy = _policy(label, env, models_dir)
     rows = []
     for episode in range(episodes):
@@ -88,6 +116,24 @@ def _table(rows: list[dict], plane: str) -> str:
     return "\n".join(lines)
 
 
+def _ablation_table(rows: list[dict], plane: str) -> str:
+    parts = list(ablation_parts(plane))
+    lines = [f"| {plane}: failed (of {{n}}) | " + " | ".join(parts) + " |", "|---|" + "---|" * len(parts)]
+    n = 0
+    for label in POLICIES:
+        cells = []
+        for part in parts:
+            sel = [r for r in rows if r["policy"] == label and r["plane"] == plane and r["realism"] == part]
+            if not sel:
+                break
+            n = len(sel)
+            cells.append(f"{sum(r['failed'] for r in sel):.0f}")
+        if cells:
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    lines[0] = lines[0].format(n=n)
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--episodes", type=cli.number(1, 10_000, integer=True), default=20)
@@ -96,6 +142,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--policies", default=",".join(POLICIES), help=f"comma-separated subset of {tuple(POLICIES)}")
     parser.add_argument("--out", default="results/realism_check.json")
     parser.add_argument("--force", action="store_true", help="replace an existing --out other than the default")
+    parser.add_argument("--ablation", action="store_true", help="one part of the preset at a time: failure rate per part")
     args = parser.parse_args(argv)
     labels = [p.strip() for p in args.policies.split(",") if p.strip()]
     unknown = [p for p in labels if p not in POLICIES]
@@ -103,11 +150,13 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--policies {args.policies!r}: unknown {unknown}; valid names are {tuple(POLICIES)}")
     cli.check_out_file(parser, args.out, args.force, default="results/realism_check.json")
     jobs = [(label, plane, realism, args.episodes, args.models_dir)
-            for label in labels for plane in POLICIES[label][2] for realism in REALISMS]
+            for label in labels for plane in POLICIES[label][2]
+            for realism in (ablation_parts(plane) if args.ablation else REALISMS)]
     started = time.perf_counter()
     with ProcessPoolExecutor(args.workers) as pool:
         rows = [row for result in pool.map(run_job, jobs) for row in result["rows"]]
-    report = "\n\n".join(_table(rows, plane) for plane in ("dive", "yaw"))
+    table = _ablation_table if args.ablation else _table
+    report = "\n\n".join(table(rows, plane) for plane in ("dive", "yaw"))
     wall = time.perf_counter() - started
     atomic.write_json(args.out, {"command": "python -m benchmarks.realism_check " + " ".join(sys.argv[1:] if argv is None else argv),
                                  "episodes": args.episodes, "seed_base": SEED_BASE, "wall_s": wall, "rows": rows, "report": report})
