@@ -17,10 +17,11 @@ import io
 import json
 import math
 import os
+import subprocess
 import sys
 import time
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import gymnasium as gym
 import numpy as np
@@ -36,6 +37,7 @@ from bauv_gym.evaluation import Trajectory, run_episode, settling_time
 EPISODE_S = 60.0  # the thesis figures span 60 s (ch. 3-5); ch. 6 uses the same
 QUICK_EPISODE_S = 3.0
 STEADY_S = 10.0  # "magnitude of the tracking error": peak |e| over the last 10 s (whole fin periods)
+NEAR_CONTINUOUS_STEPS = 256  # control steps per fin period for the near-continuous rows: 1536 Hz at 6 Hz, 2048 Hz at 8 Hz
 REACH_BAND = 0.02  # time to reach the set point: |y - y*| stays within 2 % of |y*| from then on
 
 
@@ -102,6 +104,10 @@ def _thesis_cases() -> list[Case]:
         cases.append(Case(f"4.{roman}", 4, title, "dive", "servo", thesis_design, freq, scale, 25.0, thesis=fig))
         cases.append(Case(f"4.{roman}/2 m", 4, title, "dive", "servo", thesis_design, freq, scale, 2.0, thesis=fig,
                           variant="set point 2 m (thesis weights)"))
+        rate = freq * NEAR_CONTINUOUS_STEPS
+        cases.append(Case(f"4.{roman}/2 m {rate:g} Hz", 4, title, "dive", "servo", thesis_design, freq, scale, 2.0, thesis=fig,
+                          variant=f"set point 2 m (thesis weights), control at {rate:g} Hz",
+                          steps_per_fin_period=NEAR_CONTINUOUS_STEPS))
         if k > 0:  # for k = 0 the thesis weights work at 2 m: the "/2 m" run is our setting too
             cases.append(Case(f"4.{roman}/ours", 4, title, "dive", "servo", {"k": k}, freq, scale, 2.0, thesis=fig,
                               variant="set point 2 m, q_internal = 2e3"))
@@ -119,6 +125,9 @@ def _thesis_cases() -> list[Case]:
     for roman, (k, freq, scale, fig) in ch5.items():
         title = f"servo k={k}, yaw, {freq:g} Hz, fin scale {scale}"
         cases.append(Case(f"5.{roman}", 5, title, "yaw", "servo", dict(SERVO_THESIS["yaw"], k=k), freq, scale, 25.0, thesis=fig))
+        rate = freq * NEAR_CONTINUOUS_STEPS
+        cases.append(Case(f"5.{roman}/{rate:g} Hz", 5, title, "yaw", "servo", dict(SERVO_THESIS["yaw"], k=k), freq, scale, 25.0,
+                          thesis=fig, variant=f"thesis weights, control at {rate:g} Hz", steps_per_fin_period=NEAR_CONTINUOUS_STEPS))
         if k > 0:  # k = 0: the thesis weights are our setting too
             cases.append(Case(f"5.{roman}/ours", 5, title, "yaw", "servo", {"k": k}, freq, scale, 25.0, thesis=fig,
                               variant="q_internal = 1e5"))
@@ -160,7 +169,26 @@ class Result:
     reach_ratio: float | None
     unit: str
     clipped_steps: int = 0
+    ours_oscillation: float | None = None  # max |e - its one-fin-period moving mean| over the last STEADY_S
+    oscillation_ratio: float | None = None  # ours_oscillation / thesis_error (the thesis: an oscillation about zero)
+    ours_offset: float | None = None  # mean e over the last STEADY_S (whole fin periods): lag and bias
     extra: dict = field(default_factory=dict)
+
+
+def run_stamp() -> str:
+    """'commit abc1234 (+ uncommitted changes), 2024-01-01 12:00 UTC': what produced a printed figure."""
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+    def git(*args: str) -> str:
+        try:
+            return subprocess.run(["git", *args], cwd=root, capture_output=True, text=True, timeout=10).stdout.strip()
+        except (OSError, subprocess.SubprocessError):
+            return ""
+
+    commit = git("rev-parse", "--short", "HEAD") or "unknown"
+    dirty = git("status", "--porcelain", "--", "bauv_gym", "baselines", "benchmarks")
+    when = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+    return f"commit {commit}{' (+ uncommitted changes)' if dirty else ''}, {when}"
 
 
 def _ratio(ours: float | None, thesis: float | None) -> float | None:
@@ -209,6 +237,10 @@ def run_case(case: Case, episode_s: float) -> tuple[Result, Trajectory | None, A
                     clipped_steps=clipped, **blank)
     steps = 1.0 / (case.fin_frequency * base.control_period)
     whole_periods = abs(steps - round(steps)) < 1e-9  # the control period divides the fin period
+    if complete and whole_periods:
+        split = steady_oscillation(traj, int(round(steps)), case.fin_frequency)
+        result.ours_oscillation, result.ours_offset = to_unit(split.amplitude), to_unit(split.offset)
+        result.oscillation_ratio = _ratio(result.ours_oscillation, fig.error)
     if hasattr(controller, "servo") and whole_periods:
         result.extra["floquet_radius"] = periodic_loop_radius(base.true_plant, base.control_period, controller.servo)
     if complete and whole_periods:
@@ -216,6 +248,25 @@ def run_case(case: Case, episode_s: float) -> tuple[Result, Trajectory | None, A
     if hasattr(controller, "k_hat"):
         result.extra["k_hat_end"] = float(controller.k_hat)
     return result, traj, base
+
+
+class SteadySplit(NamedTuple):
+    amplitude: float  # of the periodic oscillation about the slowly moving mean (rad or m)
+    offset: float  # mean error over the window: the lag behind a still-moving reference plus any bias
+
+
+def steady_oscillation(traj: Trajectory, per_period: int, fin_frequency: float) -> SteadySplit:
+    """Split the last STEADY_S seconds (whole fin periods) of the error into mean and oscillation.
+
+    The oscillation is e minus its centred one-fin-period moving mean, so a slow lag (the G_c tail) is
+    not counted in it; its amplitude is the largest |.| in the window.
+    """
+    periods = max(int(min(STEADY_S, traj.t[-1] / 2.0) * fin_frequency), 1)  # --quick: half the episode
+    e = np.asarray(traj.error[-(periods * per_period + per_period):])  # one period more for the moving mean
+    mean = np.convolve(e, np.full(per_period, 1.0 / per_period), mode="valid")  # mean[i] = mean of e[i : i + P]
+    centred = e[per_period // 2 : per_period // 2 + len(mean)]
+    window = slice(len(mean) - periods * per_period, len(mean))
+    return SteadySplit(float(np.max(np.abs(centred[window] - mean[window]))), float(np.mean(e[-periods * per_period:])))
 
 
 def harmonic_amplitudes(traj: Trajectory, fin_frequency: float, control_period: float, to_unit) -> dict[str, float]:
@@ -245,13 +296,14 @@ def _fmt(value: float | None, digits: int = 3) -> str:
 
 
 def markdown_table(results: list[Result]) -> str:
-    head = ("| case | setting | status | e_ss thesis | e_ss ours | ratio | beta_max thesis (deg) | ours | ratio "
-            "| t_reach thesis (s) | ours | ratio | clipped steps |\n|" + "---|" * 13 + "\n")
+    head = ("| case | setting | status | e thesis | e_ss ours (max abs e) | ratio | oscillation ours | ratio | mean offset ours "
+            "| beta_max thesis (deg) | ours | ratio | t_reach thesis (s) | ours | ratio | clipped steps |\n|" + "---|" * 16 + "\n")
     rows = []
     for r in results:
         setting = r.variant or "thesis"
         rows.append(f"| {r.case_id} | {setting} | {r.status if len(r.status) < 60 else r.status[:57] + '...'} "
                     f"| {_fmt(r.thesis_error)} {r.unit} | {_fmt(r.ours_error)} | {_fmt(r.error_ratio)} "
+                    f"| {_fmt(r.ours_oscillation)} | {_fmt(r.oscillation_ratio)} | {_fmt(r.ours_offset, 2)} "
                     f"| {_fmt(r.thesis_bias_deg)} | {_fmt(r.ours_bias_deg)} | {_fmt(r.bias_ratio)} "
                     f"| {_fmt(r.thesis_reach_s)} | {_fmt(r.ours_reach_s)} | {_fmt(r.reach_ratio)} | {r.clipped_steps} |")
     return head + "\n".join(rows) + "\n"
@@ -480,8 +532,12 @@ def any_ran(results: list[Result]) -> bool:
 
 def write_reports(out: str, results: list[Result], cases: list[Case], episode_s: float, started: float, quick: bool) -> None:
     table = markdown_table(results)
-    header = (f"# Reproduction of the thesis cases\n\nEpisode {episode_s:g} s; e_ss = max |e| over the last {STEADY_S:g} s "
-              f"(m for dive, deg for yaw); t_reach = time after which |y - y*| stays within {REACH_BAND:.0%} of |y*| "
+    header = (f"# Reproduction of the thesis cases\n\n`python -m benchmarks.reproduce`, {run_stamp()}.\n\n"
+              f"Episode {episode_s:g} s; e_ss = max |e| over the last {STEADY_S:g} s "
+              f"(m for dive, deg for yaw), which includes the lag behind a reference still moving at the end; "
+              f"oscillation = max |e - its one-fin-period moving mean| over the same window (the periodic steady "
+              f"oscillation the thesis describes, about zero there); mean offset = mean e over the window (signed); "
+              f"the thesis's 'magnitude of the tracking error' is compared with both; t_reach = time after which |y - y*| stays within {REACH_BAND:.0%} of |y*| "
               "('never': not within the band at the end); ratio = ours / thesis. Thesis numbers transcribed from the "
               "section named in reproduce.json; '-' where the thesis prints none.\n\n")
     evidence = "" if quick else "\n" + trap_evidence()

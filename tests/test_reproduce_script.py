@@ -5,9 +5,13 @@ import csv
 import json
 import os
 
+import math
+
+import numpy as np
 import pytest
 
-from benchmarks import reproduce
+from benchmarks import fidelity, reproduce
+from bauv_gym.evaluation import Trajectory
 
 
 def test_every_thesis_case_is_listed_with_its_source_section():
@@ -26,7 +30,7 @@ def test_quick_run_writes_markdown_csv_json_figures_and_trajectories(tmp_path, c
     cases = "3.I/ours,4.VII/ours,5.I,6.I"
     results = reproduce.main(["--out", out, "--quick", "--cases", cases, "--save-trajectories"])
     ids = [r.case_id for r in results]
-    assert ids == ["3.I/ours", "4.VII/ours", "5.I", "6.I", "6.I/ours"]  # a case id selects its variants
+    assert ids == ["3.I/ours", "4.VII/ours", "5.I", "5.I/1536 Hz", "6.I", "6.I/ours"]  # a case id selects its variants
     for name in ("reproduce.md", "reproduce.csv", "reproduce.json"):
         assert os.path.getsize(os.path.join(out, name)) > 0
     assert not [f for f in os.listdir(out) if ".tmp" in f]  # atomic writes leave no temporaries
@@ -56,3 +60,46 @@ def test_missing_controller_is_reported_not_faked(tmp_path, monkeypatch):
 def test_unknown_case_filter_exits():
     with pytest.raises(SystemExit):
         reproduce.main(["--out", "unused", "--cases", "9.IX"])
+
+
+def test_near_continuous_rows_for_every_servo_case():
+    for chapter in (4, 5):
+        thesis = [c for c in reproduce.CASES if c.chapter == chapter and not c.variant]
+        fast = [c for c in reproduce.CASES if c.chapter == chapter and c.steps_per_fin_period]
+        assert len(fast) == len(thesis) == 8
+        for c in fast:
+            assert c.fin_frequency * c.steps_per_fin_period >= 1000.0 and "Hz" in c.variant
+            assert c.design == next(t.design for t in thesis if t.case_id == c.case_id.split("/")[0])  # thesis weights
+
+
+def test_steady_oscillation_separates_the_lag_from_the_ripple():
+    per_period, f = 16, 8.0
+    t = np.arange(0, 20 * f * per_period + 1) / (f * per_period)
+    lag = 0.05 * np.exp(-0.14 * t)  # a reference still moving: slow, not periodic
+    error = lag + 0.01 * np.sin(2 * math.pi * f * t + 0.3)
+    zeros = np.zeros_like(t)
+    traj = Trajectory(t, zeros, zeros, error, zeros, zeros[:, None], zeros, zeros, 0.0, False, 1.0, 1.0)
+    split = reproduce.steady_oscillation(traj, per_period, f)
+    assert split.amplitude == pytest.approx(0.01, rel=0.02)
+    window = t >= t[-1] - reproduce.STEADY_S + 1e-9
+    assert split.offset == pytest.approx(np.mean(lag[window]), rel=0.02)
+    assert np.max(np.abs(error[window])) > split.amplitude + 0.5 * split.offset  # e_ss counts the lag too
+
+
+def test_run_stamp_names_the_commit():
+    assert reproduce.run_stamp().startswith("commit ") and "UTC" in reproduce.run_stamp()
+
+
+def test_fidelity_ch3_orbit_and_ch6_zero_count():
+    clipped, calm = fidelity.yaw_orbit(16, 20.0), fidelity.yaw_orbit(16, 4.0)
+    assert clipped.radius_harmonics < 1 and clipped.radius_mean_gain < 1  # stable: not an instability
+    assert max(clipped.beta_max_deg, -clipped.beta_min_deg) > 70 > max(calm.beta_max_deg, -calm.beta_min_deg)
+    text = fidelity.zeros_section()
+    assert "at 8 of 16 phases" in text and "| 0 | -1.2260, 0.7317, 1.1296 | 2 |" in text
+
+
+def test_fidelity_load_split_rebuilds_the_env_force():
+    case = next(c for c in reproduce.CASES if c.case_id == "6.I/ours")
+    _, traj, base = reproduce.run_case(case, 0.5)
+    split = fidelity.load_split(traj, base)
+    assert split.reconstruction_error < 1e-6 and split.net_force == pytest.approx(2 * split.fin_force)
