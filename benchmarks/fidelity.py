@@ -25,7 +25,7 @@ import numpy as np
 import bauv_gym  # noqa: F401  (registers the envs)
 from bauv_gym.fins import fourier_basis
 from bauv_gym.linearize import linear_model, sampled_model
-from bauv_gym.params import FINS_SEC_6_4, DiveHull, DivePlant
+from bauv_gym.params import FINS_SEC_3_3, FINS_SEC_6_4, DiveHull, DivePlant
 from baselines.adaptive_yaw import THESIS_DESIGN as YAW_THESIS
 from benchmarks.reproduce import CASES, run_case, run_stamp
 
@@ -178,6 +178,15 @@ def loads_section() -> str:
                      f"{s.bias_force:.1f} | {s.bias_mean_force:.1f} | {b * fins.f_b[0]:.1f} | {thesis_moment:g} | "
                      f"{s.net_moment:.2f} | {s.fin_moment:.3f} | {s.ripple_moment:.3f} | {s.bias_moment:.3f} | "
                      f"{s.bias_mean_moment:.3f} | {b * abs(fins.m_b[0]):.3f} |")
+    lines.append("")
+    lines.append("Thesis figure / thesis beta_max (per rad): " + "; ".join(
+        f"{cid} {f / math.radians(b):.0f} N, {m / math.radians(b):.2f} N m" for cid, (f, m, b, _) in THESIS_LOADS.items()))
+    t = np.linspace(0.0, 1.0, 4001)
+    for name, fins in (("sec3.3", FINS_SEC_3_3), ("sec6.4", FINS_SEC_6_4)):
+        table = fourier_basis(2.0 * math.pi, t) @ fins.as_matrix()
+        stats = [f"{col}: mean {abs(np.mean(table[:, i])):.3g}, rms {np.sqrt(np.mean(table[:, i] ** 2)):.3g}, "
+                 f"peak {np.max(np.abs(table[:, i])):.3g}" for i, col in enumerate(("phi.f_a", "phi.f_b", "phi.m_a", "phi.m_b"))]
+        lines.append(f"One fin, {name} set, over a fin period (N, N/rad, N m, N m/rad): " + "; ".join(stats) + ".")
     lines.append("")
     lines.append("Net f_p = -2 f and m_p = 2 (d_cg f + m) are what the env reports (info['fin_force'], "
                  "info['fin_moment']) and what reproduce's figures plot; the rest are one fin's f, m of eq. 2.7, "
