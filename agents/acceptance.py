@@ -25,16 +25,16 @@ SETTLE_FLOOR = {"dive": 0.02, "yaw": math.radians(0.25)}
 
 
 class _ErrorLog(gym.Wrapper):
-    """Records (time, tracking error) of every control step of the raw env."""
+    """Records (time, output - set point) of every control step of the raw env (as bauv_gym.evaluation's settling time)."""
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
-        self.log = [(info["time"], info["tracking_error"])]
+        self.log = [(info["time"], info["true_output"] - info["target"])]
         return obs, info
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
-        self.log.append((info["time"], info["tracking_error"]))
+        self.log.append((info["time"], info["true_output"] - info["target"]))
         return obs, reward, terminated, truncated, info
 
 
@@ -63,7 +63,7 @@ def evaluate(model, env_id: str, episodes: int, seed: int, **env_kwargs) -> list
         rows.append({"seed": seed + i, "target": raw.target, "env_return": total, "terminated": bool(terminated),
                      "settling_time_5pct": float(settle),
                      "reached_5pct": bool(complete and settle <= raw.episode_duration - 10.0),
-                     "rms_error_last_20s": float(np.sqrt(np.mean(e[t >= raw.episode_duration - 20.0] ** 2))) if complete else math.nan})
+                     "rms_offset_last_20s": float(np.sqrt(np.mean(e[t >= raw.episode_duration - 20.0] ** 2))) if complete else math.nan})
     return rows
 
 
@@ -75,6 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episodes", type=cli.number(1, integer=True), default=20)
     parser.add_argument("--seed", type=cli.number(0, 2**31 - 1, integer=True), default=0)
     parser.add_argument("--eval-seed", type=cli.number(0, 2**31 - 1, integer=True), default=500)
+    parser.add_argument("--load", default="", help="evaluate this saved model instead of training one")
     parser.add_argument("--out", default="", help="folder for model.zip and acceptance.json (optional)")
     args = parser.parse_args(argv)
 
@@ -85,22 +86,26 @@ def main(argv: list[str] | None = None) -> int:
     from bauv_gym.sb3 import make_vec_env
 
     torch.set_num_threads(1)
-    venv = make_vec_env(args.env_id, n_envs=args.n_envs, seed=args.seed)
-    model = PPO("MlpPolicy", venv, seed=args.seed, device="cpu", verbose=0)  # stock hyperparameters
-    start = time.perf_counter()
-    model.learn(total_timesteps=args.total_timesteps)
-    wall = time.perf_counter() - start
+    if args.load:
+        model, wall = PPO.load(args.load, device="cpu"), math.nan
+    else:
+        venv = make_vec_env(args.env_id, n_envs=args.n_envs, seed=args.seed)
+        model = PPO("MlpPolicy", venv, seed=args.seed, device="cpu", verbose=0)  # stock hyperparameters
+        start = time.perf_counter()
+        model.learn(total_timesteps=args.total_timesteps)
+        wall = time.perf_counter() - start
     rows = evaluate(model, args.env_id, args.episodes, args.eval_seed, fin_uncertainty=0.0)
     reached = np.mean([r["reached_5pct"] for r in rows])
     failed = np.mean([r["terminated"] for r in rows])
-    rms = np.nanmedian([r["rms_error_last_20s"] for r in rows]) if failed < 1 else math.nan
+    rms = np.nanmedian([r["rms_offset_last_20s"] for r in rows]) if failed < 1 else math.nan
     print(f"{args.env_id}: PPO defaults, {model.num_timesteps} steps in {wall:.0f} s; nominal episodes: "
-          f"reached 5 % {reached:.0%}, failed {failed:.0%}, median steady RMS error {rms:.4g}")
+          f"reached 5 % {reached:.0%}, failed {failed:.0%}, median RMS of output - set point over the last 20 s {rms:.4g}")
     if args.out:
         import os
 
         os.makedirs(args.out, exist_ok=True)
-        model.save(os.path.join(args.out, "model.zip"))
+        if not args.load:
+            model.save(os.path.join(args.out, "model.zip"))
         with open(os.path.join(args.out, "acceptance.json"), "w") as fh:
             json.dump({"args": vars(args), "wall_s": wall, "timesteps": int(model.num_timesteps),
                        "reached_5pct": float(reached), "failed": float(failed), "episodes": rows}, fh, indent=1)
