@@ -12,6 +12,7 @@ here is numpy / scipy on that model; the QP lives in `mpc.py`.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -65,6 +66,23 @@ def rate_augmented(model: PeriodicModel) -> PeriodicModel:
     B = np.concatenate([model.B, np.ones((steps, 1))], axis=1)
     D = np.concatenate([model.D, np.zeros((steps, 1))], axis=1)
     return PeriodicModel(A, B, D, np.append(model.C, 0.0), model.control_period)
+
+
+def lag_augmented(model: PeriodicModel, time_constant: float) -> tuple[PeriodicModel, float, float]:
+    """The model with the actuator's first-order lag (tau a_dot = c - a) as a state, the command c
+    as the input; the plant sees the lag's mean over the step, gamma a + (1 - gamma) c:
+    [x; a]' = [[A, gamma B[p]], [0, phi]] [x; a] + [(1 - gamma) B[p]; 1 - phi] c + [D[p]; 0].
+    Returns (model, phi, gamma); phi = exp(-T / tau), gamma = tau / T (1 - phi)."""
+    steps, n = model.B.shape
+    phi = math.exp(-model.control_period / time_constant)
+    gamma = time_constant / model.control_period * (1.0 - phi)
+    A = np.zeros((steps, n + 1, n + 1))
+    A[:, :n, :n] = model.A
+    A[:, :n, n] = gamma * model.B
+    A[:, n, n] = phi
+    B = np.concatenate([(1.0 - gamma) * model.B, np.full((steps, 1), 1.0 - phi)], axis=1)
+    D = np.concatenate([model.D, np.zeros((steps, 1))], axis=1)
+    return PeriodicModel(A, B, D, np.append(model.C, 0.0), model.control_period), phi, gamma
 
 
 def riccati_step(P_next: np.ndarray, A: np.ndarray, b: np.ndarray, Q: np.ndarray, r: float) -> np.ndarray:
@@ -187,6 +205,7 @@ __all__ = [
     "OrbitMap",
     "periodic_model",
     "rate_augmented",
+    "lag_augmented",
     "periodic_riccati",
     "periodic_gains",
     "optimal_orbit_map",

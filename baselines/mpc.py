@@ -46,6 +46,7 @@ from ._periodic_lq import (
     periodic_gains,
     periodic_model,
     periodic_riccati,
+    lag_augmented,
     rate_augmented,
 )
 from .base import Controller
@@ -90,17 +91,19 @@ def _import_osqp():
     return osqp
 
 
-def actuator_limits(base) -> tuple[float, int]:
-    """(rate limit rad/s, delay steps) of the env's actuator; (inf, 0) on envs without one.
+def actuator_limits(base) -> tuple[float, int, float]:
+    """(rate limit rad/s, delay steps, time constant s) of the env's actuator; (inf, 0, 0) without one.
 
-    Read from the env's public `actuator_rate_limit` / `actuator_delay_steps`, or from its
-    `realism.actuator` settings; the controller is designed from them, like the bias limit.
+    Read from the env's public `actuator_rate_limit` / `actuator_delay_steps` /
+    `actuator_time_constant`, or from its `realism.actuator` settings; the controller is designed
+    from them, like the bias limit.
     """
     settings = getattr(getattr(base, "realism", None), "actuator", None)
     rate = getattr(base, "actuator_rate_limit", getattr(settings, "rate_limit", math.inf))
     delay = getattr(base, "actuator_delay_steps", getattr(settings, "delay_steps", 0))
+    tau = getattr(base, "actuator_time_constant", getattr(settings, "time_constant", 0.0))
     rate = math.inf if rate is None else float(rate)
-    return rate, int(delay or 0)
+    return rate, int(delay or 0), float(tau or 0.0)
 
 
 class CondensedQP:
@@ -256,8 +259,9 @@ class ModelPredictiveController(Controller):
         base = self._env_base
         self.q = output_weight(base.spec_plane.error_scale)
         self.r = effort_weight(EFFORT_WEIGHT, self.max_bias_angle) * self.effort_scale
-        self.rate_limit, self.delay_steps = actuator_limits(base)
-        self.moves = d["moves"] if d["moves"] != "auto" else ("plain" if math.isfinite(self.rate_limit) else "prestabilised")
+        self.rate_limit, self.delay_steps, self.time_constant = actuator_limits(base)
+        constrained_rate = math.isfinite(self.rate_limit)
+        self.moves = d["moves"] if d["moves"] != "auto" else ("plain" if constrained_rate else "prestabilised")
         n = len(self.nominal_plant_model_output())
         self.envelope = np.asarray(base.spec_plane.envelope[:n], dtype=float) * self.envelope_fraction
         self._built_for = None
@@ -280,18 +284,28 @@ class ModelPredictiveController(Controller):
         # the env's tracking term; optionally a weight on the other states (a steadier, smaller-angle
         # target at some cost in the env's reward; off by default)
         Q_plant = self.q * np.outer(C, C) + np.diag(self.state_weight * (C == 0) / self.envelope**2)
-        if math.isfinite(self.rate_limit):  # input = change of angle; the angle is a state
-            step = self.rate_limit * self.control_period
-            self.design_model = rate_augmented(self.model)
-            Q = np.zeros((self.n + 1, self.n + 1))
-            Q[: self.n, : self.n] = Q_plant
-            Q[self.n, self.n] = self.r  # the env's effort term, on the angle now a state
-            r_input = self.rate_weight * EFFORT_WEIGHT / step**2
-            input_limit, angle_limit = step, self.max_bias_angle
-        else:
-            self.design_model = self.model
-            Q, r_input = Q_plant, self.r
-            input_limit, angle_limit = self.max_bias_angle, None
+        design, Q, r_input = self.model, Q_plant, self.r
+        self.lag = None
+        if self.time_constant > 0.0:  # the applied angle lags the command: a state, with the effort on it
+            design, phi, gamma = lag_augmented(design, self.time_constant)
+            self.lag = (phi, gamma)
+            Q = np.pad(Q, ((0, 1), (0, 1)))
+            Q[-1, -1] = self.r
+        input_limit, angle_limit = self.max_bias_angle, None
+        # input = change of command, the command a state: with a rate limit (its bound), and with a
+        # lag (the weight alone, on the rate the lag can follow, beta_max / tau: without it the
+        # env-weight design commands bang-bang through the lag and the dive loop is lost)
+        rate_scale = self.rate_limit if math.isfinite(self.rate_limit) else (
+            self.max_bias_angle / self.time_constant if self.lag is not None else None)
+        self.rate_augmented = rate_scale is not None
+        if self.rate_augmented:
+            design = rate_augmented(design)
+            Q = np.pad(Q, ((0, 1), (0, 1)))
+            if self.lag is None:
+                Q[-1, -1] = self.r  # the env's effort term, on the angle now a state
+            r_input = self.rate_weight * EFFORT_WEIGHT / (rate_scale * self.control_period) ** 2
+            input_limit, angle_limit = self.rate_limit * self.control_period, self.max_bias_angle
+        self.design_model = design
         self.riccati = periodic_riccati(self.design_model, Q, r_input)
         self.gains = periodic_gains(self.design_model, self.riccati, r_input)
         self.orbit_map = optimal_orbit_map(self.design_model, Q, self.q, r_input)
@@ -304,6 +318,7 @@ class ModelPredictiveController(Controller):
         self._commands = collections.deque([0.0] * (self.delay_steps + 1), maxlen=self.delay_steps + 1)
         self._previous: tuple[np.ndarray, int, float] | None = None  # (x, phase, reference) at the last act
         self._warm: tuple[np.ndarray, np.ndarray] | None = None
+        self._applied = 0.0  # the lag's output a at the current step start (own model; 0 at rest)
         self.solve_times: list[float] = []  # s per OSQP update + solve, wall clock
         self.solve_cpu_times: list[float] = []  # the same in this thread's CPU time (no preemption)
         self.solver_failures = 0
@@ -318,7 +333,7 @@ class ModelPredictiveController(Controller):
         rate = 0.0
         if self._previous is not None:  # residual of the last step: the disturbance seen
             x_prev, p_prev, reference_prev = self._previous
-            applied = self._commands[0]  # the command that left the delay line for that step
+            applied, self._applied = self._seen(self._applied, self._commands[0])  # command that left the delay line
             residual = x - (model.A[p_prev] @ x_prev + model.B[p_prev] * applied + model.D[p_prev])
             if self.disturbance == "periodic":
                 self.d[p_prev] += self.observer_gain * (residual - self.d[p_prev])
@@ -328,18 +343,22 @@ class ModelPredictiveController(Controller):
                 rate = (reference - reference_prev) / T
         forcing = model.D + self.d
         # the state when this command takes effect: the commands still in flight go first
-        x_start, p0 = x.copy(), phase
+        x_start, lag_start, p0 = x.copy(), self._applied, phase
         for command in list(self._commands)[1:]:
-            x_start = model.A[p0] @ x_start + model.B[p0] * command + forcing[p0]
+            seen, lag_start = self._seen(lag_start, command)
+            x_start = model.A[p0] @ x_start + model.B[p0] * seen + forcing[p0]
             p0 = (p0 + 1) % steps
         # relative to a reference moving at `rate` (the output does not feed back: A C' = C'), the
         # ramp is one more constant forcing, -C' rate T per step, and the set point is 0
         reference_start = reference + rate * T * self.delay_steps
         forcing_rel = forcing - np.outer(np.ones(steps), model.C) * (rate * T)
-        augmented = self.design_model is not model
+        extra = [lag_start] if self.lag is not None else []
+        if self.rate_augmented:
+            extra.append(self._commands[-1])
+        augmented = bool(extra)
         if augmented:
-            x_start = np.append(x_start, self._commands[-1])
-            forcing_rel = np.concatenate([forcing_rel, np.zeros((steps, 1))], axis=1)
+            x_start = np.concatenate([x_start, extra])
+            forcing_rel = np.concatenate([forcing_rel, np.zeros((steps, len(extra)))], axis=1)
         e_out = self.design_model.C
         x_orbit, u_orbit = self.orbit_map.orbit(0.0, forcing_rel)
         along = (p0 + np.arange(self.horizon + 1)) % steps
@@ -352,7 +371,7 @@ class ModelPredictiveController(Controller):
         move = u_orbit[p0] + du[0]  # not solved to tolerance: OSQP's last iterate (v = 0 if not finite), counted
         self.solver_failures += not ok
         self._warm = self.qp.shifted_warm_start()
-        if augmented:
+        if self.rate_augmented:
             step = self.rate_limit * T
             move = float(np.clip(move, -step, step))
             beta = float(np.clip(self._commands[-1] + move, -self.max_bias_angle, self.max_bias_angle))
@@ -361,6 +380,13 @@ class ModelPredictiveController(Controller):
         self._previous = (x.copy(), phase, reference)
         self._commands.append(beta)
         return beta
+
+    def _seen(self, applied: float, command: float) -> tuple[float, float]:
+        """(angle the plant sees over a step on average, lag output at its end) for a held command."""
+        if self.lag is None:
+            return command, command
+        phi, gamma = self.lag
+        return gamma * applied + (1.0 - gamma) * command, phi * applied + (1.0 - phi) * command
 
     def solve_time_stats(self) -> dict[str, float]:
         """Median and 99th percentile of the per-step OSQP update + solve (s) since the last reset:
