@@ -111,7 +111,7 @@ def test_rate_constraint_respected(osqp):
 
 
 def test_oracle_vs_mpc_at_fin_scale_1_25(osqp):
-    env = gym.make("BAUVDive-v0", observation="state", episode_duration=DURATION)
+    env = gym.make("BAUVDive-v0", observation="state", episode_duration=15.0)
     mpc, oracle = make_controller("mpc", env), make_controller("mpc-oracle", env)
     assert "ORACLE" in controller_class("mpc-oracle").observes
     options = {"target": 1.0, "fin_scale": 1.25}
@@ -140,7 +140,7 @@ def test_offset_free_under_a_constant_force(osqp, disturbance):
     x, target = np.zeros(4), 0.5
     mpc.reset()
     outputs = []
-    for k in range(16 * 160):  # 20 s
+    for k in range(16 * 128):  # 16 s
         phase = k % mpc.steps
         y = x @ model.C
         obs = np.concatenate([[y, target, y - target, math.sin(omega * k * T), math.cos(omega * k * T)], x])
