@@ -1,7 +1,7 @@
 """Linear MPC on the env's own periodic linear model, solved by OSQP; and its perfect-model oracle.
 
 Formulation (docs/controllers.md, "MPC"): at each step, with the measured state x, the reference
-r (obs[1]) and the fin phase p (obs[3:5]),
+r (obs[1]) and the fin phase p (obs[3:5]); observation="state", designed from the nominal plant,
 
 1. disturbance estimate: d[p] <- d[p] + L (x - A x_prev - B[p] beta_prev - D[p] - d[p]), the
    steady-state Kalman filter of a random-walk disturbance seen through the exactly measured
@@ -21,8 +21,8 @@ r (obs[1]) and the fin phase p (obs[3:5]),
 Condensed form, one OSQP instance per start phase (the phase-dependent B[p] changes the
 matrices), all set up once per model (per episode for the oracle); each step updates only q, l, u
 and warm-starts from the previous solution shifted by one step. A transport delay (env kwarg
-`actuator_delay_steps`) is compensated by predicting the state over the commands in flight; the
-actuator lag (`actuator_time_constant`) is not modelled (the disturbance estimate absorbs it).
+`actuator_delay_steps`) is compensated by predicting the state over the commands in flight; an
+actuator lag (`actuator_time_constant`) is a model state (`lag_augmented`), run by the controller.
 """
 
 from __future__ import annotations
