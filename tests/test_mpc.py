@@ -167,3 +167,17 @@ def test_without_osqp_the_error_names_the_extra(monkeypatch):
     env = gym.make("BAUVDive-v0", observation="state")
     with pytest.raises(ImportError, match=r"bauv_gym\[mpc\]"):
         make_controller("mpc", env)
+
+
+def test_actuator_lag_is_modelled(osqp):
+    """A 0.1 s fin lag (the realistic preset's): the design carries it as a state and the dive holds."""
+    try:
+        env = gym.make("BAUVDive-v0", observation="state", episode_duration=8.0, actuator_time_constant=0.1)
+    except TypeError:
+        pytest.skip("this env has no actuator layer")
+    mpc = make_controller("mpc", env)
+    assert mpc.lag is not None and mpc.design_model.B.shape[1] == 6  # (w, q, z, theta, lag, command)
+    errors, _, _, terminated = run(env, mpc, {"target": 1.0, "fin_scale": 1.0})
+    assert not terminated
+    assert np.sqrt(np.mean(last_periods(errors) ** 2)) < 0.05
+    assert mpc.solver_failures == 0
