@@ -223,6 +223,8 @@ def verdict(aggs: list[dict], track: str, env_id: str) -> str:
         best = min(safe, key=lambda a: a["metrics"]["rms_error_steady"]["median"])
         text += (f"; most precise without a failure: {best['policy']} (median steady RMS "
                  f"{_f(best['metrics']['rms_error_steady']['median'] * e)} {u})")
+    elif all(a["failure_rate"] == 1.0 for a in sel):
+        text += "; every policy fails every episode"
     else:
         text += f"; every policy fails somewhere; fewest failures: {least['policy']} ({_failures(least)})"
     return text
