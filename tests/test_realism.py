@@ -212,7 +212,7 @@ def _run_without_fins(env, seconds: float) -> np.ndarray:
 
 # The open-loop plants have no useful steady state (dive pitch is all but neutral, eigenvalue -4e-7;
 # yaw has an unstable mode, +0.76), so the drift is checked as the response from rest over 3 s, small
-# enough to stay linear, against the linear model's prediction.
+# enough to stay linear, against the linear model's prediction (within 1 % of the largest change).
 @pytest.mark.parametrize("force,moment", [(0.2, 0.0), (0.0, 0.01), (-0.3, 0.02)])
 @pytest.mark.parametrize("cls", [BAUVDiveEnv, BAUVYawEnv])
 def test_constant_disturbance_drift_matches_linear_model(cls, force, moment):
@@ -222,7 +222,7 @@ def test_constant_disturbance_drift_matches_linear_model(cls, force, moment):
     rows = [0, 1, 2, 3] if cls is BAUVDiveEnv else [0, 1, 2]  # yaw: X, Y are not in the linear (v, r, psi) model
     scale = np.abs(predicted[rows]).max()
     assert scale > 1e-3  # the disturbance did something
-    np.testing.assert_allclose(x[rows], predicted[rows], rtol=0, atol=0.03 * scale)
+    np.testing.assert_allclose(x[rows], predicted[rows], rtol=0, atol=0.01 * scale)
 
 
 @pytest.mark.parametrize("cls", [BAUVDiveEnv, BAUVYawEnv])
@@ -238,7 +238,7 @@ def test_current_drift_matches_linear_model(cls):
     rows = [0, 1, 2, 3] if cls is BAUVDiveEnv else [0, 1, 2]
     scale = np.abs(predicted[rows]).max()
     assert scale > 1e-3
-    np.testing.assert_allclose(x[rows], predicted[rows], rtol=0, atol=0.03 * scale)
+    np.testing.assert_allclose(x[rows], predicted[rows], rtol=0, atol=0.01 * scale)
 
 
 def test_wave_at_the_fin_frequency_by_default():
