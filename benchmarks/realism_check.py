@@ -97,41 +97,35 @@ def run_job(job: tuple[str, str, str, int, str]) -> dict:
     return {"rows": rows}
 
 
+def _grid(rows: list[dict], plane: str, columns, cell) -> list[str]:
+    """One markdown row per policy that ran: `cell(episodes)` for each column (an env setting)."""
+    lines = []
+    for label in POLICIES:
+        selected = [[r for r in rows if r["policy"] == label and r["plane"] == plane and r["realism"] == c] for c in columns]
+        if all(selected):
+            lines.append(f"| {label} | " + " | ".join(cell(sel) for sel in selected) + " |")
+    return lines
+
+
 def _table(rows: list[dict], plane: str) -> str:
     unit, scale = ("m", 1.0) if plane == "dive" else ("deg", math.degrees(1.0))
-    lines = [f"| {plane} policy | steady RMS, thesis env ({unit}) | failed | reached 5 % | steady RMS, realistic ({unit}) | failed | reached 5 % |",
-             "|---|---|---|---|---|---|---|"]
-    for label in POLICIES:
-        cells = []
-        for realism in REALISMS:
-            sel = [r for r in rows if r["policy"] == label and r["plane"] == plane and r["realism"] == realism]
-            if not sel:
-                break
-            steady = np.array([r["rms_error_steady"] for r in sel]) * scale
-            finite = steady[np.isfinite(steady)]
-            rms = f"{np.median(finite):.3g} (median of {finite.size})" if finite.size else "-"
-            cells += [rms, f"{np.mean([r['failed'] for r in sel]) * 100:.0f} %", f"{np.mean([r['reached_5pct'] for r in sel]) * 100:.0f} %"]
-        if cells:
-            lines.append(f"| {label} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+
+    def cell(sel: list[dict]) -> str:
+        steady = np.array([r["rms_error_steady"] for r in sel]) * scale
+        finite = steady[np.isfinite(steady)]
+        rms = f"{np.median(finite):.3g} (median of {finite.size})" if finite.size else "-"
+        return f"{rms} | {np.mean([r['failed'] for r in sel]) * 100:.0f} % | {np.mean([r['reached_5pct'] for r in sel]) * 100:.0f} %"
+
+    header = [f"| {plane} policy | steady RMS, thesis env ({unit}) | failed | reached 5 % | steady RMS, realistic ({unit}) | failed | reached 5 % |",
+              "|---|---|---|---|---|---|---|"]
+    return "\n".join(header + _grid(rows, plane, REALISMS, cell))
 
 
 def _ablation_table(rows: list[dict], plane: str) -> str:
     parts = list(ablation_parts(plane))
-    lines = [f"| {plane}: failed (of {{n}}) | " + " | ".join(parts) + " |", "|---|" + "---|" * len(parts)]
-    n = 0
-    for label in POLICIES:
-        cells = []
-        for part in parts:
-            sel = [r for r in rows if r["policy"] == label and r["plane"] == plane and r["realism"] == part]
-            if not sel:
-                break
-            n = len(sel)
-            cells.append(f"{sum(r['failed'] for r in sel):.0f}")
-        if cells:
-            lines.append(f"| {label} | " + " | ".join(cells) + " |")
-    lines[0] = lines[0].format(n=n)
-    return "\n".join(lines)
+    body = _grid(rows, plane, parts, lambda sel: f"{sum(r['failed'] for r in sel):.0f}/{len(sel)}")
+    header = [f"| {plane}: failed episodes | " + " | ".join(parts) + " |", "|---|" + "---|" * len(parts)]
+    return "\n".join(header + body)
 
 
 def main(argv: list[str] | None = None) -> int:
