@@ -9,17 +9,28 @@ Writes `<out>/model.zip` (the policy), `<out>/train.json` (command, settings, wa
 Every argument is checked before training starts (exit status 2 with the valid range). Training
 writes into --out in place: a non-empty --out, and anything under the shipped agents/models/, is
 written only with --force. Boolean flags take true/false, 1/0 or yes/no.
+
+    python -m agents.train --resume runs/dive [--total-timesteps 600000]
+
+continues an interrupted (or finished, with a larger total) run from its last checkpoint under
+`<run>/runs/checkpoints/`: the model with its step count, the reward-normalisation statistics saved
+with it, and the evaluation history, which the new evaluations extend. The run's recorded settings
+(`<run>/runs/args.json`) apply; only --total-timesteps (not below the recorded one), --progress-bar
+and --subproc may be given with it.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import math
 import os
+import re
 import sys
 import time
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -62,6 +73,7 @@ class Args:
     normalize_reward: bool = True  # VecNormalize on rewards only (training-side; the policy needs no stats)
     progress_bar: bool = True
     init_model: str = ""  # continue training this saved model (its policy and optimiser), e.g. a second stage
+    resume: str = ""  # run folder to continue from its last checkpoint (see the module docstring)
 
 
 SHIPPED_MODELS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "models")  # never replaced without --force
@@ -93,31 +105,116 @@ ARG_TYPES = {  # the valid range of each numeric argument, checked in the parent
     "checkpoint_freq": cli.number(1, integer=True),
 }
 CHOICES = {"reward_kind": ("env", "sqrt")}
+RESUME_FLAGS = {"resume", "total_timesteps", "progress_bar", "subproc", "force"}  # the rest is the run's record
+CHECKPOINT_NAME = re.compile(r"ppo_(\d+)_steps\.zip")
 
 
-def parse_args(argv: list[str] | None = None) -> Args:
-    """Parse and check every argument here, in the parent: workers would hide the errors."""
+class Checkpoint(NamedTuple):
+    model: str  # ppo_<steps>_steps.zip
+    vecnormalize: str  # ppo_vecnormalize_<steps>_steps.pkl, written before the model
+    timesteps: int
+
+
+def checkpoint_dir(run: str) -> str:
+    return os.path.join(run, "runs", "checkpoints")
+
+
+def last_checkpoint(run: str) -> Checkpoint | None:
+    """The checkpoint with the most steps in `run`, or None."""
+    folder = checkpoint_dir(run)
+    names = os.listdir(folder) if os.path.isdir(folder) else []
+    steps = [int(m.group(1)) for m in map(CHECKPOINT_NAME.fullmatch, names) if m]
+    if not steps:
+        return None
+    return _checkpoint_at(folder, max(steps))
+
+
+def _checkpoint_at(folder: str, n: int) -> Checkpoint:
+    return Checkpoint(os.path.join(folder, f"ppo_{n}_steps.zip"),
+                      os.path.join(folder, f"ppo_vecnormalize_{n}_steps.pkl"), n)
+
+
+def _build_parser(suppress_defaults: bool = False) -> argparse.ArgumentParser:
+    """`suppress_defaults`: the parsed namespace holds only the flags actually given."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     for f in dataclasses.fields(Args):
         flag = "--" + f.name.replace("_", "-")
         default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        shown = argparse.SUPPRESS if suppress_defaults else default
         if isinstance(default, bool):
-            parser.add_argument(flag, type=cli.boolean, default=default, metavar="{true,false}")
+            parser.add_argument(flag, type=cli.boolean, default=shown, metavar="{true,false}")
         elif isinstance(default, tuple):
-            parser.add_argument(flag, type=ARG_TYPES[f.name], nargs="+", default=default)
+            parser.add_argument(flag, type=ARG_TYPES[f.name], nargs="+", default=shown)
         elif f.name in CHOICES:
-            parser.add_argument(flag, choices=CHOICES[f.name], default=default)
+            parser.add_argument(flag, choices=CHOICES[f.name], default=shown)
         else:
-            parser.add_argument(flag, type=ARG_TYPES.get(f.name, str), default=default)
-    parser.add_argument("--force", action="store_true",
+            parser.add_argument(flag, type=ARG_TYPES.get(f.name, str), default=shown)
+    parser.add_argument("--force", action="store_true", default=argparse.SUPPRESS if suppress_defaults else False,
                         help="write into a non-empty --out (required for the shipped models under agents/models/)")
+    return parser
+
+
+def parse_args(argv: list[str] | None = None) -> Args:
+    """Parse and check every argument here, in the parent: workers would hide the errors."""
+    parser = _build_parser()
     ns = parser.parse_args(argv)
-    values = {f.name: getattr(ns, f.name) for f in dataclasses.fields(Args)}
-    values = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
-    args = Args(**values)
-    cli.check_out_folder(parser, args.out, ns.force, protected=SHIPPED_MODELS, in_place=True)
+    if ns.resume:
+        args = _resume_args(parser, vars(_build_parser(suppress_defaults=True).parse_args(argv)))
+    else:
+        values = {f.name: getattr(ns, f.name) for f in dataclasses.fields(Args)}
+        values = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
+        args = Args(**values)
+        cli.check_out_folder(parser, args.out, ns.force, protected=SHIPPED_MODELS, in_place=True)
     check_args(parser, args)
     return args
+
+
+def _resume_args(parser: argparse.ArgumentParser, given: dict) -> Args:
+    """The run's recorded settings, checked against its last checkpoint and the new total."""
+    run = given["resume"]
+    others = sorted("--" + k.replace("_", "-") for k in given if k not in RESUME_FLAGS)
+    if others:
+        parser.error(f"--resume continues the run's recorded settings; {', '.join(others)} cannot be given with it "
+                     "(start a new run with --init-model to change them)")
+    if not os.path.isdir(run):
+        parser.error(f"--resume {run!r}: no such run folder")
+    ckpt = last_checkpoint(run)
+    if ckpt is None:
+        parser.error(f"--resume {run!r}: no checkpoint (ppo_<steps>_steps.zip) under {checkpoint_dir(run)!r}")
+    recorded = None
+    for name in (os.path.join("runs", "args.json"), "train.json"):  # train.json: a finished run from before args.json
+        try:
+            with open(os.path.join(run, name)) as fh:
+                recorded = json.load(fh)["args"]
+            break
+        except (OSError, ValueError, KeyError, TypeError):
+            continue
+    if not isinstance(recorded, dict):
+        parser.error(f"--resume {run!r}: no run record (runs/args.json or train.json) in the folder")
+    known = {f.name for f in dataclasses.fields(Args)}
+    values = {k: tuple(v) if isinstance(v, list) else v for k, v in recorded.items() if k in known}
+    try:
+        args = Args(**values)
+    except TypeError as err:
+        parser.error(f"--resume {run!r}: unreadable run record: {err}")
+    if args.normalize_reward and not os.path.isfile(ckpt.vecnormalize):
+        parser.error(f"--resume {run!r}: checkpoint {ckpt.model!r} has no VecNormalize statistics beside it "
+                     f"({os.path.basename(ckpt.vecnormalize)})")
+    total = given.get("total_timesteps", args.total_timesteps)
+    if total < args.total_timesteps:
+        parser.error(f"--total-timesteps {total} is below the run's recorded {args.total_timesteps}; "
+                     "a resumed run goes on to that total or a larger one")
+    if ckpt.timesteps >= total:
+        parser.error(f"--resume {run!r}: the run is finished at {ckpt.timesteps} steps (--total-timesteps {total}); "
+                     "pass a larger --total-timesteps to continue it")
+    shipped_root = os.path.realpath(SHIPPED_MODELS)
+    shipped = os.path.commonpath([os.path.realpath(run), shipped_root]) == shipped_root
+    if shipped and not given.get("force", False):
+        parser.error(f"--resume {run!r} holds a shipped model; pass --force to replace it")
+    cli.check_out_folder(parser, run, True, flag="--resume", in_place=True)  # writable
+    return dataclasses.replace(args, out=run, resume=run, total_timesteps=total,
+                               progress_bar=given.get("progress_bar", args.progress_bar),
+                               subproc=given.get("subproc", args.subproc))
 
 
 def check_args(parser: argparse.ArgumentParser, args: Args) -> None:
@@ -131,7 +228,7 @@ def check_args(parser: argparse.ArgumentParser, args: Args) -> None:
         parser.error(f"--env-id {args.env_id!r} is not a BAUV env; choose one of {env_ids}")
     if args.n_steps * args.n_envs < 2:
         parser.error(f"--n-steps {args.n_steps} x --n-envs {args.n_envs} must be >= 2 (one rollout, SB3)")
-    if args.init_model and not os.path.isfile(args.init_model):
+    if args.init_model and not args.resume and not os.path.isfile(args.init_model):
         parser.error(f"--init-model {args.init_model!r}: no such file")
     for f in args.fin_frequencies:
         try:
@@ -194,33 +291,94 @@ def plot_curve(evaluations_npz: str, png: str, title: str) -> None:
     plt.close(fig)
 
 
+def save_checkpoint(model, folder: str) -> Checkpoint:
+    """The model and its VecNormalize statistics at the current step, each written atomically, the
+    statistics first: a model file whose statistics are missing never counts as a checkpoint."""
+    ckpt = _checkpoint_at(folder, int(model.num_timesteps))
+    normalize = model.get_vec_normalize_env()
+    if normalize is not None:
+        with atomic.atomic_path(ckpt.vecnormalize) as tmp:
+            normalize.save(tmp)
+    with atomic.atomic_path(ckpt.model) as tmp:
+        model.save(tmp)
+    return ckpt
+
+
+def _checkpoint_callback(save_freq: int, folder: str):
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Checkpoints(BaseCallback):
+        """Like SB3's CheckpointCallback (same file names), with the statistics and atomic writes."""
+
+        def _on_step(self) -> bool:
+            if self.n_calls % save_freq == 0:
+                save_checkpoint(self.model, folder)
+            return True
+
+    return Checkpoints()
+
+
+def _restore_evaluations(callback, evaluations_npz: str, up_to: int) -> None:
+    """Seed the EvalCallback with the run's history up to the checkpoint, so it appends to it (an
+    evaluation after the checkpoint is dropped: it is run again, and the record stays in order)."""
+    if not os.path.exists(evaluations_npz):
+        return
+    data = np.load(evaluations_npz)
+    keep = data["timesteps"] <= up_to
+    callback.evaluations_timesteps = data["timesteps"][keep].tolist()
+    callback.evaluations_results = data["results"][keep].tolist()
+    callback.evaluations_length = data["ep_lengths"][keep].tolist()
+    if "successes" in data:
+        callback.evaluations_successes = data["successes"][keep].tolist()
+    if not keep.all():  # the file too: a resumed part may end before its first evaluation
+        with atomic.atomic_path(evaluations_npz) as tmp:
+            np.savez(tmp, **{key: data[key][keep] for key in data.files})
+    if callback.evaluations_results:
+        means = np.mean(callback.evaluations_results, axis=1)
+        callback.best_mean_reward, callback.last_mean_reward = float(means.max()), float(means[-1])
+
+
 def train(args: Args) -> dict:
     import torch
     from stable_baselines3 import PPO
-    from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
+    from stable_baselines3.common.callbacks import EvalCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
     os.makedirs(args.out, exist_ok=True)
     torch.set_num_threads(1)
+    runs = os.path.join(args.out, "runs")
+    ckpt = last_checkpoint(args.out) if args.resume else None
+    if args.resume and ckpt is None:  # parse_args checked it; the folder changed since
+        raise FileNotFoundError(f"--resume {args.out!r}: no checkpoint under {checkpoint_dir(args.out)!r}")
+    start_step = ckpt.timesteps if ckpt else 0
+    seed = args.seed + start_step  # a resumed run sees new episodes, reproducibly
+    command = "python -m agents.train " + " ".join(sys.argv[1:])
+    atomic.write_json(os.path.join(runs, "args.json"), {"command": command, "args": dataclasses.asdict(args)})
     thunks = [_env_factory(args.env_id, args, args.fin_frequencies[i % len(args.fin_frequencies)])
               for i in range(args.n_envs)]
     vec_cls = SubprocVecEnv if (args.subproc and args.n_envs > 1) else DummyVecEnv
     venv = vec_cls(thunks)
-    venv.seed(args.seed)
-    if args.normalize_reward:
+    venv.seed(seed)
+    if args.normalize_reward and ckpt:
+        venv = VecNormalize.load(ckpt.vecnormalize, venv)
+        venv.training = True
+    elif args.normalize_reward:
         venv = VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=args.gamma)
     eval_env = DummyVecEnv([_env_factory(args.env_id, args, args.fin_frequencies[-1])])
-    eval_env.seed(args.seed + 10_000)
+    eval_env.seed(seed + 10_000)
     if args.normalize_reward:  # EvalCallback syncs wrappers; the eval env reports raw learner rewards
         eval_env = VecNormalize(eval_env, norm_obs=False, norm_reward=False, training=False)
-    runs = os.path.join(args.out, "runs")
-    callbacks = [
-        EvalCallback(eval_env, n_eval_episodes=args.n_eval_episodes, eval_freq=max(args.eval_freq // args.n_envs, 1),
-                     log_path=runs, best_model_save_path=None, deterministic=True, verbose=0),
-        CheckpointCallback(save_freq=max(args.checkpoint_freq // args.n_envs, 1), save_path=os.path.join(runs, "checkpoints"),
-                           name_prefix="ppo"),
-    ]
-    if args.init_model:
+    evaluation = EvalCallback(eval_env, n_eval_episodes=args.n_eval_episodes, eval_freq=max(args.eval_freq // args.n_envs, 1),
+                              log_path=runs, best_model_save_path=None, deterministic=True, verbose=0)
+    checkpoints = _checkpoint_callback(max(args.checkpoint_freq // args.n_envs, 1), checkpoint_dir(args.out))
+    callbacks = [evaluation, checkpoints]
+    if ckpt:
+        model = PPO.load(ckpt.model, env=venv, device="cpu", tensorboard_log=runs)
+        model.set_random_seed(seed)
+        _restore_evaluations(evaluation, os.path.join(runs, "evaluations.npz"), up_to=start_step)
+        for callback in callbacks:  # evaluate and save at the same steps as an uninterrupted run
+            callback.n_calls = start_step // args.n_envs
+    elif args.init_model:
         model = PPO.load(args.init_model, env=venv, device="cpu", tensorboard_log=runs,
                          custom_objects={"learning_rate": args.learning_rate, "clip_range": args.clip_range,
                                          "ent_coef": args.ent_coef, "gamma": args.gamma, "n_steps": args.n_steps})
@@ -233,18 +391,23 @@ def train(args: Args) -> dict:
             policy_kwargs={"net_arch": list(args.net_arch), "log_std_init": args.log_std_init},
         )
     start = time.perf_counter()
-    model.learn(total_timesteps=args.total_timesteps, callback=callbacks, progress_bar=args.progress_bar,
-                reset_num_timesteps=not args.init_model)
+    # reset_num_timesteps=False counts total_timesteps on top of the loaded step count
+    budget = args.total_timesteps - start_step if ckpt else args.total_timesteps
+    model.learn(total_timesteps=budget, callback=callbacks, progress_bar=args.progress_bar,
+                reset_num_timesteps=not (args.init_model or ckpt))
     wall = time.perf_counter() - start
+    save_checkpoint(model, checkpoint_dir(args.out))  # the final state, so a larger total can resume it
     with atomic.atomic_path(os.path.join(args.out, "model.zip")) as tmp:
         model.save(tmp)
     venv.close()
     record = {
-        "command": "python -m agents.train " + " ".join(sys.argv[1:]),
+        "command": command,
         "args": dataclasses.asdict(args),
         "wall_time_s": wall,
         "timesteps": int(model.num_timesteps),
     }
+    if ckpt:
+        record["resumed_from"] = {"checkpoint": os.path.relpath(ckpt.model, args.out), "timesteps": start_step}
     evaluations = os.path.join(runs, "evaluations.npz")
     if os.path.exists(evaluations):
         plot_curve(evaluations, os.path.join(args.out, "curve.png"), f"PPO on {args.env_id}")
