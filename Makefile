@@ -11,7 +11,7 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -e ".[rl,fast,mpc,test]"
 	touch $(STAMP)
 
-.PHONY: install test benchmark reproduce speed
+.PHONY: install test benchmark reproduce speed mutation
 install: $(STAMP)
 
 test: $(STAMP)
@@ -25,3 +25,13 @@ reproduce: $(STAMP)
 
 speed: $(STAMP)
 	$(PY) -m benchmarks.speed --out results/speed.json
+
+# Not part of `make test`: mutmut 3 in a scratch copy (build/mutation), one core, niced; docs/testing.md.
+# Narrow it: make mutation MUTATION_ARGS="--module bauv_gym/fins.py --tests tests/test_oracle_physics.py"
+MUTATION_STAMP := $(VENV)/.mutation-installed
+$(MUTATION_STAMP): $(STAMP)
+	$(PY) -m pip install -e ".[mutation]"
+	touch $(MUTATION_STAMP)
+
+mutation: $(MUTATION_STAMP)
+	$(PY) tools/mutation.py $(MUTATION_ARGS)
