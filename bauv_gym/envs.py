@@ -453,6 +453,9 @@ class BAUVEnv(gym.Env):
         self._command = np.zeros(1)  # the fill kernel's per-vehicle arguments, as a batch of one
         self._step_of_vehicle = np.zeros(1, dtype=np.int64)
         self._current_of_vehicle = np.zeros(1)
+        a = self.realism.actuator  # the fill kernel's remaining arguments, the same every step (arrays filled in place)
+        self._fill_settings = (self._stage_offsets, self._lag_decay, self.control_period, a.rate_limit, a.time_constant,
+                               a.max_bias_angle, self._load_parameters, self._current_of_vehicle, self._has_load, self._has_current)
         self._episode_realism = EpisodeRealism(None, np.zeros(n_state), None)
         self._noise = None
         self._current = 0.0
@@ -658,12 +661,7 @@ class BAUVEnv(gym.Env):
             self._inputs[:, BIAS_ANGLE] = command
             return self._inputs
         self._command[0], self._step_of_vehicle[0], self._current_of_vehicle[0] = command, step_index, self._current
-        a = self.realism.actuator
-        self._fill_stage_inputs(
-            self._inputs_batch, self._command, self._step_of_vehicle, *self._actuator, self._stage_offsets, self._lag_decay, self.control_period,
-            a.rate_limit, a.time_constant, a.max_bias_angle, self._load_parameters, self._current_of_vehicle,
-            self._has_load, self._has_current,
-        )
+        self._fill_stage_inputs(self._inputs_batch, self._command, self._step_of_vehicle, *self._actuator, *self._fill_settings)
         return self._inputs
 
     def _next_current(self, step_index: int) -> float:
