@@ -482,6 +482,21 @@ class BAUVEnv(gym.Env):
         return float(self._inputs[-1, BIAS_ANGLE])
 
     @property
+    def actuator_delay_steps(self) -> int:
+        """Transport delay of the bias angle (control steps); the realism layer's actuator, read-only."""
+        return self.realism.actuator.delay_steps
+
+    @property
+    def actuator_rate_limit(self) -> float:
+        """Rate limit of the applied bias angle (rad/s, inf = none)."""
+        return self.realism.actuator.rate_limit
+
+    @property
+    def actuator_time_constant(self) -> float:
+        """First-order lag of the fin actuator (s, 0 = none)."""
+        return self.realism.actuator.time_constant
+
+    @property
     def true_disturbance(self):
         """This episode's disturbance draw (disturbances.DisturbanceDraw) or None; for oracles and analysis only."""
         return self._episode_realism.disturbance
