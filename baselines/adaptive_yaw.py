@@ -26,9 +26,10 @@ from ._design import check_design_keys, positive_float
 from .base import Controller
 
 THESIS_DESIGN = {"lam": 0.01, "mu": 40.0, "k_hat0": 20.0, "gamma": 1.0}  # sec. 3.3 (gamma not printed)
-# Package defaults: K_hat(0) = 20 makes beta chatter between the +-70 deg limits for the whole run
-# in this model; K_hat(0) = 2 loses stability at fin scale 0.75 and 8 saturates at 1.25, so 4 sits
-# in the middle of the working window. gamma = 1: e1 never vanishes under the fin harmonics, so
+# Package defaults: with K_hat(0) = 20 the loop is stable, but it passes K_hat times the fin ripple
+# in r into beta, which swings -102..+114 deg every fin period and is clipped at +-70 deg for most of
+# the run (`python -m benchmarks.fidelity --sections chatter`); K_hat(0) = 2 loses stability at fin
+# scale 0.75 and 8 clips at 1.25, so 4 sits in the middle of the working window. gamma = 1: e1 never vanishes under the fin harmonics, so
 # K_hat drifts up for ever; with gamma = 1 the drift is ~2 % per minute (docs/controllers.md).
 DEFAULT_DESIGN = {"lam": 0.01, "mu": 40.0, "k_hat0": 4.0, "gamma": 1.0}
 DESIGN_ARGUMENTS = {
