@@ -1,0 +1,462 @@
+"""Tests written to kill mutants that survived `make mutation` (docs/testing.md lists them).
+
+Every expectation is derived by hand in the comment next to it, not read back from the code.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from bauv_gym.evaluation import (NAN_INTERVAL, Trajectory, bootstrap_ci, cvar_worst, effort_metrics, episode_metrics,
+                                 is_complete, run_episode, settling_time, summarize, wilson_interval)
+
+T = 0.5  # s, control period
+
+
+def traj(output, target=0.0, t=None, beta=None, applied=None, terminated=False, error=None):
+    output = np.asarray(output, dtype=float)
+    n = output.size
+    t = np.arange(n) * T if t is None else np.asarray(t, dtype=float)
+    beta = np.zeros(n) if beta is None else np.asarray(beta, dtype=float)
+    error = output - target if error is None else np.asarray(error, dtype=float)
+    return Trajectory(t=t, output=output, reference=np.full(n, target), error=error, beta=beta,
+                      state=np.zeros((n, 2)), fin_force=np.zeros(n), fin_moment=np.zeros(n), episode_return=0.0,
+                      terminated=terminated, target=float(target), fin_scale=1.0,
+                      applied_beta=None if applied is None else np.asarray(applied, dtype=float))
+
+
+# ----- settling time, completeness, episode metrics -----
+def test_settling_band_edge_counts_as_inside():
+    # |0.25 - 0| = 0.25 is not *outside* a 0.25 band: only t = 0 is outside, so it settles at t[1] = 0.5 s
+    assert settling_time(traj([0.5, 0.25, 0.25]), band=0.25) == 0.5
+
+
+def test_settling_nan_when_the_last_sample_is_outside():
+    # the last sample is out of the band (second-to-last inside): it never settles
+    assert math.isnan(settling_time(traj([0.0, 0.0, 1.0]), band=0.5))
+
+
+def test_an_episode_that_stops_half_a_second_early_is_incomplete():
+    # t ends at 59.5 s of a 60 s episode, not terminated: truncated early, so not complete
+    assert not is_complete(traj(np.zeros(120)), 60.0)
+    assert is_complete(traj(np.zeros(121)), 60.0)
+
+
+def test_steady_metrics_are_nan_for_a_terminated_episode_with_steady_samples():
+    # terminated at t = 55 s of 60: the steady window (t >= 40 s) has 31 samples, yet the episode failed
+    m = episode_metrics(traj(np.full(111, 0.1), target=0.0, terminated=True), "dive", T, 60.0)
+    assert math.isnan(m["rms_error_steady"]) and math.isnan(m["max_abs_error_steady"])
+    assert math.isnan(m["settling_time_2pct"]) and m["failed"] == 1.0
+
+
+def test_overshoot_of_a_negative_zero_target_counts_upward_excursions():
+    # target -0.0 is a zero set point: sign = +1, overshoot = 0.01 m / floor 0.02 m = 50 %
+    m = episode_metrics(traj([0.0, 0.01, 0.0], target=-0.0), "dive", T, 1.0)
+    assert m["overshoot_pct"] == pytest.approx(50.0)
+
+
+# ----- effort -----
+def steady_pattern_angle():
+    """T = 0.5 s, 22 s episode (45 samples); steady window t > 2 s: samples i = 5..44 (40 samples).
+
+    angle[0] = 1.0 (the reset sample, not a step taken), angle[1..4] = 0.5 (before the steady window),
+    then 10 fin periods of 4 samples (f = 0.5 Hz), each a peak then three zeros: peak 0.4 in even
+    periods, 0.1 in odd ones.
+    """
+    steady = []
+    for j in range(10):
+        steady += [0.4 if j % 2 == 0 else 0.1, 0.0, 0.0, 0.0]
+    return np.array([1.0, 0.5, 0.5, 0.5, 0.5] + steady)
+
+
+def test_effort_metrics_by_hand():
+    angle = steady_pattern_angle()
+    m = effort_metrics(traj(np.zeros(45), beta=angle), T, fin_frequency=0.5, episode_duration=22.0)
+    # swing per period 0.4, 0.1, ... -> mean 0.25. A window starting 1 s late (t > 3 s) would hold
+    # 9 periods' worth, peaks of periods 1..9: (5 x 0.1 + 4 x 0.4) / 9 = 0.233
+    assert m["beta_p2p_steady"] == pytest.approx(0.25)
+    # steps taken = angle[1:], 44 values: 4 x 0.5^2 + 5 x 0.4^2 + 5 x 0.1^2 = 1.85
+    assert m["rms_beta"] == pytest.approx(math.sqrt(1.85 / 44))
+    # 44 differences: -0.5 (1.0 -> 0.5), three 0, -0.1 (0.5 -> the first peak 0.4); each period falls
+    # by its peak (sum of squares 0.85) and rises to the next one for periods 1..9 (4 x 0.16 + 5 x 0.01 = 0.69).
+    # Sum 0.25 + 0.01 + 0.85 + 0.69 = 1.80; rate = diff / T
+    assert m["rms_beta_rate"] == pytest.approx(math.sqrt(1.80 / 44) / T)
+
+
+def test_effort_of_two_samples_counts_only_the_step():
+    # angle[0] is the reset sample: one step taken, at 0.3
+    m = effort_metrics(traj([0.0, 0.0], beta=[1.0, 0.3], terminated=True), T, 0.5, 22.0)
+    assert m["rms_beta"] == pytest.approx(0.3) and m["beta_p5"] == pytest.approx(0.3)
+
+
+def test_swing_is_nan_with_fewer_than_one_sample_per_fin_period():
+    # f = 10 Hz at T = 0.5 s: round(0.2) = 0 samples per period, no whole period to measure
+    m = effort_metrics(traj(np.zeros(45), beta=steady_pattern_angle()), T, fin_frequency=10.0, episode_duration=22.0)
+    assert math.isnan(m["beta_p2p_steady"])
+
+
+def test_effort_uses_the_applied_angle_when_there_is_one():
+    # commanded 0.3 throughout, applied 0.1 at every step: RMS of the applied angle over steps = 0.1
+    m = effort_metrics(traj(np.zeros(3), beta=[0.3, 0.3, 0.3], applied=[0.0, 0.1, 0.1], terminated=True), T, 0.5, 22.0)
+    assert m["rms_beta"] == pytest.approx(0.1)
+    assert m["rms_beta_rate"] == pytest.approx(math.sqrt((0.2**2 + 0.0) / 2))  # diffs 0.1, 0 over T = 0.5 s
+    assert math.isnan(m["beta_p2p_steady"])  # ended early
+
+
+def test_effort_percentiles():
+    # steps taken 0, 1, ..., 20 (angle[0] = 9 is the reset sample): linear percentiles p5 = 1, p95 = 19
+    m = effort_metrics(traj(np.zeros(22), beta=[9.0] + list(range(21)), terminated=True), T, 0.5, 22.0)
+    assert m["beta_p5"] == pytest.approx(1.0) and m["beta_p95"] == pytest.approx(19.0)
+
+
+def test_effort_of_a_single_sample():
+    # nothing was stepped: the only angle is its own RMS, and there is no rate
+    m = effort_metrics(traj([0.0], beta=[0.4], terminated=True), T, 0.5, 22.0)
+    assert m["rms_beta"] == pytest.approx(0.4) and m["rms_beta_rate"] == 0.0
+
+
+def test_swing_with_one_sample_per_fin_period_is_zero():
+    # f = 2 Hz at T = 0.5 s: one sample per period, so each period's max - min is 0
+    m = effort_metrics(traj(np.zeros(45), beta=steady_pattern_angle()), T, fin_frequency=2.0, episode_duration=22.0)
+    assert m["beta_p2p_steady"] == 0.0
+
+
+# ----- statistics over episodes -----
+def test_wilson_interval_textbook_values():
+    # 3 of 10 at 95 %: z = 1.95996, centre = (0.3 + z^2/20) / (1 + z^2/10) = 0.35550,
+    # half = z sqrt(0.021 + z^2/400) / (1 + z^2/10) = 0.24772 -> (0.1078, 0.6032)
+    # 1 of 10: centre 0.211016, half 0.193136 -> (0.0179, 0.4042); 0 of 1: (0, 2 x 1.92073 / 4.84146)
+    assert wilson_interval(1, 10) == pytest.approx((0.01788, 0.40415), abs=1e-4)
+    assert wilson_interval(0, 1) == pytest.approx((0.0, 0.79345), abs=1e-4)
+    low, high = wilson_interval(3, 10)
+    assert low == pytest.approx(0.10779, abs=1e-4) and high == pytest.approx(0.60322, abs=1e-4)
+    # 0 of 10: low is exactly 0, high = 2 z^2/20 / (1 + z^2/10) = 0.27753; 10 of 10 mirrors it
+    assert wilson_interval(0, 10) == pytest.approx((0.0, 0.27753), abs=1e-4)
+    assert wilson_interval(10, 10) == pytest.approx((0.72247, 1.0), abs=1e-4)
+    # 90 %: z = 1.64485, z^2 = 2.70554 -> centre 0.435277 / 1.270554 = 0.34259,
+    # half = z sqrt(0.021 + 0.0067639) / 1.270554 = 0.21571 -> (0.1269, 0.5583)
+    assert wilson_interval(3, 10, confidence=0.90) == pytest.approx((0.12688, 0.55830), abs=1e-4)
+    assert all(math.isnan(v) for v in wilson_interval(0, 0))
+
+
+def test_cvar_worst_by_hand():
+    values = [3.0, 1.0, np.nan, 10.0, 2.0, 8.0, 9.0, 4.0, np.inf, 5.0, 6.0, 7.0]  # finite: 1 .. 10
+    assert cvar_worst(values) == 10.0  # 10 % of 10 -> the single worst
+    assert cvar_worst(values, 0.25) == 9.0  # ceil(2.5) = 3 worst: 8, 9, 10
+    assert cvar_worst(values, 0.2) == 9.5  # exactly 2: 9, 10
+    assert cvar_worst(values, 0.25, higher_is_worse=False) == 2.0  # 1, 2, 3
+    assert cvar_worst(values, 0.001) == 10.0  # at least one value
+    assert math.isnan(cvar_worst([np.nan, np.inf]))
+    assert cvar_worst([np.nan, 5.0]) == 5.0  # one finite value is its own worst
+
+
+def test_bootstrap_ci_edge_cases():
+    assert all(math.isnan(v) for v in bootstrap_ci([1.0]))
+    assert bootstrap_ci([2.5, 2.5, 2.5]) == (2.5, 2.5)
+    low, high = bootstrap_ci([0.0, 1.0])  # two values: resampled means lie in [0, 1]
+    assert 0.0 <= low <= high <= 1.0 and math.isfinite(low)
+    # median of [0, 0, 0, 0, 1]: BCa is undefined (no resample median above 0 is below the estimate 0),
+    # so the percentile interval: resample median = 1 needs >= 3 ones of 5, P = 0.058 > 2.5 % -> (0, 1)
+    assert bootstrap_ci([0.0, 0.0, 0.0, 0.0, 1.0], np.median) == (0.0, 1.0)
+
+
+def test_bootstrap_ci_is_scipys_bca_with_the_documented_defaults():
+    from scipy import stats
+
+    x = np.array([0.3, 1.9, 0.7, 2.4, 1.1, 0.2, 3.3, 0.9, 1.4, 0.6])
+    for statistic, vectorized in ((np.mean, True), (np.median, True), (np.max, False)):
+        res = stats.bootstrap((x,), statistic, vectorized=vectorized, confidence_level=0.95, n_resamples=2000,
+                              method="BCa", rng=np.random.default_rng(0))
+        expected = (res.confidence_interval.low, res.confidence_interval.high)
+        assert bootstrap_ci(x, statistic) == pytest.approx(expected, rel=1e-12)
+    # the mean's 95 % interval of this sample (mean 1.28, s/sqrt(n) = 0.32) is roughly mean +- 2 x 0.32
+    low, high = bootstrap_ci(x)
+    assert 0.6 < low < 1.28 < high < 2.0
+    narrower = bootstrap_ci(x, confidence=0.5)
+    assert low < narrower.low < narrower.high < high
+
+
+def test_summarize_keeps_finite_values_and_passes_seed_and_resamples():
+    s = summarize([3.0, np.nan, 1.0, np.inf, 2.0, 5.0, 0.5, 4.5], seed=7, n_resamples=500)
+    # finite: 3, 1, 2, 5, 0.5, 4.5 -> mean 16 / 6, median (2 + 3) / 2
+    assert s.n == 6 and s.mean == pytest.approx(16 / 6) and s.median == 2.5
+    finite = np.array([3.0, 1.0, 2.0, 5.0, 0.5, 4.5])
+    assert s.mean_ci == bootstrap_ci(finite, np.mean, seed=7, n_resamples=500)
+    assert s.median_ci == bootstrap_ci(finite, np.median, seed=7, n_resamples=500)
+    assert s.mean_ci != bootstrap_ci(finite, np.mean, seed=0, n_resamples=500)  # the seed matters here
+    # the median interval of a 30-value sample depends on the seed and the number of resamples
+    x = np.arange(30.0) ** 1.5
+    s = summarize(x, seed=7, n_resamples=500)
+    assert s.median_ci == bootstrap_ci(x, np.median, seed=7, n_resamples=500)
+    assert s.median_ci != bootstrap_ci(x, np.median, seed=0, n_resamples=500)
+    assert s.median_ci != bootstrap_ci(x, np.median, seed=7, n_resamples=2000)
+    # defaults: seed 0, 2000 resamples (the signature)
+    assert summarize(x).mean_ci == bootstrap_ci(x, np.mean, seed=0, n_resamples=2000)
+    assert summarize(x).mean_ci != bootstrap_ci(x, np.mean, seed=1, n_resamples=2000)
+    assert summarize(x).median_ci == bootstrap_ci(x, np.median, seed=0, n_resamples=2000)
+    assert summarize(x).mean_ci != bootstrap_ci(x, np.mean, seed=0, n_resamples=2001)
+    one = summarize([4.0])
+    assert (one.n, one.mean, one.median) == (1, 4.0, 4.0) and math.isnan(one.mean_ci.low)
+    empty = summarize([np.nan])
+    assert empty.n == 0 and math.isnan(empty.mean) and math.isnan(empty.median)
+    assert empty.mean_ci is NAN_INTERVAL and empty.median_ci is NAN_INTERVAL
+
+
+def test_trajectory_save_round_trip(tmp_path):
+    tr = traj([1.0, 2.0], target=2.0, beta=[0.0, 0.1])
+    tr.fin_scale = np.array([1.1, 0.9])
+    tr.save(str(tmp_path / "t.npz"))
+    with np.load(tmp_path / "t.npz") as z:
+        # every array field but the missing applied angle; fin_scale as floats
+        assert "applied_beta" not in z.files
+        assert set(z.files) == {"t", "output", "reference", "error", "beta", "state", "fin_force", "fin_moment",
+                                "episode_return", "terminated", "target", "fin_scale"}
+        np.testing.assert_array_equal(z["output"], [1.0, 2.0])
+        np.testing.assert_array_equal(z["beta"], [0.0, 0.1])
+        np.testing.assert_array_equal(z["fin_scale"], [1.1, 0.9])
+        assert z["fin_scale"].dtype == float and float(z["target"]) == 2.0
+
+
+# ----- the episode runner on a scripted env -----
+class ScriptedEnv:
+    """Three steps; step k returns reward k, error k, time k/2; truncates (or terminates) at `end`."""
+
+    class spec_plane:
+        output_index = 1
+
+    def __init__(self, end=3, terminate=False):
+        self.end, self.terminate = end, terminate
+        self.unwrapped, self.target, self.seen = self, 4.0, []
+
+    def reset(self, seed=None, options=None):
+        self.k, self.state = 0, np.array([10.0, 20.0])
+        self.seen.append((seed, options))
+        return 0.0, {"time": 0.0, "reference": 0.5, "tracking_error": -0.5, "fin_force": 0.1, "fin_moment": 0.2,
+                     "applied_bias_angle": 0.05}
+
+    def step(self, action):
+        self.k += 1
+        k = self.k
+        self.state = np.array([10.0 + k, 20.0 + k])
+        info = {"time": k * 0.5, "reference": 1.0, "tracking_error": float(k), "bias_angle": float(action),
+                "fin_force": 0.1 * k, "fin_moment": 0.2 * k, "fin_scale": 1.1}
+        if k >= 2:  # from step 2 on, the actuator model reports half the command
+            info["applied_bias_angle"] = float(action) / 2
+        done = k == self.end
+        return float(k), float(k), done and self.terminate, done and not self.terminate, info
+
+
+class CountingPolicy:
+    def __init__(self):
+        self.resets, self.checked = 0, None
+
+    def check_env(self, env):
+        self.checked = env
+
+    def reset(self):
+        self.resets += 1
+
+    def act(self, obs):
+        return 0.1 * (obs + 1)  # obs k -> 0.1 (k + 1)
+
+
+def test_run_episode_records_every_step():
+    env, policy = ScriptedEnv(), CountingPolicy()
+    tr = run_episode(env, policy, seed=5, options={"target": 4.0})
+    assert env.seen == [(5, {"target": 4.0})] and policy.resets == 1 and policy.checked is env
+    np.testing.assert_allclose(tr.t, [0.0, 0.5, 1.0, 1.5])
+    np.testing.assert_allclose(tr.output, [20.0, 21.0, 22.0, 23.0])  # state[output_index]
+    np.testing.assert_allclose(tr.reference, [0.5, 1.0, 1.0, 1.0])
+    np.testing.assert_allclose(tr.error, [-0.5, 1.0, 2.0, 3.0])
+    # actions from obs 0, 1, 2: 0.1, 0.2, 0.3; beta 0 at reset
+    np.testing.assert_allclose(tr.beta, [0.0, 0.1, 0.2, 0.3])
+    # applied: as reported at reset, the command when not reported (step 1), half of it from step 2
+    np.testing.assert_allclose(tr.applied_beta, [0.05, 0.1, 0.1, 0.15])
+    np.testing.assert_allclose(tr.state, [[10, 20], [11, 21], [12, 22], [13, 23]])
+    np.testing.assert_allclose(tr.fin_force, [0.1, 0.1, 0.2, 0.3])
+    np.testing.assert_allclose(tr.fin_moment, [0.2, 0.2, 0.4, 0.6])
+    assert tr.episode_return == 6.0 and tr.terminated is False and tr.target == 4.0 and tr.fin_scale == 1.1
+
+
+def test_run_episode_stops_at_termination():
+    tr = run_episode(ScriptedEnv(end=2, terminate=True), CountingPolicy(), seed=None)
+    assert tr.t.size == 3 and tr.terminated is True and tr.episode_return == 3.0  # rewards 1 + 2
+
+
+# ----- references -----
+def test_default_reference_is_the_command_filter_and_takes_a_scalar_time():
+    from bauv_gym.references import Reference
+
+    ref = Reference()
+    assert ref.kind == "filter"
+    # G_c is strictly proper (relative degree 4): its step response starts at exactly 0 and ends at 1
+    assert float(ref(0.0, 2.0)) == pytest.approx(0.0, abs=1e-9)
+    assert float(ref(200.0, 2.0)) == pytest.approx(2.0, rel=1e-9)  # slowest pole 0.14/s: e^-28 is gone
+    with pytest.raises(ValueError, match="reference='step' is not valid"):
+        Reference("step")
+
+
+# ----- envs: pure task functions -----
+def test_outside_envelope_edge_is_inside_and_batches_are_per_vehicle():
+    from bauv_gym.envs import outside_envelope
+
+    envelope = np.array([1.0, 2.0])
+    assert not outside_envelope(np.array([1.0, -2.0]), envelope)  # |x| = the envelope is still inside
+    assert outside_envelope(np.array([0.0, np.nan]), envelope)  # NaN counts as outside
+    # components on axis 0, three vehicles: only the second leaves (2.5 > 2)
+    x = np.array([[0.5, 0.5, -1.0], [0.0, 2.5, 2.0]])
+    np.testing.assert_array_equal(outside_envelope(x, envelope[:, None]), [False, True, False])
+
+
+def test_finite_last_state_by_hand():
+    from bauv_gym.envs import HUGE_STATE, finite_last_state
+
+    x = np.array([np.nan, np.inf, -np.inf, 3e6, -3e6, -1.5])
+    # NaN -> 0, +-inf and beyond +-1e6 -> +-1e6, the rest untouched
+    np.testing.assert_array_equal(finite_last_state(x), [0.0, HUGE_STATE, -HUGE_STATE, HUGE_STATE, -HUGE_STATE, -1.5])
+    assert HUGE_STATE == 1e6
+
+
+def test_checked_actions_by_hand():
+    from bauv_gym.envs import checked_actions
+
+    single = checked_actions(0.25, None, 1.2)
+    assert single.shape == (1, 1) and single.dtype == float and single[0, 0] == 0.25
+    assert checked_actions(np.array([[3]]), None, 1.2).dtype == float  # an int is a real number
+    batch = checked_actions([0.1, -0.2, 0.3], 3, 1.2)
+    np.testing.assert_array_equal(batch, [[0.1], [-0.2], [0.3]])
+    np.testing.assert_array_equal(checked_actions(np.array([[0.1], [0.2]]), 2, 1.2), [[0.1], [0.2]])
+    with pytest.raises(ValueError, match="must be real numbers"):
+        checked_actions("0.1", None, 1.2)
+    with pytest.raises(ValueError, match="must hold one bias angle"):
+        checked_actions([0.1, 0.2], None, 1.2)
+    with pytest.raises(ValueError, match=r"per env, shape \(3, 1\)"):
+        checked_actions([0.1, 0.2], 3, 1.2)
+    with pytest.raises(ValueError, match=r"per env, shape \(2, 1\)"):
+        checked_actions(np.zeros((2, 2)), 2, 1.2)
+    with pytest.raises(ValueError, match=r"not finite; the bias angle must lie in \[-1.2, 1.2\]"):
+        checked_actions([0.1, np.inf], 2, 1.2)
+
+
+# ----- servo regulator: design record, order limit, argument checks -----
+def dive_servo(**design):
+    import gymnasium as gym
+
+    from baselines import make_controller
+
+    return make_controller("servo", gym.make("BAUVDive-v0", observation="state"), **design)
+
+
+def test_servo_design_records_the_internal_model():
+    ctrl = dive_servo(k=1)
+    w = ctrl.nominal_plant.fin_omega
+    # eq. 4.19 / 4.20 with k = 1: G1 = diag(0, [0 -w; w 0]), G2 = (b, 0, b), b = 0.5
+    np.testing.assert_array_equal(ctrl.servo.G1, [[0.0, 0.0, 0.0], [0.0, 0.0, -w], [0.0, w, 0.0]])
+    np.testing.assert_array_equal(ctrl.servo.G2, [0.5, 0.0, 0.5])
+
+
+def test_max_order_keeps_the_top_harmonic_below_nyquist():
+    from baselines.servo import max_order
+
+    # k w T < pi: w T = 2 pi / 16 -> k < 8 -> 7; w T = 1 -> k < 3.14 -> 3; w T = pi -> none -> 0
+    assert max_order(2 * math.pi, 1 / 16) == 7
+    assert max_order(1.0, 1.0) == 3
+    assert max_order(math.pi, 1.0) == 0
+    assert max_order(4.0, 1.0) == 0  # pi / 4 < 1: clipped at 0, not negative
+
+
+def test_servo_default_internal_weight_depends_on_the_order():
+    # k = 0: the thesis weight 1.0; k >= 1: this package's dive default 2e3 (baselines/servo.py DEFAULT_DESIGN)
+    assert dive_servo(k=0).q_internal == 1.0
+    assert dive_servo(k=1).q_internal == 2e3
+    assert dive_servo(k=2).q_internal == 2e3
+
+
+def test_servo_passes_each_weight_to_the_design():
+    ctrl = dive_servo(k=1, r=2e-4, q_plant=3.0, q_internal=50.0, b=0.25)
+    assert ctrl.servo.r == 2e-4
+    # Q = diag(q_plant x 4 dive states, q_internal x 3 internal states), eq. 4.25
+    np.testing.assert_array_equal(np.diag(ctrl.servo.Q), [3.0] * 4 + [50.0] * 3)
+    np.testing.assert_array_equal(ctrl.servo.G2, [0.25, 0.0, 0.25])
+
+
+@pytest.mark.parametrize("name", ["r", "q_plant", "q_internal", "b"])
+@pytest.mark.parametrize("value", [-1.0, 1e13])  # below 0, above MAX_WEIGHT = 1e12
+def test_servo_weight_errors_name_the_argument_and_its_range(name, value):
+    with pytest.raises(ValueError, match=rf"^{name}={value!r} is not valid; it must be a finite number in \(0, 1000000000000.0\)$"):
+        dive_servo(**{name: value})
+
+
+def test_servo_order_and_unknown_key_errors_name_themselves():
+    with pytest.raises(ValueError, match=r"^k=-1 is not valid; it must be an integer in \[0, "):
+        dive_servo(k=-1)
+    with pytest.raises(ValueError, match=r"unknown design argument\(s\) \['weight'\] for controller 'servo'"):
+        dive_servo(weight=1.0)
+
+
+def test_periodic_loop_radius_refuses_a_period_that_does_not_divide_the_fin_period():
+    from baselines.servo import periodic_loop_radius
+
+    ctrl = dive_servo(k=1)
+    plant = ctrl.nominal_plant
+    with pytest.raises(ValueError, match="the control period must divide the fin period"):
+        periodic_loop_radius(plant, 1.0 / (plant.fin_frequency * 10.5), ctrl.servo)  # 10.5 steps a period
+
+
+# ----- actuator closed forms (rate limiter + first-order lag), hand-solved -----
+def test_lag_knee_without_a_ramp():
+    from bauv_gym.actuator import lag_knee
+
+    # no rate limit, or the limiter already at the command: no ramp (s* = 0, ramp rate 0), lag unchanged
+    assert lag_knee(1.0, 0.0, 0.3, math.inf, 0.5, 0.1) == (0.0, 0.0, 0.3)
+    assert lag_knee(1.0, 1.0, 0.3, 2.0, 0.5, 0.1) == (0.0, 0.0, 0.3)
+
+
+def test_lag_knee_inside_the_step():
+    from bauv_gym.actuator import lag_knee
+
+    # c ramps 0 -> 1 at 10 /s: s* = 0.1 s, rho = +10. tau = 0: a follows c, a(s*) = 1.
+    assert lag_knee(1.0, 0.0, 0.0, 10.0, 0.0, 0.5) == pytest.approx((0.1, 10.0, 1.0))
+    # tau = 1 s, a(0) = 0: a' = (10 s - a) / tau -> a(s) = 10 (s - tau (1 - e^{-s/tau})); a(0.1) = 0.0483742
+    s_star, rho, a_star = lag_knee(1.0, 0.0, 0.0, 10.0, 1.0, 0.5)
+    assert (s_star, rho) == pytest.approx((0.1, 10.0)) and a_star == pytest.approx(10 * (0.1 - (1 - math.exp(-0.1))))
+    # ramp down 0.5 -> -0.5 at 4 /s: s* = 0.25 s, rho = -4
+    assert lag_knee(-0.5, 0.5, 0.5, 4.0, 0.0, 0.5) == pytest.approx((0.25, -4.0, -0.5))
+
+
+def test_lagged_at_after_the_knee():
+    from bauv_gym.actuator import lagged_at
+
+    # after the knee s* = 1 s the lag relaxes to u = 2 from a* = 1 with tau = 0.5 s:
+    # a(1.5) = 2 + (1 - 2) e^{-(1.5 - 1) / 0.5} = 2 - e^{-1}
+    tau, s = 0.5, 1.5
+    got = lagged_at(s, math.exp(-s / tau), 2.0, 0.0, 0.0, tau, 1.0, 4.0, 1.0)
+    assert got == pytest.approx(2.0 - math.exp(-1.0))
+
+
+# ----- disturbances -----
+def test_current_step_is_the_documented_gauss_markov_update():
+    from bauv_gym.disturbances import current_step
+
+    # V+ = mean + decay (V - mean) + std xi = 0.5 + 0.9 x 0.5 + 0.1 x 2 = 1.15
+    assert current_step(1.0, 0.5, 0.9, 0.1, 2.0) == pytest.approx(1.15)
+    assert current_step(0.0, 0.5, 0.9, 0.1, -1.0) == pytest.approx(0.5 - 0.45 - 0.1)
+
+
+def test_range_draw_fixed_draws_nothing_and_a_range_draws_uniform():
+    from bauv_gym.disturbances import Range
+
+    rng = np.random.default_rng(3)
+    assert Range(2.0, 2.0).draw(rng) == 2.0
+    assert rng.random() == np.random.default_rng(3).random()  # the fixed part left the stream alone
+    rng = np.random.default_rng(3)
+    got = Range(1.0, 3.0).draw(rng)
+    assert got == np.random.default_rng(3).uniform(1.0, 3.0) and 1.0 < got < 3.0
+
+
+def test_an_infinite_current_std_is_refused():
+    from bauv_gym.disturbances import disturbance_spec
+
+    with pytest.raises(ValueError, match=r"disturbance\['current'\]\['std'\]=inf is not valid"):
+        disturbance_spec({"current": {"std": math.inf, "time_constant": 5.0}})
