@@ -514,6 +514,8 @@ class BAUVEnv(gym.Env):
         self._actuator = rest_state(self.realism.actuator, 1)
         self._episode_realism = episode.realism
         self._load_parameters[:, 0] = load_parameters(episode.realism.disturbance)
+        out = self.spec_plane.output_index  # the output's sensor, as floats for _measured_output
+        self._output_bias, self._output_noise_std = float(episode.realism.sensor_bias[out]), float(self.realism.noise_std[out])
         self._noise = episode.realism.noise
         disturbance = episode.realism.disturbance
         self._current = 0.0 if disturbance is None else disturbance.current_start
@@ -717,15 +719,25 @@ class BAUVEnv(gym.Env):
         row = self._noise[self._step_index % NOISE_BLOCK_STEPS, :-1] if self._noise is not None else 0.0
         return measured_state(self._x, self._episode_realism.sensor_bias, self.realism.noise_std, row)
 
+    def _measured_output(self) -> float:
+        """The measured output alone (sensors.measured_state on one component, in floats: cheaper than the vector)."""
+        out = self.spec_plane.output_index
+        if not self._has_sensor_noise:
+            return float(self._x[out])
+        noise = float(self._noise[self._step_index % NOISE_BLOCK_STEPS, out]) if self._noise is not None else 0.0
+        return measured_state(float(self._x[out]), self._output_bias, self._output_noise_std, noise)
+
     def _observation(self, ref: float) -> np.ndarray:
         k = self._step_index
         if k < self._phase_table.shape[1]:
             sin_phase, cos_phase = self._phase_table[:, k].tolist()
         else:
             sin_phase, cos_phase = fin_phase_table(self.nominal_plant.fin_omega, self.control_period, k + 1, first=k)[:, 0].tolist()
-        measured = self._measured()
-        y = float(measured[self.spec_plane.output_index])
-        x = measured.tolist() if self.observation_mode == "state" else None
+        if self.observation_mode == "state":
+            x = self._measured().tolist()
+            y = x[self.spec_plane.output_index]
+        else:
+            x, y = None, self._measured_output()
         entries = observation_entries(y, ref, sin_phase, cos_phase, x)
         if self.observes_applied_angle:
             entries.append(self.applied_bias_angle)
