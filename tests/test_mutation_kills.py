@@ -395,12 +395,25 @@ def test_servo_order_and_unknown_key_errors_name_themselves():
         dive_servo(weight=1.0)
 
 
+def test_servo_refuses_weights_without_an_accurate_riccati_solution():
+    # r / q = 1e22: no LQR solution; r / q_plant = 1 with q_internal = b = 1e11 (k = 3): a "solution" whose
+    # closed loop is not stable (|z| slightly above 1). Both errors name every weight. (python-control's
+    # numerics decide where these limits fall; both weight sets lie inside the accepted (0, 1e12).)
+    with pytest.raises(ValueError, match=r"^servo design with k=2, r=1e\+11, q_plant=1e-11, q_internal=1e-11, b=1e-11 "
+                                         r"has no LQR solution \("):
+        dive_servo(k=2, r=1e11, q_plant=1e-11, q_internal=1e-11, b=1e-11)
+    with pytest.raises(ValueError, match=r"^servo design with k=3, r=1e-11, q_plant=1e-11, q_internal=1e\+11, b=1e\+11 is not "
+                                         r"a stabilising LQR gain \(closed-loop \|z\| = 1\.\d+\); "
+                                         r"the weights are too far apart for an accurate Riccati solution$"):
+        dive_servo(k=3, r=1e-11, q_plant=1e-11, q_internal=1e11, b=1e11)
+
+
 def test_periodic_loop_radius_refuses_a_period_that_does_not_divide_the_fin_period():
     from baselines.servo import periodic_loop_radius
 
     ctrl = dive_servo(k=1)
     plant = ctrl.nominal_plant
-    with pytest.raises(ValueError, match="the control period must divide the fin period"):
+    with pytest.raises(ValueError, match="^the control period must divide the fin period for a one-period monodromy$"):
         periodic_loop_radius(plant, 1.0 / (plant.fin_frequency * 10.5), ctrl.servo)  # 10.5 steps a period
 
 
