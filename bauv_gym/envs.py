@@ -574,7 +574,8 @@ class BAUVEnv(gym.Env):
 
     # ----- helpers -------------------------------------------------------------
     def _draw_episode(self, rng: np.random.Generator, options: dict[str, Any] | None) -> "Episode":
-        """Everything a reset decides, from `rng` and the reset options; the env itself is not changed."""
+        """Everything a reset decides, from `rng` and the reset options; the env itself is not changed
+        (except the flag of the one-time reference-rate warning)."""
         if options is not None and not isinstance(options, dict):
             raise ValueError(f"options={options!r} is not valid; it must be a dict with keys from {RESET_OPTIONS}")
         options = {} if options is None else dict(options)

@@ -17,7 +17,6 @@ prints each policy's failure rate per part: which feature breaks which controlle
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
@@ -71,7 +70,7 @@ def _policy(label: str, env, models_dir: str):
         from agents.policy import PPOPolicy
 
         return PPOPolicy(env, model_path=os.path.join(models_dir, env.unwrapped.spec_plane.name, "model.zip"))
-    from baselines import controller_class, make_controller
+    from baselines import make_controller
 
     return make_controller(name, env, **design)
 

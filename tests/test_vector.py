@@ -177,7 +177,6 @@ def test_compiled_kernel_equals_numpy_kernel(plane):
     t = env.template
     rng = np.random.default_rng(0)
     x = rng.normal(scale=0.3, size=(len(spec.state_names), 7))
-    beta = rng.uniform(-1, 1, size=7)
     loads = env._stage_loads(env._step_index + 3)
     fast = accel.control_step_kernel(spec.derivatives, spec.coefficient_type, jit=True)
     reference = accel.control_step_kernel(spec.derivatives, spec.coefficient_type, jit=False)
