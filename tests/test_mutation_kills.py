@@ -473,3 +473,34 @@ def test_an_infinite_current_std_is_refused():
 
     with pytest.raises(ValueError, match=r"disturbance\['current'\]\['std'\]=inf is not valid"):
         disturbance_spec({"current": {"std": math.inf, "time_constant": 5.0}})
+
+
+def test_wave_at_a_given_frequency_and_the_current_start():
+    from bauv_gym.disturbances import disturbance_spec, draw_disturbance
+
+    # a fixed 0.25 Hz wave: w_w = 2 pi 0.25 = pi / 2 rad/s, not the fin's 7 rad/s
+    spec = disturbance_spec({"wave": {"force": 0.1, "frequency": 0.25}})
+    assert draw_disturbance(np.random.default_rng(0), spec, fin_omega=7.0).wave_omega == pytest.approx(math.pi / 2)
+    # a drawn frequency is the first draw: 2 pi U(0.2, 0.3)
+    spec = disturbance_spec({"wave": {"force": 0.1, "frequency": (0.2, 0.3)}})
+    expected = 2 * math.pi * np.random.default_rng(1).uniform(0.2, 0.3)
+    assert draw_disturbance(np.random.default_rng(1), spec, fin_omega=7.0).wave_omega == pytest.approx(expected)
+    # current 0.3 m/s, std 0.1: the stationary start is mean + std xi, xi the only draw (all else fixed)
+    spec = disturbance_spec({"current": {"speed": 0.3, "std": 0.1, "time_constant": 10.0}})
+    xi = np.random.default_rng(2).standard_normal()
+    assert draw_disturbance(np.random.default_rng(2), spec, fin_omega=7.0).current_start == pytest.approx(0.3 + 0.1 * xi)
+    # no current noise: the start is the mean and nothing is drawn
+    rng = np.random.default_rng(2)
+    draw = draw_disturbance(rng, disturbance_spec({"current": {"speed": 0.3}}), fin_omega=7.0)
+    assert draw.current_start == 0.3 and rng.random() == np.random.default_rng(2).random()
+
+
+def test_disturbance_load_and_current_decay_by_hand():
+    from bauv_gym.disturbances import current_decay, disturbance_load, disturbance_spec
+
+    # (F_0 + A_F s, M_0 + A_M s) at s = 0.5: (1 + 0.2, 2 + 0.3)
+    assert disturbance_load(0.5, 1.0, 2.0, 0.4, 0.6) == pytest.approx((1.2, 2.3))
+    assert current_decay(disturbance_spec({"current": {"speed": 0.3}}), 0.5) == (1.0, 0.0)  # constant current
+    # T = 10 s, T_c = 0.5 s: decay e^-0.05, drive 0.1 sqrt(1 - e^-0.1)
+    decay, drive = current_decay(disturbance_spec({"current": {"std": 0.1, "time_constant": 10.0}}), 0.5)
+    assert decay == pytest.approx(math.exp(-0.05)) and drive == pytest.approx(0.1 * math.sqrt(1 - math.exp(-0.1)))
