@@ -225,15 +225,17 @@ class ScriptedEnv:
     class spec_plane:
         output_index = 1
 
-    def __init__(self, end=3, terminate=False):
-        self.end, self.terminate = end, terminate
+    def __init__(self, end=3, terminate=False, reset_applied=0.05):
+        self.end, self.terminate, self.reset_applied = end, terminate, reset_applied
         self.unwrapped, self.target, self.seen = self, 4.0, []
 
     def reset(self, seed=None, options=None):
         self.k, self.state = 0, np.array([10.0, 20.0])
         self.seen.append((seed, options))
-        return 0.0, {"time": 0.0, "reference": 0.5, "tracking_error": -0.5, "fin_force": 0.1, "fin_moment": 0.2,
-                     "applied_bias_angle": 0.05}
+        info = {"time": 0.0, "reference": 0.5, "tracking_error": -0.5, "fin_force": 0.1, "fin_moment": 0.2}
+        if self.reset_applied is not None:
+            info["applied_bias_angle"] = self.reset_applied
+        return 0.0, info
 
     def step(self, action):
         self.k += 1
@@ -280,8 +282,9 @@ def test_run_episode_records_every_step():
 
 
 def test_run_episode_stops_at_termination():
-    tr = run_episode(ScriptedEnv(end=2, terminate=True), CountingPolicy(), seed=None)
+    tr = run_episode(ScriptedEnv(end=2, terminate=True, reset_applied=None), CountingPolicy(), seed=None)
     assert tr.t.size == 3 and tr.terminated is True and tr.episode_return == 3.0  # rewards 1 + 2
+    assert tr.applied_beta[0] == 0.0  # not reported at reset: the fin rests at 0
 
 
 # ----- references -----
