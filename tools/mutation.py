@@ -48,6 +48,15 @@ def parse_args(argv: list[str] | None = None) -> Args:
     return Args(**vars(parser.parse_args(argv)))
 
 
+def tree_label() -> str:
+    """HEAD and, if the checkout differs from it, the changed paths (the copy takes the working tree as it is)."""
+    head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True).stdout.strip()
+    changed = subprocess.run(["git", "status", "--porcelain", "--untracked-files=all"], cwd=REPO,
+                             capture_output=True, text=True).stdout.split("\n")
+    changed = [line[3:] for line in changed if line.strip()]
+    return head + (f" + uncommitted {', '.join(changed)}" if changed else "")
+
+
 def copy_tree(dest: Path) -> None:
     files = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
                            cwd=REPO, check=True, capture_output=True).stdout.decode().split("\0")
@@ -90,6 +99,7 @@ def score(results: str) -> dict[str, Counter]:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    label = tree_label()
     copy_tree(args.dir)
     narrow_config(args.dir / "pyproject.toml", args.module, args.tests)
     env = dict(os.environ, BAUV_GYM_DISABLE_JIT="1")
@@ -99,7 +109,8 @@ def main(argv: list[str] | None = None) -> int:
                              capture_output=True, text=True).stdout
     (args.dir / "mutmut-results.txt").write_text(results)
     counts = score(results)
-    print(f"\n{'module':40s} {'killed':>7s} {'survived':>9s} {'no tests':>9s} {'other':>6s} {'score':>7s}")
+    print(f"\ntree: {label}")
+    print(f"{'module':40s} {'killed':>7s} {'survived':>9s} {'no tests':>9s} {'other':>6s} {'score':>7s}")
     for module, c in sorted(counts.items()):
         killed = sum(c[s] for s in KILLED)
         tested = sum(n for s, n in c.items() if s not in NOT_RUN)
