@@ -34,4 +34,4 @@ $(MUTATION_STAMP): $(STAMP)
 	touch $(MUTATION_STAMP)
 
 mutation: $(MUTATION_STAMP)
-	$(PY) tools/mutation.py $(MUTATION_ARGS)
+	$(PY) tests/mutation.py $(MUTATION_ARGS)
