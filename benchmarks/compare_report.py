@@ -5,13 +5,12 @@ from __future__ import annotations
 import io
 import math
 import os
-import re
 
 import numpy as np
 
 from bauv_gym.evaluation import bootstrap_ci, cvar_worst, summarize, wilson_interval
 
-from . import atomic, tracks
+from . import atomic, docs_section, tracks
 from .tracks import ENV_IDS, TRACKS
 
 DOCS_PATH = "docs/compare.md"
@@ -259,15 +258,7 @@ def readme_section(aggs: list[dict], ranks: list[dict], settings: dict) -> str:
 
 def write_readme_section(path: str, section: str) -> None:
     """Replace the text between the README's compare markers (added after the Results heading if missing)."""
-    with open(path) as fh:
-        text = fh.read()
-    block = f"{README_BEGIN}\n{section}{README_END}"
-    if README_BEGIN in text and README_END in text:
-        pattern = re.escape(README_BEGIN) + r".*?" + re.escape(README_END)
-        text = re.sub(pattern, lambda _: block, text, count=1, flags=re.S)
-    else:
-        text = text.replace("## Results\n", f"## Results\n\n{block}\n", 1)
-    atomic.write_text(path, text)
+    docs_section.write_section(path, README_BEGIN, README_END, section, anchor="## Results\n")
 
 
 # ----- figures -----

@@ -35,7 +35,7 @@ import numpy as np
 
 import bauv_gym
 from bauv_gym import accel
-from benchmarks import atomic, cli
+from benchmarks import atomic, cli, docs_section
 
 TARGETS = {
     "single_nonlinear_vs_pendulum": 0.5,  # BAUVDive-v0 steps/s / Pendulum-v1 steps/s
@@ -57,6 +57,8 @@ class Args:
     vector_seconds: float = 0.6  # stepping time per vector-env size
     ppo_timesteps: int = 8192
     force: bool = False  # replace an existing --out other than the default results/speed.json
+    write_docs: bool = False  # write the figures table into docs/speed.md and README.md (between their speed markers)
+    docs_root: str = "."  # where README.md and docs/speed.md are (tests point it at a copy)
 
     @classmethod
     def parse(cls, argv: list[str] | None = None) -> "Args":
@@ -273,6 +275,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     }
     payload = {
         "command": "python -m benchmarks.speed " + " ".join(sys.argv[1:] if argv is None else argv),
+        "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         "args": dataclasses.asdict(args),
         "git_commit": _git_commit(),
         "machine": {"platform": platform.platform(), "python": platform.python_version(), "cpus": os.cpu_count(),
@@ -291,7 +294,57 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     }
     atomic.write_json(args.out, payload)
     _print_report(payload, big)
+    if args.write_docs:
+        table = docs_table(payload, big)
+        for name in ("docs/speed.md", "README.md"):
+            docs_section.write_section(os.path.join(args.docs_root, name), DOCS_BEGIN, DOCS_END, table)
     return payload
+
+
+DOCS_BEGIN = "<!-- speed:begin (written by python -m benchmarks.speed --write-docs) -->"
+DOCS_END = "<!-- speed:end -->"
+
+
+def docs_table(p: dict[str, Any], big: str) -> str:
+    """The figures table of docs/speed.md and the README, from one run's payload, stamped."""
+    rates, vector, ratios = p["single_env"]["steps_per_s"], p["vector_env"], p["ratios"]
+    pendulum = rates["Pendulum-v1"]
+    extra = vector["extra"]
+    load = p["machine"]["load_average_start"][0], p["machine"]["load_average_end"][0]
+
+    def target(name: str) -> str:
+        t = p["targets"].get(name)
+        return "" if t is None else f">= {t['target']:,}: {'met' if t['met'] else '**not met**'}"
+
+    def x(name: str) -> str:
+        return f"{rates[name]:,.0f} steps/s = {rates[name] / pendulum:.2f}x"
+
+    rows = [
+        ("single env `BAUVDive-v0` through `gym.make`, fixed action", f"{x('BAUVDive-v0')} `Pendulum-v1` ({pendulum:,.0f})",
+         target("single_nonlinear_vs_pendulum")),
+        ("single env `BAUVYaw-v0`", x("BAUVYaw-v0"), ""),
+        ("single env `model=\"linear\"` (dive / yaw)", f"{x('BAUVDive-v0 linear')} / {x('BAUVYaw-v0 linear')}", ""),
+        ("single env `BAUVDive-v0` without numba (numpy path)", f"{x('BAUVDive-v0 numpy path')}", ""),
+        ("single env `realism=\"realistic\"` (dive / yaw)", f"{x('BAUVDive-v0 realistic')} / {x('BAUVYaw-v0 realistic')}",
+         target("single_realistic_vs_pendulum")),
+        (f"vector env `BAUVDive-v0`, N = {big}", f"{vector['BAUVDive-v0'][big]['env_steps_per_s']:,.0f} env-steps/s",
+         target("vector_nonlinear_n4096_env_steps_per_s")),
+        ("vector env `BAUVDive-v0`, N = " + " / ".join(vector["BAUVDive-v0"]),
+         " / ".join(f"{r['env_steps_per_s']:,.0f}" for r in vector["BAUVDive-v0"].values()) + " env-steps/s", ""),
+        (f"vector env `BAUVYaw-v0`, N = {big}", f"{extra[f'BAUVYaw-v0 N={big}']['env_steps_per_s']:,.0f} env-steps/s", ""),
+        (f"vector env `realism=\"realistic\"`, N = {big} (dive / yaw)",
+         f"{ratios['vector_realistic_vs_default_n4096']:.2f}x / {ratios['vector_yaw_realistic_vs_default_n4096']:.2f}x the default",
+         target("vector_realistic_vs_default_n4096")),
+        (f"vector env `model=\"linear\"`, N = {big}", f"{extra[f'BAUVDive-v0 linear N={big}']['env_steps_per_s']:,.0f} env-steps/s", ""),
+        ("`SyncVectorEnv` of `Pendulum-v1`, N = 64", f"{vector['Pendulum-v1 SyncVectorEnv N=64']['env_steps_per_s']:,.0f} env-steps/s", ""),
+        (f"SB3 PPO, {p['ppo']['timesteps']} steps, identical settings, 1 torch thread",
+         f"{ratios['ppo_dive_vs_pendulum']:.2f}x `Pendulum-v1`'s frames/s", target("ppo_dive_vs_pendulum")),
+    ]
+    head = (f"Commit `{p['git_commit'][:7]}`, {p['date']}, `{p['command']}`: wall {p['wall_s']:.0f} s, "
+            f"{p['machine']['cpus']} cpus, load average {load[0]:.1f} -> {load[1]:.1f}, numba {p['machine']['numba_jit']}"
+            + (" (--quick: a tiny budget; these figures only show that the script runs)" if p["args"]["quick"] else "") + ".\n\n")
+    lines = ["| what | measured | target |", "|---|---|---|"] + [f"| {a} | {b} | {c} |" for a, b, c in rows]
+    return head + "\n".join(lines) + "\n"
 
 
 def _print_report(p: dict[str, Any], big: str) -> None:

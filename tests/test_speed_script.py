@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -12,12 +13,25 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def _table_rows(text: str) -> list[str]:
+    """The 'what' column of the speed section's table, digits dropped (a quick run has other sizes)."""
+    from benchmarks.speed import DOCS_BEGIN, DOCS_END
+
+    section = text.split(DOCS_BEGIN, 1)[1].split(DOCS_END, 1)[0]
+    rows = [line.split("|")[1].strip() for line in section.splitlines() if line.startswith("| ") and "---" not in line]
+    return [re.sub(r"[\d,]+", "#", row) for row in rows]
+
+
 def test_speed_quick_writes_json(tmp_path):
     out = tmp_path / "nested" / "speed.json"
+    docs_root = tmp_path / "root"  # a copy of the two files --write-docs edits
+    (docs_root / "docs").mkdir(parents=True)
+    for name in ("README.md", "docs/speed.md"):
+        (docs_root / name).write_text((ROOT / name).read_text())
     # The numpy path skips numba's compilation, which would dominate a run this short.
     env = dict(os.environ, BAUV_GYM_DISABLE_JIT="1")
     result = subprocess.run(
-        [sys.executable, "-m", "benchmarks.speed", "--quick", "--out", str(out)],
+        [sys.executable, "-m", "benchmarks.speed", "--quick", "--out", str(out), "--write-docs", "--docs-root", str(docs_root)],
         cwd=ROOT, env=env, capture_output=True, text=True, timeout=180,
     )
     assert result.returncode == 0, result.stderr[-2000:]
@@ -35,3 +49,8 @@ def test_speed_quick_writes_json(tmp_path):
     assert ratios["single_nonlinear_vs_pendulum"] == single["BAUVDive-v0"] / single["Pendulum-v1"]
     for name, target in payload["targets"].items():
         assert target["met"] == (target["measured"] >= target["target"])
+    # --write-docs: the same table structure as the committed docs, stamped with this run
+    for name in ("README.md", "docs/speed.md"):
+        written, committed = (docs_root / name).read_text(), (ROOT / name).read_text()
+        assert _table_rows(written) == _table_rows(committed)
+        assert "--quick: a tiny budget" in written and payload["git_commit"][:7] in written

@@ -1,0 +1,26 @@
+"""Write a command's output into a marked section of a Markdown file (README.md, docs/*.md)."""
+
+from __future__ import annotations
+
+import re
+
+from benchmarks import atomic
+
+
+def write_section(path: str, begin: str, end: str, section: str, anchor: str | None = None) -> None:
+    """Replace the text between the `begin` and `end` marker lines of `path` with `section`.
+
+    Without the markers the block goes after the line `anchor` (or at the end of the file).
+    Written atomically.
+    """
+    with open(path) as fh:
+        text = fh.read()
+    block = f"{begin}\n{section.rstrip()}\n{end}"
+    if begin in text and end in text:
+        pattern = re.escape(begin) + r".*?" + re.escape(end)
+        text = re.sub(pattern, lambda _: block, text, count=1, flags=re.S)
+    elif anchor is not None and anchor in text:
+        text = text.replace(anchor, f"{anchor}\n{block}\n", 1)
+    else:
+        text = text.rstrip("\n") + f"\n\n{block}\n"
+    atomic.write_text(path, text)
