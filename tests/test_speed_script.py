@@ -19,7 +19,7 @@ def _table_rows(text: str) -> list[str]:
 
     section = text.split(DOCS_BEGIN, 1)[1].split(DOCS_END, 1)[0]
     rows = [line.split("|")[1].strip() for line in section.splitlines() if line.startswith("| ") and "---" not in line]
-    return [re.sub(r"[\d,]+", "#", row) for row in rows]
+    return [re.sub(r"#( / #)+", "#", re.sub(r"[\d,]+", "#", row)) for row in rows]  # a quick run lists fewer sizes
 
 
 def test_speed_quick_writes_json(tmp_path):
