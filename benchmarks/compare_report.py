@@ -8,6 +8,7 @@ import os
 
 import numpy as np
 
+from bauv_gym import realism
 from bauv_gym.evaluation import bootstrap_ci, cvar_worst, summarize, wilson_interval
 
 from . import atomic, docs_section, tracks
@@ -45,9 +46,10 @@ TRACK_TEXT = {
                 "start offsets (dive +-0.5 m depth or +-5 deg pitch; yaw +-5 deg heading or +-0.1 rad/s yaw rate); "
                 "set points at the edges of the target range (+-3 m, +-45 deg) and small ones (+-0.1 m, +-1 deg); "
                 "fin set sec6.4. Seeds disjoint from every training and validation seed",
-    "realistic": "`realism=\"realistic\"` (4-step actuator delay, 300 deg/s rate limit, 0.1 s fin lag, sensor noise "
-                 "and bias, constant + fin-frequency wave disturbances, drifting current, random start state), every "
-                 "draw from the seed, fin 6 and 8 Hz",
+    "realistic": (f"`realism=\"realistic\"` ({realism.ACTUATOR_DELAY * 1e3:.0f} ms actuator delay, "
+                  f"{realism.ACTUATOR_RATE_LIMIT:g} rad/s bias-rate limit, {realism.ACTUATOR_TIME_CONSTANT:g} s fin lag, "
+                  "sensor noise and bias, constant + fin-frequency wave disturbances, drifting current, random start "
+                  "state; docs/model.md), every draw from the seed, fin 6 and 8 Hz"),
 }
 
 
