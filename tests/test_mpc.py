@@ -170,7 +170,7 @@ def test_without_osqp_the_error_names_the_extra(monkeypatch):
 
 
 def test_actuator_lag_is_modelled(osqp):
-    """A 0.1 s fin lag (the realistic preset's): the design carries it as a state and the dive holds."""
+    """A 0.1 s fin lag (ten times the realistic preset's 0.01 s): the design carries it as a state and the dive holds."""
     try:
         env = gym.make("BAUVDive-v0", observation="state", episode_duration=8.0, actuator_time_constant=0.1)
     except TypeError:
