@@ -117,10 +117,6 @@ def _choice(name: str, value: str, valid: tuple[str, ...]) -> str:
     return value
 
 
-def _finite_number(name: str, value: Any) -> float:
-    return checked_number(name, value)
-
-
 def _target_range(value: Any, default: tuple[float, float], limit: float, output: str) -> tuple[float, float]:
     """(low, high) of the set-point draw: finite, low <= high, inside the safe envelope |output| <= limit."""
     if value is None:
@@ -546,7 +542,7 @@ class BAUVEnv(gym.Env):
         reward = float(step_reward(error, finite, terminated, command, t, self._reward_params, ScalarOps))
         if terminated:  # keep the last observation finite; the episode ends here
             x = finite_last_state(x)
-        current = self._next_current(k) if self._has_current else self._current
+        current = self._next_current(k)
         # commit (the actuator's state advanced with the stage inputs; nothing after the action check raises)
         if self._ideal_inputs:
             applied, end_load = command, (0.0, 0.0)
@@ -584,7 +580,7 @@ class BAUVEnv(gym.Env):
             raise ValueError(f"unknown reset option(s) {sorted(unknown)}; valid keys are {RESET_OPTIONS}")
         plane = self.spec_plane
         drawn_target, drawn_scale = draw_episode(rng, self.target_range, self.fin_uncertainty, self.randomization)
-        target = _finite_number("target", options["target"]) if "target" in options else float(drawn_target)
+        target = checked_number("target", options["target"]) if "target" in options else float(drawn_target)
         check_in_envelope("target", np.array([target]), (plane.state_names[plane.output_index],), self._envelope[plane.output_index : plane.output_index + 1])
         self._warn_if_reference_too_fast(target)
         fin_scale = self._validated_scale(options["fin_scale"]) if "fin_scale" in options else drawn_scale
@@ -684,9 +680,9 @@ class BAUVEnv(gym.Env):
 
     def _next_current(self, step_index: int) -> float:
         """The current held over the next step (Gauss-Markov update with this step's draw)."""
-        draw = self._episode_realism.disturbance
         if not self._has_current or self._noise is None:
             return self._current
+        draw = self._episode_realism.disturbance
         decay, drive = self._current_decay
         noise = self._noise[step_index % NOISE_BLOCK_STEPS, -1]
         return float(current_step(self._current, draw.current_mean, decay, drive, noise))
