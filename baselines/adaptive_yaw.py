@@ -21,6 +21,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from . import register_controller
 from ._design import check_design_keys, positive_float
 from .base import Controller
@@ -49,7 +51,7 @@ class AdaptiveYaw(Controller):
     planes = ("yaw",)
     observation_mode = "state"
     observes = "yaw psi and yaw rate r (from the state observation) and the reference psi_r"
-
+    vectorised = True
 
     def _design(self, **design: Any) -> None:
         check_design_keys(self.name, design, DESIGN_ARGUMENTS)
@@ -63,15 +65,17 @@ class AdaptiveYaw(Controller):
         self.reference_rate = reference_rate
 
     def _reset(self) -> None:
-        self.k_hat = self.k_hat0
-        self.integral = 0.0  # integral of u_f = -K_hat e1 (eq. 3.23)
-        self.previous_reference: float | None = None
-        self.e1 = 0.0
+        shape = self.batch_shape
+        self.k_hat = np.full(shape, self.k_hat0)
+        self.integral = np.zeros(shape)  # integral of u_f = -K_hat e1 (eq. 3.23)
+        self.previous_reference: np.ndarray | None = None
+        self.e1 = np.zeros(shape)
 
-    def _act(self, obs) -> float:
+    def _act(self, obs):
+        """obs: (obs_dim,) or signal-first (obs_dim, n); the bias angle, a float or shape (n,)."""
         layout = self.layout
-        psi, psi_ref = float(obs[layout.output]), float(obs[layout.reference])
-        yaw_rate = float(obs[layout.state][self.state_names.index("r")])
+        psi, psi_ref = obs[layout.output], obs[layout.reference]
+        yaw_rate = obs[layout.state][self.state_names.index("r")]
         ref_rate = 0.0
         if self.reference_rate and self.previous_reference is not None:
             ref_rate = (psi_ref - self.previous_reference) / self.control_period

@@ -55,6 +55,9 @@ class Controller(ABC):
     planes: ClassVar[tuple[str, ...]]  # "dive" and/or "yaw"
     observation_mode: ClassVar[str]  # what the policy needs: "output" or "state"
     observes: ClassVar[str]  # one line for reports: which signals it uses
+    # True: `_reset` and `_act` also run a batch (see `batch`): with `self.batch_shape == (n,)` the
+    # state arrays get a trailing batch axis and `_act` takes the observations signal-first, (obs_dim, n)
+    vectorised: ClassVar[bool] = False
 
     def __init__(self, env, **design: Any):
         base = env.unwrapped
@@ -80,6 +83,7 @@ class Controller(ABC):
         self.state_names = base.spec_plane.state_names
         self.layout = base.observation_layout  # where each signal sits in the observation
         self.design = dict(design)
+        self.batch_shape: tuple[int, ...] = ()  # () for one episode; (n,) in a vectorised batch
         self._design(**design)
         self._copies: list[Controller] = []
         self.reset()
@@ -119,6 +123,17 @@ class Controller(ABC):
             )
         return np.array([self._act(obs)], dtype=np.float32)
 
+    def batch(self, n: int) -> "BatchPolicy":
+        """This design run on `n` episodes at once: `act((n, obs_dim) observations) -> (n,)` bias angles.
+
+        Vectorised controllers step every episode as one array expression, others keep one copy per
+        episode; either way each episode sees exactly what `act` would give it alone."""
+        return BatchPolicy(self, n)
+
+    def _reset_member(self, env, index: int) -> None:
+        """Reset for episode `index` of a batch on the vector env `env` (oracles read its truth here)."""
+        self._reset()
+
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3-style: a batch of observations (n_envs, obs_dim) -> (actions (n_envs, 1), None).
 
@@ -140,3 +155,41 @@ class Controller(ABC):
                 self._copies[i]._reset()
             actions[i] = self._copies[i].act(obs[i])
         return (actions if batched else actions[0]), None
+
+
+class BatchPolicy:
+    """`n` independent episodes of one controller design (`Controller.batch`)."""
+
+    def __init__(self, controller: Controller, n: int):
+        if int(n) != n or n < 1:
+            raise ValueError(f"n={n!r} is not valid; a batch has an integer number of episodes >= 1")
+        self.controller, self.n = controller, int(n)
+        self.observes = controller.observes
+        if controller.vectorised:
+            self._members = [copy.copy(controller)]
+            self._members[0].batch_shape = (self.n,)
+        else:
+            self._members = [copy.copy(controller) for _ in range(self.n)]
+        for member in self._members:
+            member._copies = []
+
+    def reset(self, env=None) -> None:
+        """Every episode starts; with a vector env `env`, first check it is the env of the design."""
+        if env is not None:
+            self.controller.check_env(env)
+        if self.controller.vectorised:
+            self._members[0]._reset()
+            return
+        for i, member in enumerate(self._members):
+            member._reset_member(env, i) if env is not None else member._reset()
+
+    def act(self, observations) -> np.ndarray:
+        """Bias angles (rad), shape (n,), float32 as `act` gives them, for observations of shape (n, obs_dim)."""
+        obs = np.asarray(observations, dtype=float)
+        expected = (self.n, *self.controller.designed_for.observation_shape)
+        if obs.shape != expected:
+            raise ValueError(f"controller {self.controller.name!r} batch of {self.n}: observations must have shape "
+                             f"{expected}; got {obs.shape}")
+        if self.controller.vectorised:
+            return np.broadcast_to(np.asarray(self._members[0]._act(obs.T), dtype=np.float32), (self.n,)).copy()
+        return np.array([member._act(row) for member, row in zip(self._members, obs)], dtype=np.float32)

@@ -124,6 +124,7 @@ class ServoRegulator(Controller):
     planes = ("dive", "yaw")
     observation_mode = "state"
     observes = "full plant state (dive: w, q, z, theta; yaw: v, r, psi) and the tracking error"
+    vectorised = True
 
     def _design(self, **design: Any) -> None:
         check_design_keys(self.name, design, DESIGN_ARGUMENTS)
@@ -147,15 +148,16 @@ class ServoRegulator(Controller):
         self.n_plant = len(linear_model(self.nominal_plant).C)  # yaw: (v, r, psi); X, Y do not feed back
 
     def _reset(self) -> None:
-        self.x_s = np.zeros(len(self.servo.G2))  # thesis: x_s(0) = 0
+        self.x_s = np.zeros((len(self.servo.G2), *self.batch_shape))  # thesis: x_s(0) = 0
 
-    def _act(self, obs: np.ndarray) -> float:
+    def _act(self, obs: np.ndarray):
+        """obs: (obs_dim,) or signal-first (obs_dim, n); the bias angle, a float or shape (n,)."""
         x = obs[self.layout.state][: self.n_plant]
         tracking_error = obs[self.layout.tracking_error]
         K = self.servo.K
         bias_angle = -K[: self.n_plant] @ x - K[self.n_plant :] @ self.x_s  # eq. 4.24
-        self.x_s = self.servo.Phi_s @ self.x_s + self.servo.Gamma_s * tracking_error  # eq. 4.18, held e
-        return float(bias_angle)
+        self.x_s = self.servo.Phi_s @ self.x_s + np.multiply.outer(self.servo.Gamma_s, tracking_error)  # eq. 4.18, held e
+        return bias_angle
 
 
 def periodic_loop_radius(plant, control_period: float, servo: ServoDesign) -> float:

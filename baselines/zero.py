@@ -14,6 +14,7 @@ class ZeroAction(Controller):
     planes = ("dive", "yaw")
     observation_mode = "output"
     observes = "nothing"
+    vectorised = True
 
     def _design(self) -> None:
         pass
@@ -21,5 +22,5 @@ class ZeroAction(Controller):
     def _reset(self) -> None:
         pass
 
-    def _act(self, obs: np.ndarray) -> float:
-        return 0.0
+    def _act(self, obs: np.ndarray):
+        return np.zeros(self.batch_shape)

@@ -1,8 +1,10 @@
 """One evaluator for every policy: run an episode, keep its trajectory, score it, summarise many.
 
 Used by `agents` (PPO evaluation), `baselines` (the sec. 6.4 report) and `benchmarks` (compare,
-reproduce). Anything with `reset()` and `act(obs)` can be evaluated; a policy with `check_env(env)`
-(every `baselines.Controller`) is checked against the env first.
+reproduce). Two drivers give the same `Trajectory`: `run_episode` (a single env; anything with
+`reset()` and `act(obs)`, a policy with `check_env(env)` is checked against the env first) and
+`run_episodes` (N episodes at once on the native vector env, with the policy's `batch(N)`: every
+`baselines.Controller`); the metrics below take either (tests/test_batched_evaluation.py).
 
 Per-episode metrics: `episode_metrics` (tracking, settling, overshoot, effort; semantics pinned by
 tests/test_oracle_metrics.py) and `effort_metrics` (what the fin actually does: RMS bias angle and
@@ -78,6 +80,71 @@ def run_episode(env, policy, seed: int | None, options: dict | None = None) -> T
     t, y, ref, err, beta, applied, force, moment = (np.asarray(c, dtype=float) for c in zip(*rows))
     return Trajectory(t, y, ref, err, beta, np.asarray(states), force, moment, float(total), bool(terminated),
                       float(base.target), info["fin_scale"], applied_beta=applied)
+
+
+def run_episodes(vector_env, policy, seeds: list[int], options: list[dict | None] | None = None) -> list[Trajectory]:
+    """Roll out one episode per vehicle of the native vector env (`gym.make_vec`, num_envs = len(seeds)).
+
+    Vehicle i is reset with `seeds[i]` and `options[i]` (the single env's reset options) and its
+    episode is recorded until it ends, exactly as `run_episode` on a single env with the same seed
+    and options records it. `policy` is a `Controller` (its `batch(N)` is used) or a batch policy."""
+    base = vector_env.unwrapped
+    n = base.num_envs
+    options = [None] * n if options is None else list(options)
+    if len(seeds) != n or len(options) != n:
+        raise ValueError(f"{len(seeds)} seeds and {len(options)} options for a vector env of num_envs={n}; give one each")
+    batch = policy.batch(n) if hasattr(policy, "batch") else policy
+    obs, info = _reset_each(vector_env, seeds, options)
+    batch.reset(vector_env)
+    template = base.template
+    steps = template.max_episode_steps + 1
+    columns = ("time", "true_output", "reference", "tracking_error", "bias_angle", "applied_bias_angle", "fin_force", "fin_moment")
+    record = {key: np.zeros((steps, n)) for key in columns}
+    states = np.zeros((steps, n, len(template.spec_plane.state_names)))
+    length = np.zeros(n, dtype=np.int64)  # rows recorded per vehicle
+    running = np.ones(n, dtype=bool)
+    total, terminated = np.zeros(n), np.zeros(n, dtype=bool)
+    fin_scale = [info["fin_scale"][i] for i in range(n)]
+    target = base.target
+
+    def keep(info: dict, row: int, which: np.ndarray) -> None:
+        for key in columns:
+            record[key][row, which] = info[key][which]
+        states[row, which] = base.state[which]
+
+    keep(info, 0, running)
+    record["bias_angle"][0] = 0.0
+    length[:] = 1
+    row = 0
+    while running.any():
+        obs, reward, term, trunc, info = vector_env.step(batch.act(obs)[:, None])
+        row += 1
+        keep(info, row, running)
+        total[running] += reward[running]
+        length[running] += 1
+        ended = running & (term | trunc)
+        terminated[ended] = term[ended]
+        running &= ~ended
+    return [Trajectory(record["time"][:k, i], record["true_output"][:k, i], record["reference"][:k, i],
+                       record["tracking_error"][:k, i], record["bias_angle"][:k, i], states[:k, i],
+                       record["fin_force"][:k, i], record["fin_moment"][:k, i], float(total[i]), bool(terminated[i]),
+                       float(target[i]), fin_scale[i], applied_beta=record["applied_bias_angle"][:k, i])
+            for i, k in enumerate(length)]
+
+
+def _reset_each(vector_env, seeds: list[int], options: list[dict | None]):
+    """Reset vehicle i with seeds[i] and options[i]: one reset per distinct options (a masked reset each)."""
+    groups: dict[bytes, list[int]] = {}
+    for i, opts in enumerate(options):
+        key = repr(sorted((k, np.asarray(v).tolist()) for k, v in (opts or {}).items())).encode()
+        groups.setdefault(key, []).append(i)
+    n = len(seeds)
+    for indices in groups.values():
+        mask = np.zeros(n, dtype=bool)
+        mask[indices] = True
+        shared = options[indices[0]]
+        result = vector_env.reset(seed=list(seeds), options={**(shared or {}), "reset_mask": mask})
+    return result
 
 
 def settling_time(traj: Trajectory, band: float) -> float:

@@ -75,6 +75,8 @@ class BAUVVectorEnv(VectorEnv):
         self._target = np.zeros(n)
         # each vehicle's fin scale as its episode drew or was given it: a float or a (9, 4) array
         self._fin_scale: list[float | np.ndarray] = [1.0] * n
+        self._true_plants = [t.nominal_plant] * n  # each vehicle's randomised plant (analysis and oracles only)
+        self._true_disturbances: list = [None] * n
         self._fins_matrix = np.broadcast_to(t.nominal_plant.fins.as_matrix(), (n, 9, 4)).copy()
         periods = t._steps_per_fin_period or 0
         # Per-vehicle fin tables, stored rolled so that column `clock % P` holds every vehicle's table
@@ -116,6 +118,16 @@ class BAUVVectorEnv(VectorEnv):
     @property
     def target(self) -> np.ndarray:
         return self._target.copy()
+
+    @property
+    def true_plants(self) -> tuple:
+        """Each vehicle's randomised plant of its current episode (as the single env's `true_plant`)."""
+        return tuple(self._true_plants)
+
+    @property
+    def true_disturbances(self) -> tuple:
+        """Each vehicle's disturbance draw or None (as the single env's `true_disturbance`)."""
+        return tuple(self._true_disturbances)
 
     # ----- Gymnasium API -----------------------------------------------------------
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
@@ -229,6 +241,7 @@ class BAUVVectorEnv(VectorEnv):
                 self._noise[i] = realism.noise
             self._target[i] = episode.target
             self._fin_scale[i] = episode.fin_scale
+            self._true_plants[i], self._true_disturbances[i] = episode.true_plant, realism.disturbance
             self._fins_matrix[i] = episode.true_plant.fins.as_matrix()
             self._loads[:, :, i] = np.roll(episode.loads, shift, axis=0).swapaxes(0, 1)
             if t.model == "linear":

@@ -39,12 +39,14 @@ def test_training_writes_model_record_curve_and_logs(trained):
 
 
 def test_ppo_policy_matches_training_wrapper(trained):
-    """The evaluation policy and the training wrapper produce the same actions on the same episode."""
+    """The evaluation policy sees the training wrapper's features bit for bit and acts as SB3's
+    predict does (to float32 precision: the policy runs the network in float64, agents/policy.py)."""
     import gymnasium as gym
     from stable_baselines3 import PPO
 
     from agents.policy import PPOPolicy
     from agents.train import Args, make_agent_env
+    from bauv_gym.wrappers import bias_angle
 
     path = str(trained / "dive" / "model.zip")
     model = PPO.load(path, device="cpu")
@@ -57,10 +59,14 @@ def test_ppo_policy_matches_training_wrapper(trained):
     policy.reset()
     for _ in range(10):
         a, _ = model.predict(feats, deterministic=True)
-        feats, *_ = wrapped.step(a)
-        for _ in range(args.repeat):
+        beta_sb3 = bias_angle(a, args.bias_limit)[0]  # as the training wrapper converts it
+        for i in range(args.repeat):
             beta = policy.act(obs)
-            obs, *_ = raw.step(beta)
+            if i == 0:
+                np.testing.assert_array_equal(policy.features.vector(obs), feats)
+                np.testing.assert_allclose(beta, beta_sb3, rtol=0, atol=1e-6)
+            obs, *_ = raw.step(np.array([beta_sb3]))  # both envs take SB3's action: the same episode
+        feats, *_ = wrapped.step(a)
         np.testing.assert_allclose(raw.unwrapped.state, wrapped.unwrapped.state, rtol=0, atol=1e-12)
 
 
