@@ -10,6 +10,16 @@ discretised exactly with the tracking error held over each period, the plant by 
 and K comes from discrete LQR (`control.dlqr`) on that augmented ZOH model with the same Q and r.
 With the thesis weights the continuous LQR puts a closed-loop pole near -4000 rad/s (|s| T = 32 at
 128 Hz), so emulating the continuous gain is not an option (emulated loop: max |z| = 31).
+
+Anti-windup (`anti_windup=True`, off by default: the thesis has none): back-calculation on the
+internal-model states. The controller runs its own model of the actuator limits the env declares
+(saturation at +-beta_max; the rate limit R when `actuator_rate_limit` is finite),
+    beta_hat[k] = sat(clip(beta[k], beta_hat[k-1] - R T, beta_hat[k-1] + R T)),
+and feeds the excess back into the internal model:
+    x_s[k+1] = Phi_s x_s[k] + Gamma_s e[k] + L (beta_hat[k] - beta[k]),   L = -g K2^T / (K2 K2^T),
+so the internal model's share -K2 x_s of the next command moves by g (beta_hat - beta), back toward
+what the fin can do (g = `anti_windup_gain` in (0, 1], 1: all the way, the "tracking" limit).
+Where the limits never bind, beta_hat = beta and the law is eq. 4.18 exactly.
 """
 
 from __future__ import annotations
@@ -50,6 +60,9 @@ DESIGN_ARGUMENTS = {
     "q_plant": f"LQR weight on each plant state, in (0, {MAX_WEIGHT:g})",
     "q_internal": f"LQR weight on each internal-model state, in (0, {MAX_WEIGHT:g})",
     "b": f"nonzero entries b_i of G2, in (0, {MAX_WEIGHT:g})",
+    "anti_windup": "True: back-calculation of the actuator limits' excess into the internal model (module docstring); "
+                   "False (default, thesis): none",
+    "anti_windup_gain": "g of the back-calculation, in (0, 1]; default 1",
 }
 
 
@@ -126,6 +139,11 @@ class ServoRegulator(Controller):
     observes = "full plant state (dive: w, q, z, theta; yaw: v, r, psi) and the tracking error"
     vectorised = True
 
+    def __init__(self, env, **design: Any):
+        # the rate limit the env declares (read-only, like max_bias_angle), for the anti-windup's actuator model
+        self.actuator_rate_limit = float(getattr(env.unwrapped, "actuator_rate_limit", math.inf))
+        super().__init__(env, **design)
+
     def _design(self, **design: Any) -> None:
         check_design_keys(self.name, design, DESIGN_ARGUMENTS)
         defaults = DEFAULT_DESIGN[self.plane]
@@ -136,6 +154,15 @@ class ServoRegulator(Controller):
         default_q_internal = defaults["q_internal"] if self.k > 0 else THESIS_DESIGN[self.plane]["q_internal"]
         self.q_internal = positive_float("q_internal", design.get("q_internal", default_q_internal), MAX_WEIGHT)
         self.b = positive_float("b", design.get("b", defaults["b"]), MAX_WEIGHT)
+        anti_windup = design.get("anti_windup", False)
+        if not isinstance(anti_windup, (bool, np.bool_)):
+            raise ValueError(f"anti_windup={anti_windup!r} is not valid; it must be True or False")
+        self.anti_windup = bool(anti_windup)
+        self.anti_windup_gain = positive_float("anti_windup_gain", design.get("anti_windup_gain", 1.0))
+        if self.anti_windup_gain > 1.0:
+            raise ValueError(f"anti_windup_gain={self.anti_windup_gain!r} is not valid; it must lie in (0, 1]")
+        if "anti_windup_gain" in design and not self.anti_windup:
+            raise ValueError("anti_windup_gain is the gain of the anti-windup; give it with anti_windup=True")
         weights = f"k={self.k}, r={self.r:g}, q_plant={self.q_plant:g}, q_internal={self.q_internal:g}, b={self.b:g}"
         try:
             self.servo = design_servo(self.nominal_plant, self.control_period, self.k, self.r, self.q_plant, self.q_internal, self.b)
@@ -149,15 +176,33 @@ class ServoRegulator(Controller):
 
     def _reset(self) -> None:
         self.x_s = np.zeros((len(self.servo.G2), *self.batch_shape))  # thesis: x_s(0) = 0
+        self.realisable_angle = np.zeros(self.batch_shape)  # beta_hat of the anti-windup's actuator model, at rest
 
     def _act(self, obs: np.ndarray):
         """obs: (obs_dim,) or signal-first (obs_dim, n); the bias angle, a float or shape (n,)."""
         x = obs[self.layout.state][: self.n_plant]
         tracking_error = obs[self.layout.tracking_error]
         K = self.servo.K
-        bias_angle = -K[: self.n_plant] @ x - K[self.n_plant :] @ self.x_s  # eq. 4.24
+        K_internal = K[self.n_plant :]
+        bias_angle = -K[: self.n_plant] @ x - K_internal @ self.x_s  # eq. 4.24
         self.x_s = self.servo.Phi_s @ self.x_s + np.multiply.outer(self.servo.Gamma_s, tracking_error)  # eq. 4.18, held e
+        if self.anti_windup:
+            self.x_s = self.x_s + np.multiply.outer(self.back_calculation, self._excess(bias_angle))
         return bias_angle
+
+    @property
+    def back_calculation(self) -> np.ndarray:
+        """L = -g K2^T / (K2 K2^T) of the anti-windup (module docstring)."""
+        K_internal = self.servo.K[self.n_plant :]
+        return -self.anti_windup_gain * K_internal / (K_internal @ K_internal)
+
+    def _excess(self, bias_angle):
+        """beta_hat - beta: what the anti-windup's actuator model (module docstring) cannot apply, and advance it."""
+        step = self.actuator_rate_limit * self.control_period
+        previous = self.realisable_angle
+        limited = np.clip(bias_angle, previous - step, previous + step) if math.isfinite(step) else bias_angle
+        self.realisable_angle = np.clip(limited, -self.max_bias_angle, self.max_bias_angle)
+        return self.realisable_angle - bias_angle
 
 
 def periodic_loop_radius(plant, control_period: float, servo: ServoDesign) -> float:
