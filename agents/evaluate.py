@@ -1,6 +1,15 @@
-"""Evaluate a saved PPO model on its env with the benchmark's evaluator.
+"""Evaluate a saved SB3 model on the env it was trained on, with the benchmark's evaluator.
 
     python -m agents.evaluate agents/models/dive/model.zip --episodes 10 --fin-frequency 8
+    python -m agents.evaluate logs/sac/BAUVDiveRL-v0_1/BAUVDiveRL-v0.zip          # an RL Zoo run
+    python -m agents.evaluate model.zip --env-id BAUVYawRL-v0 --algo sac          # any SB3 zip
+
+The env id: a model of agents.train from its train.json, of RL Zoo from `<run>/<env_id>/args.yml`
+(with the run's env kwargs and observation statistics), of agents.tune from its trial.json, else
+--env-id (which must agree with a record if there is one). The algorithm is read from the zip
+(--algo to say it). Episodes run on the raw env under that id (agents/sb3_policy.py applies the RL
+view the model was trained with), seeds --seed, --seed + 1, ...; every metric is the raw env's,
+as in benchmarks.compare.
 """
 
 from __future__ import annotations
@@ -20,25 +29,52 @@ def main(argv: list[str] | None = None) -> int:
     from bauv_gym.evaluation import episode_metrics, run_episode
 
     from .policy import PPOPolicy
+    from .sb3_policy import ALGORITHMS, SB3Policy, make_eval_env, trained_env
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("model_path", help="a model.zip written by agents.train, with its train.json beside it")
+    parser.add_argument("model_path", help="an SB3 model zip (agents.train, RL Zoo, agents.tune, or any with --env-id)")
+    parser.add_argument("--env-id", default=None, help="the id the model was trained on (default: the run's record)")
+    parser.add_argument("--algo", choices=ALGORITHMS, default=None, help="default: read from the zip")
     parser.add_argument("--episodes", type=cli.number(1, integer=True), default=10)
     parser.add_argument("--fin-frequency", type=cli.number(0, 20.0, low_open=True), default=8.0, help="Hz")
+    parser.add_argument("--fin-uncertainty", type=cli.number(0, 1, high_open=True), default=None,
+                        help="fin scale c ~ U[1 - u, 1 + u] (default: the env's, or the run's env kwargs)")
     parser.add_argument("--seed", type=cli.number(0, 2**31 - 1, integer=True), default=0)
+    parser.add_argument("--json", default="", help="also write the per-episode metrics and their means here")
     args = parser.parse_args(argv)
     if not os.path.isfile(args.model_path):
         parser.error(f"model_path {args.model_path!r}: no such file")
+    overrides = {"fin_frequency": args.fin_frequency}
+    if args.fin_uncertainty is not None:
+        overrides["fin_uncertainty"] = args.fin_uncertainty
     settings = os.path.join(os.path.dirname(args.model_path), "train.json")
-    try:
-        with open(settings) as fh:
-            env_id = json.load(fh)["args"]["env_id"]
-    except FileNotFoundError:
-        parser.error(f"{settings!r}: no such file (agents.train writes it beside {os.path.basename(args.model_path)})")
-    except (OSError, ValueError, KeyError, TypeError) as err:
-        parser.error(f"{settings!r} is not a train.json record of agents.train: {err!r}")
-    env = gym.make(env_id, observation="state", fin_frequency=args.fin_frequency)
-    policy = PPOPolicy(env, model_path=args.model_path)
+    if os.path.isfile(settings):  # agents.train's model: its own agent view (agents/policy.py)
+        try:
+            with open(settings) as fh:
+                env_id = json.load(fh)["args"]["env_id"]
+        except (OSError, ValueError, KeyError, TypeError) as err:
+            parser.error(f"{settings!r} is not a train.json record of agents.train: {err!r}")
+        if args.env_id is not None and args.env_id != env_id:
+            parser.error(f"--env-id {args.env_id!r} differs from {env_id!r}, which {settings!r} records")
+        env = gym.make(env_id, observation="state", **overrides)
+        policy = PPOPolicy(env, model_path=args.model_path)
+    else:
+        try:
+            trained = trained_env(args.model_path, args.env_id)
+        except (OSError, ValueError, KeyError, TypeError) as err:
+            parser.error(str(err))
+        if trained is None:
+            parser.error(f"{args.model_path!r} has no run record beside it (train.json, trial.json, RL Zoo's "
+                         "<env_id>/args.yml); pass --env-id with the id it was trained on")
+        if trained.env_id not in gym.registry:
+            parser.error(f"--env-id {trained.env_id!r} is not registered; BAUV ids: "
+                         f"{sorted(k for k in gym.registry if k.startswith('BAUV'))}")
+        try:
+            env, config = make_eval_env(trained, **overrides)
+            policy = SB3Policy(env, model_path=args.model_path, config=config, algo=args.algo or trained.algo,
+                               vecnormalize=trained.vecnormalize)
+        except ValueError as err:
+            parser.error(str(err))
     base = env.unwrapped
     rows = []
     for i in range(args.episodes):
@@ -47,9 +83,16 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(m)
         print(f"episode {i}: target {traj.target:+.3f}, fin scale {np.mean(traj.fin_scale):.3f}, return {m['return']:.3f}, "
               f"steady RMS error {m['rms_error_steady']:.4g}, reached 5 % {bool(m['reached_5pct'])}, failed {bool(m['failed'])}")
+    means = {}
     for key in ("return", "rms_error_steady", "reached_5pct", "failed"):
         vals = np.array([r[key] for r in rows], dtype=float)
-        print(f"{key}: mean {np.nanmean(vals):.4g}, std {np.nanstd(vals):.4g}")
+        means[key] = float(np.nanmean(vals)) if np.isfinite(vals).any() else float("nan")
+        print(f"{key}: mean {means[key]:.4g}, std {np.nanstd(vals):.4g}")
+    if args.json:
+        from benchmarks import atomic
+
+        atomic.write_json(args.json, {"model": args.model_path, "seeds": [args.seed + i for i in range(args.episodes)],
+                                      "fin_frequency": args.fin_frequency, "episodes": rows, "mean": means})
     return 0
 
 

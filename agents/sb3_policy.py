@@ -1,0 +1,205 @@
+"""Any saved SB3 model (PPO, SAC, TD3, A2C, RecurrentPPO, ...) as a controller on the raw env.
+
+A model trained on an RL id (``BAUVDiveRL-v0`` ...) saw :class:`bauv_gym.wrappers.RLWrapper`'s view;
+:class:`SB3Policy` applies that same view (features with the error integral, action scale, action
+repeat, and observation statistics when the run normalised them) on the raw env underneath, so the
+benchmark's evaluator (`bauv_gym.evaluation.run_episode`) scores it on the raw env's reward, seeds
+and draws like every baseline. A model trained on a raw id sees the raw observation and commands
+the bias angle directly.
+
+Where the env id comes from (:func:`trained_env`): ``--env-id``, else the run's own record beside
+the zip (RL Zoo's ``<run>/<env_id>/args.yml``, or ``agents.tune``'s ``trial.json``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import zipfile
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from baselines.base import Controller
+
+ALGORITHMS = ("ppo", "a2c", "sac", "td3", "ddpg", "tqc", "trpo", "ars", "crossq", "ppo_lstm")
+
+
+@dataclass(frozen=True)
+class TrainedEnv:
+    """The env a model was trained on, as its run recorded it."""
+
+    env_id: str
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    algo: str | None = None  # None: read from the zip (`algorithm_of`)
+    vecnormalize: str | None = None  # VecNormalize statistics saved with the run (observations normalised)
+    source: str = "--env-id"
+
+
+def algorithm_class(algo: str):
+    """The SB3 (or sb3-contrib) class of an RL Zoo algorithm name."""
+    import stable_baselines3 as sb3
+
+    core = {"ppo": sb3.PPO, "a2c": sb3.A2C, "sac": sb3.SAC, "td3": sb3.TD3, "ddpg": sb3.DDPG}
+    if algo in core:
+        return core[algo]
+    contrib = {"tqc": "TQC", "trpo": "TRPO", "ars": "ARS", "crossq": "CrossQ", "ppo_lstm": "RecurrentPPO"}
+    if algo not in contrib:
+        raise ValueError(f"algo={algo!r} is not valid; choose one of {ALGORITHMS}")
+    import sb3_contrib
+
+    return getattr(sb3_contrib, contrib[algo])
+
+
+def algorithm_of(model_path: str) -> str:
+    """The algorithm of a saved SB3 zip, from the policy class and settings it recorded."""
+    try:
+        with zipfile.ZipFile(model_path) as archive:
+            data = json.loads(archive.read("data"))
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile) as err:
+        raise ValueError(f"{model_path!r} is not a stable-baselines3 model zip: {err!r}") from None
+    module = str(data.get("policy_class", {}).get("__module__", ""))
+    for name in ("sac", "td3", "tqc", "crossq", "ars"):
+        if f".{name}." in module:
+            return "ddpg" if name == "td3" and "DDPG" in str(data.get("policy_class")) else name
+    if "recurrent" in module:
+        return "ppo_lstm"
+    if "clip_range" in data:
+        return "ppo"
+    if "target_kl" in data and "cg_max_steps" in data:
+        return "trpo"
+    if "n_steps" in data:
+        return "a2c"
+    raise ValueError(f"{model_path!r}: cannot tell its algorithm (policy module {module!r}); pass --algo")
+
+
+def trained_env(model_path: str, env_id: str | None = None) -> TrainedEnv | None:
+    """The recorded env of a model (see the module docstring), or `env_id` if given; None if neither."""
+    folder = os.path.dirname(os.path.abspath(model_path))
+    trial = os.path.join(folder, "trial.json")
+    if os.path.isfile(trial):
+        with open(trial) as fh:
+            record = json.load(fh)
+        recorded = TrainedEnv(record["env_id"], dict(record.get("env_kwargs", {})), record.get("algo"), source=trial)
+    else:
+        recorded = _zoo_record(folder, model_path)
+    if env_id is None:
+        return recorded
+    if recorded is not None and recorded.env_id != env_id:
+        raise ValueError(f"--env-id {env_id!r} differs from {recorded.env_id!r}, which {recorded.source!r} records "
+                         "as the env the model was trained on")
+    return recorded if recorded is not None else TrainedEnv(env_id)
+
+
+def _zoo_record(folder: str, model_path: str) -> TrainedEnv | None:
+    """RL Zoo's run folder: `<run>/<env_id>.zip` (or best_model.zip) with `<run>/<env_id>/args.yml`."""
+    candidates = [d for d in sorted(os.listdir(folder)) if os.path.isfile(os.path.join(folder, d, "args.yml"))]
+    stem = os.path.splitext(os.path.basename(model_path))[0]
+    if stem in candidates:
+        candidates = [stem]
+    if len(candidates) != 1:
+        return None
+    import yaml
+
+    params = os.path.join(folder, candidates[0])
+    with open(os.path.join(params, "args.yml")) as fh:
+        args = dict(yaml.load(fh, Loader=yaml.UnsafeLoader))  # RL Zoo writes OrderedDicts; its own reader does the same
+    config = {}
+    if os.path.isfile(os.path.join(params, "config.yml")):
+        with open(os.path.join(params, "config.yml")) as fh:
+            config = dict(yaml.load(fh, Loader=yaml.UnsafeLoader))
+    stats = os.path.join(params, "vecnormalize.pkl")
+    normalized = bool(config.get("normalize")) and os.path.isfile(stats)
+    return TrainedEnv(args["env"], dict(args.get("env_kwargs") or {}), args.get("algo"),
+                      stats if normalized else None, source=os.path.join(params, "args.yml"))
+
+
+def make_eval_env(trained: TrainedEnv, **overrides: Any):
+    """(raw env, RL view settings or None): the raw env under the id the model was trained on, with
+    the run's env kwargs and `overrides` (e.g. ``fin_frequency``, ``fin_uncertainty``)."""
+    import gymnasium as gym
+
+    import bauv_gym  # noqa: F401
+
+    made = gym.make(trained.env_id, **{**trained.env_kwargs, **overrides})
+    raw = made.unwrapped
+    try:
+        config = made.get_wrapper_attr("config")
+    except AttributeError:
+        config = None  # a raw id: the model acts on the raw observation
+    return raw, config
+
+
+class SB3Policy(Controller):
+    """A saved SB3 model acting on the raw env through the RL view it was trained with (`config`);
+    `config=None`: the raw observation in, the bias angle (rad) out."""
+
+    name = "sb3"
+    planes = ("dive", "yaw")
+    observation_mode = "state"
+    observes = "the RL view of bauv_gym.wrappers (error, its integral, plant state, reference, fin phase)"
+
+    def __init__(self, env, model_path: str, config=None, algo: str | None = None, vecnormalize: str | None = None):
+        if config is None:  # a raw id: whatever observation the env was made with
+            self.observation_mode = env.unwrapped.observation_mode
+        super().__init__(env, model_path=model_path, config=config, algo=algo, vecnormalize=vecnormalize)
+
+    def _design(self, model_path: str, config, algo: str | None, vecnormalize: str | None) -> None:
+        from bauv_gym.wrappers import FEATURE_SPECS
+
+        if not os.path.isfile(model_path):
+            raise ValueError(f"model_path={model_path!r} does not exist")
+        self.algo = algo or algorithm_of(model_path)
+        self.model = algorithm_class(self.algo).load(model_path, device="cpu")
+        self.config = config
+        self.spec = FEATURE_SPECS[self.plane]
+        self.obs_rms = None
+        self._integral = np.zeros((), dtype=np.float32)
+        if vecnormalize:
+            import pickle
+
+            with open(vecnormalize, "rb") as fh:
+                stats = pickle.load(fh)
+            if stats.norm_obs:
+                self.obs_rms, self.clip_obs, self.epsilon = stats.obs_rms, stats.clip_obs, stats.epsilon
+        expected = self.model.observation_space.shape
+        size = self._features(np.zeros(self.designed_for.observation_shape, dtype=np.float32)).shape
+        if tuple(expected) != tuple(size):
+            raise ValueError(f"{model_path!r} expects observations of shape {tuple(expected)}; this env gives {tuple(size)} "
+                             "(another env id or RL settings than the model was trained with?)")
+
+    def _reset(self) -> None:
+        self._count = 0
+        self._beta = 0.0
+        self._integral = np.zeros((), dtype=np.float32)
+        self._lstm_state = None
+
+    def _features(self, obs: np.ndarray) -> np.ndarray:
+        from bauv_gym.wrappers import rl_features
+
+        x = np.asarray(obs, dtype=np.float32)
+        if self.config is not None:
+            x = rl_features(x, self._integral, self.spec, self.config.applied_scale)
+        if self.obs_rms is not None:
+            x = np.clip((x - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + self.epsilon), -self.clip_obs, self.clip_obs)
+            x = x.astype(np.float32)
+        return x
+
+    def _act(self, obs: np.ndarray) -> float:
+        from bauv_gym.wrappers import bias_angle, integrate_error
+
+        if self.config is None:
+            action, self._lstm_state = self.model.predict(np.asarray(obs, dtype=np.float32), state=self._lstm_state,
+                                                          episode_start=np.array([self._count == 0]), deterministic=True)
+            self._count += 1
+            return float(np.asarray(action).reshape(-1)[0])
+        obs = np.asarray(obs, dtype=np.float32)  # float32, as the wrapper sees the raw env's observation
+        if self._count > 0:  # RLWrapper integrates the error after every control step
+            self._integral = integrate_error(self._integral, obs, self.control_period, self.spec)
+        if self._count % self.config.repeat == 0:
+            action, self._lstm_state = self.model.predict(self._features(obs), state=self._lstm_state,
+                                                          episode_start=np.array([self._count == 0]), deterministic=True)
+            self._beta = float(bias_angle(np.asarray(action).reshape(-1)[:1], self.config.bias_limit)[0])
+        self._count += 1
+        return self._beta

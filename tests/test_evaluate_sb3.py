@@ -1,0 +1,126 @@
+"""agents.evaluate on any SB3 zip: the RL view replayed on the raw env, the env id from --env-id or a record."""
+
+import json
+import math
+import re
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+SHORT = {"episode_duration": 2.0}
+
+
+def _train(algo: str, env_id: str, path, steps: int = 200):
+    import gymnasium as gym
+    from stable_baselines3 import A2C, PPO, SAC, TD3
+
+    import bauv_gym  # noqa: F401
+
+    cls = {"ppo": PPO, "sac": SAC, "a2c": A2C, "td3": TD3}[algo]
+    extra = {"ppo": {"n_steps": 64, "batch_size": 32}, "a2c": {"n_steps": 8}}.get(algo, {"learning_starts": 10})
+    env = gym.make(env_id, **SHORT)
+    model = cls("MlpPolicy", env, seed=0, device="cpu", **extra).learn(steps)
+    model.save(str(path))
+    return model, env
+
+
+def _rl_view_rollout(model, env, seed: int) -> tuple[float, int]:
+    """The raw env's return and control steps of one episode on the RL id itself, actions from predict."""
+    obs, _ = env.reset(seed=seed)
+    total, steps = 0.0, 0
+    while True:
+        action, _ = model.predict(obs, deterministic=True)
+        obs, _, terminated, truncated, info = env.step(action)
+        total, steps = total + info["env_reward"], steps + info["env_steps"]
+        if terminated or truncated:
+            return total, steps
+
+
+@pytest.mark.parametrize("algo, env_id", [("sac", "BAUVYawRL-v0"), ("ppo", "BAUVDiveRealisticRL-v0")])
+def test_sb3_policy_on_the_raw_env_replays_the_rl_view(tmp_path, algo, env_id):
+    """Same seed: the raw env's return and episode length under SB3Policy equal those of the RL id
+    driven by model.predict (features, error integral, repeat, applied angle on the realistic id)."""
+    from agents.sb3_policy import SB3Policy, TrainedEnv, algorithm_of, make_eval_env
+    from bauv_gym.evaluation import run_episode
+
+    path = tmp_path / f"{algo}.zip"
+    model, env = _train(algo, env_id, path)
+    assert algorithm_of(str(path)) == algo
+    raw, config = make_eval_env(TrainedEnv(env_id, dict(SHORT)))
+    policy = SB3Policy(raw, model_path=str(path), config=config)
+    for seed in (3, 4):
+        expected, steps = _rl_view_rollout(model, env, seed)
+        traj = run_episode(raw, policy, seed=seed)
+        assert len(traj.t) - 1 == steps
+        assert traj.episode_return == pytest.approx(expected, rel=1e-9, abs=1e-12)
+        assert np.all(np.abs(traj.beta[1:]) <= config.bias_limit + 1e-7)
+
+
+def test_algorithm_is_read_from_the_zip(tmp_path):
+    from agents.sb3_policy import algorithm_of
+
+    for algo in ("a2c", "td3"):
+        _train(algo, "BAUVYawRL-v0", tmp_path / f"{algo}.zip", steps=16)
+        assert algorithm_of(str(tmp_path / f"{algo}.zip")) == algo
+    (tmp_path / "junk.zip").write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match="not a stable-baselines3 model zip"):
+        algorithm_of(str(tmp_path / "junk.zip"))
+
+
+def _episode_returns(out: str) -> list[float]:
+    return [float(m.group(1)) for m in re.finditer(r"^episode \d+: .*?return (\S+),", out, re.M)]
+
+
+def test_evaluate_command_scores_any_zip(tmp_path, capsys):
+    """--env-id for a bare zip; a trial.json record gives the id and env kwargs; the printed returns
+    and the --json record are the raw env's under SB3Policy."""
+    from agents.evaluate import main
+    from agents.sb3_policy import SB3Policy, TrainedEnv, make_eval_env
+    from bauv_gym.evaluation import run_episode
+
+    run = tmp_path / "run"
+    run.mkdir()
+    _train("sac", "BAUVYawRL-v0", run / "model.zip")
+    bare = tmp_path / "bare.zip"
+    bare.write_bytes((run / "model.zip").read_bytes())
+
+    with pytest.raises(SystemExit) as exit_info:  # no record, no --env-id
+        main([str(bare), "--episodes", "1"])
+    assert exit_info.value.code == 2
+    assert "pass --env-id" in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # not an id
+        main([str(bare), "--env-id", "BAUVNope-v0"])
+    assert "not registered" in capsys.readouterr().err
+
+    (run / "trial.json").write_text(json.dumps({"env_id": "BAUVYawRL-v0", "env_kwargs": SHORT, "algo": "sac"}))
+    with pytest.raises(SystemExit):  # a record and another --env-id
+        main([str(run / "model.zip"), "--env-id", "BAUVDiveRL-v0"])
+    assert "differs from 'BAUVYawRL-v0'" in capsys.readouterr().err
+
+    record = tmp_path / "eval.json"
+    assert main([str(run / "model.zip"), "--episodes", "2", "--seed", "7", "--json", str(record)]) == 0
+    printed = _episode_returns(capsys.readouterr().out)
+    raw, config = make_eval_env(TrainedEnv("BAUVYawRL-v0", dict(SHORT)), fin_frequency=8.0)
+    assert raw.episode_duration == 2.0  # the record's env kwargs applied
+    policy = SB3Policy(raw, model_path=str(run / "model.zip"), config=config)
+    expected = [run_episode(raw, policy, seed=s).episode_return for s in (7, 8)]
+    assert printed == pytest.approx(expected, rel=1e-3)
+    saved = json.loads(record.read_text())
+    assert saved["seeds"] == [7, 8] and [r["return"] for r in saved["episodes"]] == pytest.approx(expected, rel=1e-9)
+    assert saved["mean"]["return"] == pytest.approx(np.mean(expected))
+    assert not math.isnan(saved["mean"]["failed"])
+
+    # a bare zip with --env-id runs the id's default 60 s episodes
+    assert main([str(bare), "--env-id", "BAUVYawRL-v0", "--episodes", "1", "--seed", "7"]) == 0
+    assert len(_episode_returns(capsys.readouterr().out)) == 1
+
+
+def test_observation_shape_mismatch_is_an_error(tmp_path):
+    from agents.sb3_policy import SB3Policy, TrainedEnv, make_eval_env
+
+    _train("sac", "BAUVYawRL-v0", tmp_path / "yaw.zip", steps=16)
+    raw, config = make_eval_env(TrainedEnv("BAUVDiveRL-v0"))  # 9 features; the yaw model expects 8
+    with pytest.raises(ValueError, match="expects observations of shape"):
+        SB3Policy(raw, model_path=str(tmp_path / "yaw.zip"), config=config)
