@@ -107,19 +107,19 @@ def run_episodes(vector_env, policy, seeds: list[int], options: list[dict | None
     fin_scale = [info["fin_scale"][i] for i in range(n)]
     target = base.target
 
-    def keep(info: dict, row: int, which: np.ndarray) -> None:
+    def keep(info: dict, row: int) -> None:  # every vehicle's row; those past their episode's end are not read
         for key in columns:
-            record[key][row, which] = info[key][which]
-        states[row, which] = base.state[which]
+            record[key][row] = info[key]
+        states[row] = base.state
 
-    keep(info, 0, running)
+    keep(info, 0)
     record["bias_angle"][0] = 0.0
     length[:] = 1
     row = 0
     while running.any():
         obs, reward, term, trunc, info = vector_env.step(batch.act(obs)[:, None])
         row += 1
-        keep(info, row, running)
+        keep(info, row)
         total[running] += reward[running]
         length[running] += 1
         ended = running & (term | trunc)

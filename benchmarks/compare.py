@@ -94,43 +94,58 @@ def observation_mode(spec: PolicySpec) -> str:
     return controller_class(spec.controller).observation_mode
 
 
-_ENV_CACHE: dict = {}
+def _make_env(case: tracks.Case, mode: str, num_envs: int | None = None):
+    """The single env of `case` (num_envs None) or its native vector env of `num_envs` vehicles."""
+    import gymnasium as gym
+
+    import bauv_gym  # noqa: F401
+
+    kwargs = dict(fin_frequency=case.fin_frequency, observation=mode, **dict(case.env_kwargs))
+    return gym.make(case.env_id, **kwargs) if num_envs is None else gym.make_vec(case.env_id, num_envs=num_envs, **kwargs)
 
 
-def _env(case: tracks.Case, mode: str):
-    key = (case.env_id, case.fin_frequency, case.env_kwargs, mode)
-    if key not in _ENV_CACHE:
-        import gymnasium as gym
-
-        import bauv_gym  # noqa: F401
-
-        _ENV_CACHE[key] = gym.make(case.env_id, fin_frequency=case.fin_frequency, observation=mode, **dict(case.env_kwargs))
-    return _ENV_CACHE[key]
+def group_cases(cases: list[tracks.Case]) -> list[list[tracks.Case]]:
+    """Cases that share one env configuration (env id, fin frequency, env kwargs): one vector env each."""
+    groups: dict[tuple, list[tracks.Case]] = {}
+    for case in cases:
+        groups.setdefault((case.env_id, case.fin_frequency, case.env_kwargs), []).append(case)
+    return list(groups.values())
 
 
-def run_job(job: tuple[PolicySpec, tracks.Case, str]) -> dict:
+def run_job(job: tuple[PolicySpec, list[tracks.Case], str, str]) -> list[dict]:
+    """One policy on one group of cases: the batched driver (one vector env) or the single-env driver."""
     import warnings
 
-    spec, case, models_dir = job
-    row = {"track": case.track, "env_id": case.env_id, "fin_frequency": case.fin_frequency, "case": case.name,
-           "seed": case.seed, "policy": spec.label}
+    from bauv_gym.evaluation import run_episodes
+
+    spec, cases, models_dir, driver = job
+    first = cases[0]
+    rows = [{"track": c.track, "env_id": c.env_id, "fin_frequency": c.fin_frequency, "case": c.name, "seed": c.seed,
+             "policy": spec.label} for c in cases]
     try:
-        env = _env(case, observation_mode(spec))
-        policy = make_policy(spec, env, case, models_dir)
+        env = _make_env(first, observation_mode(spec))
+        policy = make_policy(spec, env, first, models_dir)
     except (ValueError, FileNotFoundError, ImportError) as err:
-        return dict(row, unavailable=str(err))
+        return [dict(row, unavailable=str(err)) for row in rows]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the edge set points' "reference asks for ..." notes: recorded as results
-        traj = run_episode(env, policy, seed=case.seed, options=case.reset_options())
+        if driver == "batched":
+            vector_env = _make_env(first, observation_mode(spec), num_envs=len(cases))
+            trajectories = run_episodes(vector_env, policy, [c.seed for c in cases], [c.reset_options() for c in cases])
+            vector_env.close()
+        else:
+            trajectories = [run_episode(env, policy, seed=c.seed, options=c.reset_options()) for c in cases]
     base = env.unwrapped
-    row.update(target=traj.target, fin_scale=float(np.mean(traj.fin_scale)), observes=policy.observes)
-    row.update(episode_metrics(traj, base.spec_plane.name, base.control_period, base.episode_duration))
-    row.update(effort_metrics(traj, base.control_period, base.fin_frequency, base.episode_duration))
-    if case.keep:
-        row["trajectory"] = {"t": traj.t.tolist(), "output": traj.output.tolist(), "reference": traj.reference.tolist(),
-                             "beta": traj.fin_angle.tolist(), "fin_frequency": base.fin_frequency,
-                             "control_period": base.control_period, "case": case.name}
-    return row
+    for row, case, traj in zip(rows, cases, trajectories):
+        row.update(target=traj.target, fin_scale=float(np.mean(traj.fin_scale)), observes=policy.observes)
+        row.update(episode_metrics(traj, base.spec_plane.name, base.control_period, base.episode_duration))
+        row.update(effort_metrics(traj, base.control_period, base.fin_frequency, base.episode_duration))
+        if case.keep:
+            row["trajectory"] = {"t": traj.t.tolist(), "output": traj.output.tolist(), "reference": traj.reference.tolist(),
+                                 "beta": traj.fin_angle.tolist(), "fin_frequency": base.fin_frequency,
+                                 "control_period": base.control_period, "case": case.name}
+    env.close()
+    return rows
 
 
 def plots(rows: list[dict], out: str) -> None:
@@ -145,6 +160,7 @@ def git_commit() -> str:
         return "unknown"
 
 
+JOB_COST = {"adaptive-dive": 3.0, "ppo": 2.0, "mpc": 20.0, "mpc-oracle": 20.0}  # rough relative cost per episode (scheduling only)
 DEFAULT_OUT = "results/compare"
 MAX_FIN_FREQUENCY = 20.0  # Hz; the thesis runs 6 and 8 Hz: a CLI sanity bound, not a model limit
 FULL = {"draws": 47, "held_out_per_condition": 10, "realistic_episodes": 100}  # >= 100 episodes per (policy, plane, track)
@@ -182,6 +198,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--bootstrap", type=cli.number(100, integer=True), default=None,
                         help="bootstrap resamples per CI (default 2000)")
     parser.add_argument("--workers", type=cli.number(1, integer=True), default=min(2, os.cpu_count() or 1))
+    parser.add_argument("--driver", choices=("batched", "single"), default="batched",
+                        help="batched: each group of cases with one env configuration as one native vector env "
+                             "(default); single: one gym.make env, episode after episode (the same numbers, slower)")
     parser.add_argument("--policies", type=_policy_name, nargs="+", default=None,
                         help="policy labels or controller names (default: all but the MPCs)")
     parser.add_argument("--models", default="agents/models", help="folder with dive/ and yaw/ PPO models")
@@ -231,13 +250,28 @@ def build_cases(args: argparse.Namespace) -> list[tracks.Case]:
 
 
 def run_jobs(jobs: list, workers: int) -> list[dict]:
+    """Every job's rows; the largest jobs first, so the two workers finish together."""
     from tqdm import tqdm
 
-    if workers == 1:
-        return [run_job(j) for j in tqdm(jobs, desc="episodes")]
-    ctx = mp.get_context("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
-    with ctx.Pool(workers) as pool:  # chunks of one env configuration reuse its env and designs
-        return list(tqdm(pool.imap_unordered(run_job, jobs, chunksize=4), total=len(jobs), desc="episodes"))
+    jobs = sorted(jobs, key=lambda j: -len(j[1]) * JOB_COST.get(j[0].controller, 1.0))
+    episodes = sum(len(j[1]) for j in jobs)
+    rows: list[dict] = []
+    with tqdm(total=episodes, desc="episodes") as bar:
+        if workers == 1:
+            results = map(run_job, jobs)
+        else:
+            ctx = mp.get_context("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
+            pool = ctx.Pool(workers)
+            results = pool.imap_unordered(run_job, jobs)
+        try:
+            for result in results:
+                rows.extend(result)
+                bar.update(len(result))
+        finally:
+            if workers > 1:
+                pool.close()
+                pool.join()
+    return rows
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -245,7 +279,8 @@ def main(argv: list[str] | None = None) -> int:
     named = args.policies
     specs = [p for p in POLICIES if (p.default if named is None else (p.label in named or p.controller in named))]
     cases = build_cases(args)
-    jobs = [(s, c, args.models) for c in cases for s in specs if c.env_id in s.env_ids]
+    jobs = [(s, group, args.models, args.driver) for group in group_cases(cases) for s in specs
+            if group[0].env_id in s.env_ids]
     start = time.perf_counter()
     rows = run_jobs(jobs, args.workers)
     wall = time.perf_counter() - start
@@ -262,7 +297,7 @@ def main(argv: list[str] | None = None) -> int:
                 "fin_frequencies": args.fin_frequencies, "held_out_per_condition": args.held_out_per_condition,
                 "realistic_episodes": args.realistic_episodes, "seed": args.seed, "episode_duration": args.episode_duration,
                 "env_kwargs": {} if args.episode_duration is None else {"episode_duration": args.episode_duration},
-                "bootstrap_resamples": args.bootstrap, "models": args.models, "workers": args.workers,
+                "bootstrap_resamples": args.bootstrap, "models": args.models, "workers": args.workers, "driver": args.driver,
                 "seeds": {t: sorted({c.seed for c in cases if c.track == t}) for t in TRACKS},
                 "policies": [dataclasses.asdict(s) for s in specs], "wall_time_s": wall, "episodes": len(rows)}
     text = markdown(aggs, rankings, rows, settings)
