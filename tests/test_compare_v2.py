@@ -167,3 +167,41 @@ def test_write_docs_writes_compare_md_and_the_readme_section(tmp_path, monkeypat
     assert (tmp_path / "docs" / "figures" / "precision_effort.png").stat().st_size > 1000
     assert compare.main(argv[:1] + [str(tmp_path / "out2")] + argv[2:]) == 0  # again: the section replaced, not added
     assert readme.read_text().count(compare_report.README_BEGIN) == 1
+
+
+def _doc_structure(text: str) -> list[str]:
+    """Headings, table headers and each table row's label cells (policy; policy and metric): what a
+    run of another size must reproduce, without its numbers."""
+    shape = []
+    for line in text.splitlines():
+        if line.startswith("#"):
+            shape.append(line.split(":")[0] if line.startswith("# ") else line)
+        elif line.startswith("| ") and not line.startswith("|---"):
+            cells = [c.strip() for c in line.strip("|").split("|")]
+            header = cells[0] in ("policy", "track")
+            shape.append(" | ".join(cells) if header else " | ".join(c for c in cells[:3] if not any(ch.isdigit() for ch in c)))
+    return shape
+
+
+def test_docs_written_by_a_quick_run_have_the_committed_structure(tmp_path, monkeypatch):
+    """docs/compare.md and the README's Results section are what `benchmarks.compare --write-docs`
+    writes: a quick run of every track and default policy gives the same tables (rows, columns)."""
+    from benchmarks import compare, compare_report
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    committed_doc = open(os.path.join(root, compare_report.DOCS_PATH)).read()
+    committed_readme = open(os.path.join(root, compare_report.README_PATH)).read()
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "README.md").write_text(committed_readme)
+    argv = ["--out", str(tmp_path / "out"), "--quick", "--workers", "1", "--driver", "single", "--episode-duration", "2",
+            "--bootstrap", "100", "--models", MODELS, "--write-docs"]
+    assert compare.main(argv) == 0
+    assert _doc_structure((tmp_path / "docs" / "compare.md").read_text()) == _doc_structure(committed_doc)
+
+    def section(text: str) -> str:
+        return text.split(compare_report.README_BEGIN, 1)[1].split(compare_report.README_END, 1)[0]
+
+    written = (tmp_path / "README.md").read_text()
+    assert _doc_structure(section(written)) == _doc_structure(section(committed_readme))
+    assert written.split(compare_report.README_BEGIN)[0] == committed_readme.split(compare_report.README_BEGIN)[0]
