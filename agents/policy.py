@@ -120,8 +120,4 @@ class PPOBatch(BatchPolicy):
         member.features._integral = np.zeros(self.n, dtype=np.float32)
 
     def act(self, observations) -> np.ndarray:
-        obs = np.asarray(observations, dtype=float)
-        expected = (self.n, *self.controller.designed_for.observation_shape)
-        if obs.shape != expected:
-            raise ValueError(f"ppo batch of {self.n}: observations must have shape {expected}; got {obs.shape}")
-        return self._members[0]._step(obs).astype(np.float32)
+        return self._members[0]._step(self.checked_observations(observations)).astype(np.float32)

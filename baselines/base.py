@@ -183,13 +183,18 @@ class BatchPolicy:
         for i, member in enumerate(self._members):
             member._reset_member(env, i) if env is not None else member._reset()
 
-    def act(self, observations) -> np.ndarray:
-        """Bias angles (rad), shape (n,), float32 as `act` gives them, for observations of shape (n, obs_dim)."""
+    def checked_observations(self, observations) -> np.ndarray:
+        """float64 (n, obs_dim), or ValueError naming the shape the batch needs."""
         obs = np.asarray(observations, dtype=float)
         expected = (self.n, *self.controller.designed_for.observation_shape)
         if obs.shape != expected:
             raise ValueError(f"controller {self.controller.name!r} batch of {self.n}: observations must have shape "
                              f"{expected}; got {obs.shape}")
+        return obs
+
+    def act(self, observations) -> np.ndarray:
+        """Bias angles (rad), shape (n,), float32 as `act` gives them, for observations of shape (n, obs_dim)."""
+        obs = self.checked_observations(observations)
         if self.controller.vectorised:
             return np.broadcast_to(np.asarray(self._members[0]._act(obs.T), dtype=np.float32), (self.n,)).copy()
         return np.array([member._act(row) for member, row in zip(self._members, obs)], dtype=np.float32)
