@@ -52,6 +52,7 @@ class PolicySpec:
     design: tuple[tuple[str, object], ...] = ()
     env_ids: tuple[str, ...] = ENV_IDS
     default: bool = True  # in the run unless --policies names others
+    upper_bound: bool = False  # an oracle: shown next to the others, never ranked
 
 
 POLICIES = (
@@ -63,7 +64,7 @@ POLICIES = (
     PolicySpec("ppo", "ppo"),
     # 2-30 s an episode (an OSQP solve a step): only when named, e.g. --policies servo ppo mpc
     PolicySpec("mpc", "mpc", default=False),
-    PolicySpec("mpc-oracle (true plant)", "mpc-oracle", default=False),
+    PolicySpec("mpc-oracle (true plant; upper bound)", "mpc-oracle", default=False, upper_bound=True),
 )
 POLICY_ORDER = [p.label for p in POLICIES]
 
@@ -121,7 +122,7 @@ def run_job(job: tuple[PolicySpec, list[tracks.Case], str, str]) -> list[dict]:
     spec, cases, models_dir, driver = job
     first = cases[0]
     rows = [{"track": c.track, "env_id": c.env_id, "fin_frequency": c.fin_frequency, "case": c.name, "seed": c.seed,
-             "policy": spec.label} for c in cases]
+             "policy": spec.label, "upper_bound": spec.upper_bound} for c in cases]
     try:
         env = _make_env(first, observation_mode(spec))
         policy = make_policy(spec, env, first, models_dir)
@@ -131,12 +132,20 @@ def run_job(job: tuple[PolicySpec, list[tracks.Case], str, str]) -> list[dict]:
         warnings.simplefilter("ignore")  # the edge set points' "reference asks for ..." notes: recorded as results
         if driver == "batched":
             vector_env = _make_env(first, observation_mode(spec), num_envs=len(cases))
-            trajectories = run_episodes(vector_env, policy, [c.seed for c in cases], [c.reset_options() for c in cases])
+            batch = policy.batch(len(cases))
+            trajectories = run_episodes(vector_env, batch, [c.seed for c in cases], [c.reset_options() for c in cases])
+            solve_times = batch.solve_time_stats() if hasattr(batch, "solve_time_stats") else [None] * len(cases)
             vector_env.close()
         else:
-            trajectories = [run_episode(env, policy, seed=c.seed, options=c.reset_options()) for c in cases]
+            trajectories, solve_times = [], []
+            for c in cases:
+                trajectories.append(run_episode(env, policy, seed=c.seed, options=c.reset_options()))
+                solve_times.append(policy.solve_time_stats() if hasattr(policy, "solve_time_stats") else None)
     base = env.unwrapped
-    for row, case, traj in zip(rows, cases, trajectories):
+    for row, case, traj, solve in zip(rows, cases, trajectories, solve_times):
+        if solve is not None:  # the MPCs: per-step QP time of this episode (s -> ms)
+            row.update({f"solve_{k}_ms": solve[k] * 1e3 for k in ("median", "p99", "cpu_median", "cpu_p99")},
+                       solve_steps=solve["steps"], osqp_fraction=solve.get("osqp_fraction", float("nan")))
         row.update(target=traj.target, fin_scale=float(np.mean(traj.fin_scale)), observes=policy.observes)
         row.update(episode_metrics(traj, base.spec_plane.name, base.control_period, base.episode_duration))
         row.update(effort_metrics(traj, base.control_period, base.fin_frequency, base.episode_duration))

@@ -75,6 +75,7 @@ def aggregate(rows: list[dict], order: list[str], n_resamples: int = 2000) -> tu
         steady = np.array([r["rms_error_steady"] for r in sel], dtype=float)
         steady = steady[np.isfinite(steady)]
         agg = {"track": track, "env_id": env_id, "policy": label, "episodes": len(sel), "observes": sel[0]["observes"],
+               "upper_bound": bool(sel[0].get("upper_bound", False)),
                "failures": failures, "failure_rate": failures / len(sel), "failure_ci": list(wilson_interval(failures, len(sel))),
                "cvar10_rms_error_steady": cvar_worst(steady, 0.1),
                "cvar10_rms_error_steady_ci": list(bootstrap_ci(steady, lambda x: cvar_worst(x, 0.1), n_resamples=n_resamples, seed=i)),
@@ -98,11 +99,11 @@ RANKINGS = (("return", "mean", True), ("rms_error_steady", "median", False))  # 
 
 def rankings(aggs: list[dict]) -> list[dict]:
     """Per track and env: policies ordered by mean return and by median steady RMS error (episodes that
-    completed); each neighbour pair marked by whether their 95 % CIs overlap."""
+    completed); each neighbour pair marked by whether their 95 % CIs overlap. Upper bounds (oracles) are not ranked."""
     out = []
     for track in TRACKS:
         for env_id in ENV_IDS:
-            sel = [a for a in aggs if a["track"] == track and a["env_id"] == env_id]
+            sel = [a for a in aggs if a["track"] == track and a["env_id"] == env_id and not a["upper_bound"]]
             for metric, stat, higher in RANKINGS:
                 ranked = [a for a in sel if a["metrics"][metric]["n"] > 0]
                 ranked.sort(key=lambda a: a["metrics"][metric][stat], reverse=higher)
@@ -199,6 +200,7 @@ def markdown(aggs: list[dict], ranks: list[dict], rows: list[dict], settings: di
             names = [c[0] for c in tracks.held_out_conditions(ENV_IDS[0])]
             buf.write(f"Conditions ({settings['held_out_per_condition']} episodes each, per plane): " + "; ".join(names) + ".\n\n")
         buf.write(track_tables(aggs, ranks, track))
+    buf.write(solve_time_table(rows))
     buf.write("## What each policy observes\n\n")
     for label, observes in dict((a["policy"], a["observes"]) for a in aggs).items():
         buf.write(f"- {label}: {observes}\n")
@@ -210,9 +212,33 @@ def markdown(aggs: list[dict], ranks: list[dict], rows: list[dict], settings: di
     return buf.getvalue()
 
 
+def solve_time_table(rows: list[dict]) -> str:
+    """Per-step solve time of the policies that report one (the MPCs), per track and plane: the median
+    of the episodes' medians and the largest episode p99, wall clock and CPU (ms); '' if none did."""
+    timed = [r for r in rows if "solve_median_ms" in r]
+    if not timed:
+        return ""
+    buf = io.StringIO()
+    buf.write("## Per-step solve time (ms; control period 7.8 ms at 8 Hz, 10.4 ms at 6 Hz)\n\n"
+              "Median of the episodes' medians, and the largest episode 99th percentile; wall clock (includes "
+              "preemption by other load on the machine) and this thread's CPU time. OSQP runs only at the steps "
+              "where the unconstrained optimum breaks a constraint (share of steps shown).\n\n"
+              "| track | plane | policy | episodes | wall median | wall p99 (max) | CPU median | CPU p99 (max) | OSQP share of steps |\n"
+              "|---|---|---|---|---|---|---|---|---|\n")
+    keys = sorted({(r["track"], r["env_id"], r["policy"]) for r in timed}, key=lambda k: (TRACKS.index(k[0]), ENV_IDS.index(k[1]), k[2]))
+    for track, env_id, label in keys:
+        sel = [r for r in timed if (r["track"], r["env_id"], r["policy"]) == (track, env_id, label)]
+        col = {k: np.array([r[k] for r in sel], dtype=float) for k in ("solve_median_ms", "solve_p99_ms", "solve_cpu_median_ms",
+                                                                       "solve_cpu_p99_ms", "osqp_fraction")}
+        buf.write(f"| {track} | {tracks.PLANE[env_id]} | {label} | {len(sel)} | {_f(np.nanmedian(col['solve_median_ms']))} "
+                  f"| {_f(np.nanmax(col['solve_p99_ms']))} | {_f(np.nanmedian(col['solve_cpu_median_ms']))} "
+                  f"| {_f(np.nanmax(col['solve_cpu_p99_ms']))} | {_f(np.nanmean(col['osqp_fraction']) * 100, 2)} % |\n")
+    return buf.getvalue() + "\n"
+
+
 def verdict(aggs: list[dict], track: str, env_id: str) -> str:
     """One plain sentence: the most precise policy among those that never failed, and who fails least."""
-    sel = [a for a in aggs if a["track"] == track and a["env_id"] == env_id and a["policy"] != "zero"]
+    sel = [a for a in aggs if a["track"] == track and a["env_id"] == env_id and a["policy"] != "zero" and not a["upper_bound"]]
     if not sel:
         return ""
     e, u = _scale(env_id, "error"), _unit(env_id)
