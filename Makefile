@@ -8,7 +8,7 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --upgrade pip
 	# the CPU build of torch that lies on this disk, before anything can pull a CUDA build
 	$(PY) -m pip install torch==2.13.0
-	$(PY) -m pip install -e ".[rl,fast,mpc,test]"
+	$(PY) -m pip install -e ".[rl,fast,mpc,test,zoo,scale]"
 	touch $(STAMP)
 
 .PHONY: install test benchmark reproduce speed mutation

@@ -1,0 +1,12 @@
+# RL Zoo hyperparameters (rl_zoo3 format) for SAC on the RL ids of bauv_gym.wrappers:
+#   python -m rl_zoo3.train --algo sac --env BAUVDiveRL-v0 --gym-packages bauv_gym --conf-file agents/zoo/sac.yml
+# Stock SB3 SAC (every hyperparameter at its SB3 default: buffer 1e6, batch 256, learning_starts
+# 100, automatic entropy coefficient), one env, the issue's 200k-step budget. Not yet measured:
+# no SAC result on these ids is claimed anywhere in the repository.
+BAUVDiveRL-v0: &stock
+  n_timesteps: !!float 2e5
+  policy: 'MlpPolicy'
+
+BAUVYawRL-v0: *stock
+BAUVDiveRealisticRL-v0: *stock
+BAUVYawRealisticRL-v0: *stock
