@@ -1,0 +1,179 @@
+"""Multi-seed training and hyperparameter sweeps on Ray Tune (the `scale` extra).
+
+    python -m agents.tune --env-id BAUVDiveRL-v0 --algo ppo --seeds 0 1 2 3 4 --out runs/tune/dive
+    python -m agents.tune --env-id BAUVYawRL-v0 --algo ppo sac --seeds 0 1 2 --grid learning_rate=1e-4,3e-4 \\
+        --set n_steps=1024 --out runs/tune/yaw_lr
+    python -m agents.tune ... --address auto          # an existing Ray cluster instead of a local one
+
+Every combination of --algo x --grid values x --seeds is one Ray Tune trial (a grid search) that
+runs `agents.trial.run_trial`: it trains that (algorithm, seed, settings) and writes its model,
+curve and evaluation into `<out>/<env id>/<algo>/<settings>/seed<k>/`. When all trials have
+ended, `<out>/summary.json` and `summary.md` give each (algorithm, settings) the IQM over seeds with
+a stratified-bootstrap CI and its median seed (agents.aggregate). Ray's own records go to
+`<out>/ray/`. Without --address, `ray.init()` starts a local instance limited to --num-cpus CPUs
+and --object-store-mb of object store; each trial asks for --cpus-per-trial. On a cluster, every
+node needs this checkout installed (`pip install -e ".[rl,scale]"`) and --out on a shared disk.
+
+Hyperparameters are SB3's keyword names (`--set n_steps=1024`, `--grid gamma=0.99,0.995`);
+values are Python literals. Every trial's settings are checked before Ray starts (exit status 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import dataclasses
+import itertools
+import os
+from typing import Any
+
+from benchmarks import cli
+
+from .sb3_policy import ALGORITHMS
+from .trial import TrialSpec, check_spec
+
+
+def _assignment(text: str) -> tuple[str, Any]:
+    """argparse type: name=literal."""
+    name, sep, value = text.partition("=")
+    if not sep or not name.isidentifier():
+        raise argparse.ArgumentTypeError(f"{text!r} is not name=value")
+    return name, _literal(value)
+
+
+def _grid(text: str) -> tuple[str, list[Any]]:
+    """argparse type: name=v1,v2,..."""
+    name, sep, values = text.partition("=")
+    if not sep or not name.isidentifier() or not values:
+        raise argparse.ArgumentTypeError(f"{text!r} is not name=value1,value2,...")
+    parsed = _literal(f"[{values}]")
+    if not isinstance(parsed, list) or not parsed:
+        raise argparse.ArgumentTypeError(f"{text!r}: the values must be a comma-separated list")
+    return name, parsed
+
+
+def _literal(text: str) -> Any:
+    try:
+        return ast.literal_eval(text)
+    except (ValueError, SyntaxError):
+        return text  # a bare word: a string ("MlpPolicy", "auto")
+
+
+def settings_name(hyperparams: dict[str, Any]) -> str:
+    """Folder name of a settings combination: `default`, or `name=value` pairs joined by `,`."""
+    if not hyperparams:
+        return "default"
+    return ",".join(f"{k}={v}" for k, v in sorted(hyperparams.items())).replace("/", "_").replace(" ", "")
+
+
+def trial_specs(args: argparse.Namespace) -> list[TrialSpec]:
+    grid_names = [name for name, _ in args.grid]
+    combos = [dict(zip(grid_names, values)) for values in itertools.product(*(v for _, v in args.grid))]
+    fixed = dict(args.set)
+    return [TrialSpec(env_id=args.env_id, algo=algo, seed=seed, total_timesteps=args.total_timesteps, n_envs=args.n_envs,
+                      hyperparams={**fixed, **combo}, env_kwargs=dict(args.env_kwargs), eval_episodes=args.eval_episodes,
+                      eval_seed=args.eval_seed, eval_fin_uncertainty=args.eval_fin_uncertainty)
+            for algo in args.algo for combo in combos for seed in args.seeds]
+
+
+def trial_folder(out: str, spec: TrialSpec) -> str:
+    return os.path.join(out, spec.env_id, spec.algo, settings_name(spec.hyperparams), f"seed{spec.seed}")
+
+
+def _trainable(config: dict[str, Any]) -> None:
+    """One Ray Tune trial: `config["trial"]["spec"]` (a TrialSpec as a dict) into `config["trial"]["folder"]`."""
+    from ray import tune
+
+    from .trial import run_trial
+
+    trial = config["trial"]
+    tune.report(run_trial(TrialSpec(**trial["spec"]), trial["folder"]))
+
+
+def parse_args(argv: list[str] | None = None) -> tuple[argparse.Namespace, list[TrialSpec]]:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--env-id", default="BAUVDiveRL-v0")
+    parser.add_argument("--algo", nargs="+", choices=ALGORITHMS, default=["ppo"])
+    parser.add_argument("--seeds", nargs="+", type=cli.number(0, 2**31 - 1, integer=True), default=[0, 1, 2, 3, 4])
+    parser.add_argument("--total-timesteps", type=cli.number(1, integer=True), default=200_000)
+    parser.add_argument("--n-envs", type=cli.number(1, integer=True), default=4, help="vehicles of the native VecEnv")
+    parser.add_argument("--set", nargs="+", type=_assignment, default=[], metavar="NAME=VALUE",
+                        help="a hyperparameter for every trial")
+    parser.add_argument("--grid", nargs="+", type=_grid, default=[], metavar="NAME=V1,V2",
+                        help="a hyperparameter swept over its values (one trial per combination and seed)")
+    parser.add_argument("--env-kwargs", nargs="+", type=_assignment, default=[], metavar="NAME=VALUE",
+                        help="keyword arguments of the RL id (e.g. repeat=4, fin_frequency=6.0)")
+    parser.add_argument("--eval-episodes", type=cli.number(1, integer=True), default=20)
+    parser.add_argument("--eval-seed", type=cli.number(0, 2**31 - 1, integer=True), default=500)
+    parser.add_argument("--eval-fin-uncertainty", type=cli.number(0, 1, high_open=True), default=0.0,
+                        help="0: nominal evaluation episodes (fin scale 1)")
+    parser.add_argument("--out", default="runs/tune")
+    parser.add_argument("--force", action="store_true", help="write into a non-empty --out")
+    parser.add_argument("--address", default=None, help="a Ray cluster (e.g. auto, ray://host:10001); default: a local instance")
+    parser.add_argument("--num-cpus", type=cli.number(1, integer=True), default=None,
+                        help="CPUs of the local instance (default: all); ignored with --address")
+    parser.add_argument("--object-store-mb", type=cli.number(80, integer=True), default=200,
+                        help="object store of the local instance, MB (trials pass only small dicts)")
+    parser.add_argument("--cpus-per-trial", type=cli.number(0, low_open=True), default=1.0)
+    args = parser.parse_args(argv)
+    names = [name for name, _ in args.grid]
+    if len(set(names)) != len(names) or set(names) & {name for name, _ in args.set}:
+        parser.error("each hyperparameter may be given once, in --set or in --grid")
+    if len(set(args.seeds)) != len(args.seeds):
+        parser.error(f"--seeds {args.seeds}: each seed once")
+    specs = trial_specs(args)
+    for spec in {(s.algo, settings_name(s.hyperparams)): s for s in specs}.values():
+        try:
+            check_spec(spec)
+        except ValueError as err:
+            parser.error(f"--algo {spec.algo} with {settings_name(spec.hyperparams)}: {err}")
+    cli.check_out_folder(parser, args.out, args.force, in_place=True)
+    return args, specs
+
+
+def run(args: argparse.Namespace, specs: list[TrialSpec]) -> list[dict[str, Any]]:
+    """The sweep on Ray Tune, then the summary over seeds (agents.aggregate.write_summary)."""
+    import ray
+    from ray import tune
+
+    from .aggregate import write_summary
+
+    out = os.path.abspath(args.out)
+    os.makedirs(out, exist_ok=True)
+    repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    runtime_env = {"env_vars": {"PYTHONPATH": repo, "OMP_NUM_THREADS": "1"}}
+    if args.address:
+        ray.init(address=args.address, runtime_env=runtime_env)
+    else:
+        ray.init(num_cpus=args.num_cpus, object_store_memory=args.object_store_mb * 1024 * 1024,
+                 include_dashboard=False, runtime_env=runtime_env, configure_logging=False)
+    try:
+        configs = [{"spec": dataclasses.asdict(s), "folder": trial_folder(out, s)} for s in specs]
+        tuner = tune.Tuner(
+            tune.with_resources(_trainable, {"cpu": args.cpus_per_trial}),
+            param_space={"trial": tune.grid_search(configs)},
+            tune_config=tune.TuneConfig(reuse_actors=True),
+            run_config=tune.RunConfig(name="tune", storage_path=os.path.join(out, "ray"), verbose=0),
+        )
+        results = tuner.fit()
+        errors = [str(r.error) for r in results if r.error is not None]
+    finally:
+        ray.shutdown()
+    rows = write_summary(out)
+    if errors:
+        raise RuntimeError(f"{len(errors)} of {len(specs)} trials failed; the first: {errors[0]}")
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    from .aggregate import markdown
+
+    args, specs = parse_args(argv)
+    print(f"{len(specs)} trials on Ray Tune -> {args.out}")
+    rows = run(args, specs)
+    print(markdown(rows), end="")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
