@@ -127,8 +127,13 @@ FIN_SETS: dict[str, FinCoefficients] = {"sec3.3": FINS_SEC_3_3, "sec6.4": FINS_S
 D_CG_BY_CHAPTER = {3: 0.02, 4: 0.15, 5: 0.02, 6: 0.02}
 
 
+@dataclass(frozen=True)
 class _FinDriven:
-    """What both plants share: the fin frequency in rad/s and a copy with other fins."""
+    """What both plants share: the fin set, the fin frequency, the fluid; a copy with other fins."""
+
+    fins: FinCoefficients = FINS_SEC_3_3
+    fin_frequency: float = 8.0  # Hz, f, sec. 3.3 and 4.6
+    env: Environment = Environment()
 
     @property
     def fin_omega(self) -> float:
@@ -144,10 +149,7 @@ class DivePlant(_FinDriven):
     """Everything the dive-plane model needs."""
 
     hull: DiveHull = DiveHull()
-    fins: FinCoefficients = FINS_SEC_3_3
     d_cg: float = D_CG_BY_CHAPTER[4]  # m, fin moment arm, sec. 4.6
-    fin_frequency: float = 8.0  # Hz, f, sec. 4.6
-    env: Environment = Environment()
 
 
 @dataclass(frozen=True)
@@ -155,10 +157,7 @@ class YawPlant(_FinDriven):
     """Everything the yaw-plane model needs."""
 
     hull: YawHull = YawHull()
-    fins: FinCoefficients = FINS_SEC_3_3
     d_cg: float = D_CG_BY_CHAPTER[3]  # m, fin moment arm, sec. 3.3
-    fin_frequency: float = 8.0  # Hz, f, sec. 3.3
-    env: Environment = Environment()
 
 
 class DiveCoefficients(NamedTuple):
@@ -237,13 +236,13 @@ def dive_coefficients(plant: DivePlant) -> DiveCoefficients:
         m_wdot=m_wdot,
         m_q=half * length**4 * h.mp_q,
         m_w=half * length**3 * h.mp_w,
-        speed=plant.env.forward_speed,
-        d_cg=plant.d_cg,
-        inv11=inv[0],
-        inv12=inv[1],
-        inv21=inv[2],
-        inv22=inv[3],
+        **_speed_arm_and_inverse(plant, inv),
     )
+
+
+def _speed_arm_and_inverse(plant: DivePlant | YawPlant, inv: tuple[float, float, float, float]) -> dict[str, float]:
+    """The coefficient fields both planes have: forward speed U, fin arm d_cg, the 2x2 mass-matrix inverse."""
+    return {"speed": plant.env.forward_speed, "d_cg": plant.d_cg, "inv11": inv[0], "inv12": inv[1], "inv21": inv[2], "inv22": inv[3]}
 
 
 def yaw_coefficients(plant: YawPlant) -> YawCoefficients:
@@ -258,10 +257,5 @@ def yaw_coefficients(plant: YawPlant) -> YawCoefficients:
         y_v=h.y_v,
         n_r=h.n_r,
         n_v=h.n_v,
-        speed=plant.env.forward_speed,
-        d_cg=plant.d_cg,
-        inv11=inv[0],
-        inv12=inv[1],
-        inv21=inv[2],
-        inv22=inv[3],
+        **_speed_arm_and_inverse(plant, inv),
     )
