@@ -1,0 +1,85 @@
+"""agents/recipes/*.json: the shipped models' stages as they ran, and the one-command runner on a tiny budget."""
+
+import dataclasses
+import json
+import os
+import shutil
+
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+RECIPES = {"dive": "agents/recipes/dive.json", "yaw": "agents/recipes/yaw.json"}
+TINY = ["total_timesteps=256", "n_envs=1", "subproc=false", "n_steps=128", "batch_size=64", "n_epochs=1",
+        "eval_freq=128", "n_eval_episodes=1", "checkpoint_freq=128", "episode_duration=2.0"]
+
+
+def test_every_shipped_model_has_a_recipe():
+    shipped = sorted(d for d in os.listdir(os.path.join(ROOT, "agents", "models"))
+                     if os.path.isfile(os.path.join(ROOT, "agents", "models", d, "model.zip")))
+    assert shipped == sorted(RECIPES)
+    for name, path in RECIPES.items():
+        with open(os.path.join(ROOT, path)) as fh:
+            assert json.load(fh)["model"] == f"agents/models/{name}"
+
+
+@pytest.mark.parametrize("name", sorted(RECIPES))
+def test_recipe_stages_are_the_recorded_runs(name, tmp_path):
+    """Each stage's settings are those its as-run record holds (paths aside), and the runner's
+    command line for it parses back to exactly those settings in agents.train."""
+    from agents.recipe import load_recipe, train_argv
+    from agents.train import parse_args
+
+    recipe = load_recipe(os.path.join(ROOT, RECIPES[name]))
+    previous_steps = 0
+    for k, stage in enumerate(recipe["stages"], start=1):
+        with open(os.path.join(ROOT, stage["as_run"])) as fh:
+            as_run = json.load(fh)
+        recorded = {key: value for key, value in as_run["args"].items() if key not in ("out", "init_model", "progress_bar")}
+        assert recorded == {key: stage["args"][key] for key in recorded}
+        assert set(stage["args"]) - set(recorded) <= {"use_sde", "sde_sample_freq"}  # added after the early stages ran
+        assert stage["args"]["use_sde"] is False and stage["args"]["sde_sample_freq"] == -1
+        assert bool(as_run["args"].get("init_model")) == (k > 1)  # each stage continues the previous one
+        assert as_run["timesteps"] > previous_steps and stage["recorded_timesteps"] == as_run["timesteps"]
+        previous_steps = as_run["timesteps"]
+        stand_in = os.path.join(ROOT, recipe["model"], "model.zip") if k > 1 else None  # --init-model must exist
+        args = parse_args(train_argv(stage["args"], str(tmp_path / f"stage{k}"), stand_in))
+        parsed = {key: list(v) if isinstance(v, tuple) else v for key, v in dataclasses.asdict(args).items()}
+        assert {key: parsed[key] for key in stage["args"]} == stage["args"]
+
+
+def test_recipe_runner_on_a_tiny_budget(capsys):
+    """The yaw recipe with every stage shrunk: stage k continues stage k-1, the shipped layout is
+    assembled, and every record keeps its paths inside the repository."""
+    from agents.recipe import main
+
+    out = os.path.join("runs", f"test_recipe_{os.getpid()}")  # inside the repository (runs/ is git-ignored)
+    with pytest.raises(SystemExit) as exit_info:
+        main([RECIPES["yaw"], "--out", out, "--install", "--set", *TINY])
+    assert exit_info.value.code == 2 and "cannot be combined" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main([RECIPES["yaw"], "--out", "/tmp/elsewhere"])
+    assert "outside the repository" in capsys.readouterr().err
+    try:
+        assert main([RECIPES["yaw"], "--out", out, "--set", *TINY]) == 0
+        folder = os.path.join(ROOT, out)
+        steps = []
+        for k in (1, 2, 3):
+            with open(os.path.join(folder, f"stage{k}", "train.json")) as fh:
+                record = json.load(fh)
+            steps.append(record["timesteps"])
+            assert record["args"]["init_model"] == (os.path.join(out, f"stage{k - 1}", "model.zip") if k > 1 else "")
+            assert record["args"]["bias_limit"] == (0.15 if k == 3 else 0.1)  # the recipe's own settings, not the overrides'
+            assert ROOT not in json.dumps(record) and "/tmp" not in json.dumps(record)
+        assert steps[0] < steps[1] < steps[2]  # continued, not restarted
+        model = os.path.join(folder, "model")
+        assert sorted(os.listdir(os.path.join(model, "stages"))) == ["stage1.json", "stage2.json", "stage3.json"]
+        assert os.path.getsize(os.path.join(model, "model.zip")) > 1000 and os.path.getsize(os.path.join(model, "curve.png")) > 1000
+        with open(os.path.join(folder, "recipe_run.json")) as fh:
+            run = json.load(fh)
+        assert run["recipe"] == RECIPES["yaw"] and run["overrides"]["total_timesteps"] == 256
+        assert len(run["stages"]) == 3 and all(s["wall_time_s"] > 0 for s in run["stages"])
+        assert ROOT not in json.dumps(run)
+    finally:
+        shutil.rmtree(os.path.join(ROOT, out), ignore_errors=True)
