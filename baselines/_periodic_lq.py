@@ -19,7 +19,9 @@ import numpy as np
 import scipy.linalg
 
 from bauv_gym.envs import hold_phase_tables, linear_hold
-from bauv_gym.linearize import linear_model
+from bauv_gym.fins import fourier_basis
+from bauv_gym.linearize import exosystem_hold, harmonic_generator, linear_model
+from bauv_gym.params import NUM_HARMONICS, DivePlant, dive_coefficients, yaw_coefficients
 
 
 class PeriodicModel(NamedTuple):
@@ -53,6 +55,35 @@ def periodic_model(plant, control_period: float) -> PeriodicModel:
     n = len(C)
     A = np.broadcast_to(hold.A_d[:n, :n], (P, n, n)).copy()
     return PeriodicModel(A, B[:, :n].copy(), D[:, :n].copy(), C, float(control_period))
+
+
+def known_load_forcing(plant, control_period: float, draw) -> np.ndarray:
+    """D_load (P, n): what an episode's drawn disturbance adds to D[p] on the linear model (for the oracle).
+
+    `draw` is a `bauv_gym.disturbances.DisturbanceDraw` (None: zeros). The constant load F_0, M_0 and
+    a wave at the fin frequency, A sin(w t + phi) = A cos(phi) sin(w t) + A sin(phi) cos(w t), ride on
+    the fins' own Fourier basis, so the same Van Loan hold gives them exactly; they enter heave / sway
+    and pitch / yaw like the fin load (dynamics.py). The current's mean V_c enters the damping through
+    w_r = w - V_c (v_r = v - V_c) linearised at theta = 0 (psi = 0): -V_c times the first column of A.
+    A wave at another frequency is not periodic in the fin period; it is left to the disturbance estimate.
+    """
+    P = steps_per_fin_period(plant.fin_frequency, control_period)
+    lin = linear_model(plant)
+    n = len(lin.C)
+    if draw is None:
+        return np.zeros((P, n))
+    c = dive_coefficients(plant) if isinstance(plant, DivePlant) else yaw_coefficients(plant)
+    inverse = np.array([[c.inv11, c.inv12], [c.inv21, c.inv22]])  # (force, moment) -> (row 0, row 1) rates
+    omega = plant.fin_omega
+    on_fin_frequency = math.isclose(float(draw.wave_omega), omega, rel_tol=1e-9, abs_tol=0.0)
+    wave_sin, wave_cos = (math.cos(draw.wave_phase), math.sin(draw.wave_phase)) if on_fin_frequency else (0.0, 0.0)
+    load = np.array([[draw.force, draw.wave_force * wave_sin, draw.wave_force * wave_cos],
+                     [draw.moment, draw.wave_moment * wave_sin, draw.wave_moment * wave_cos]])
+    forcing = np.zeros((n, 2 * NUM_HARMONICS + 1))
+    forcing[:2, :3] = inverse @ load
+    forcing[:2, 0] -= float(draw.current_mean) * lin.A[:2, 0]
+    hold = exosystem_hold(lin.A, forcing, np.zeros_like(forcing), harmonic_generator(omega), control_period)
+    return fourier_basis(omega, np.arange(P) * control_period) @ hold.G_a.T
 
 
 def rate_augmented(model: PeriodicModel) -> PeriodicModel:
@@ -182,6 +213,61 @@ def optimal_orbit_map(model: PeriodicModel, Q: np.ndarray, q_output: float, r: f
     )
 
 
+class OrbitResponse(NamedTuple):
+    """The orbit map split the way the controller's inputs change (`OrbitMap.orbit` = the sum).
+
+    forcing w = D (fixed) + d (the estimate, plant rows only) - C r_dot T_c (the ramp, per phase);
+    the orbit is linear in w, so it is orbit(D) + sum of unit responses to d[p] + r_dot T_c ramp."""
+
+    base_x: np.ndarray  # (P, n_d), base_u (P,): orbit of the known forcing D
+    base_u: np.ndarray
+    ramp_x: np.ndarray  # (P, n_d), ramp_u (P,): per unit r_dot T_c
+    ramp_u: np.ndarray
+    step_x: np.ndarray  # (P_in, P, n_d, n): the orbit's change per unit d[p_in] (plant rows)
+    step_u: np.ndarray  # (P_in, P, n)
+    const_x: np.ndarray  # (P, n_d, n), const_u (P, n): per unit change of every d[p] at once
+    const_u: np.ndarray
+
+
+def orbit_response(orbit_map: OrbitMap, D: np.ndarray, C: np.ndarray, n_plant: int) -> OrbitResponse:
+    """Split `orbit_map` into the responses to D (P, n_d), the ramp along C (n_d,) and d (P, n_plant)."""
+    steps, n = D.shape
+    base_x, base_u = orbit_map.orbit(0.0, D)
+    ramp_x, ramp_u = orbit_map.orbit(0.0, -np.tile(C, (steps, 1)))
+    x_w = orbit_map.x_w.reshape(steps, n, steps, n)[..., :n_plant]  # (P_out, n_d, P_in, n)
+    u_w = orbit_map.u_w.reshape(steps, steps, n)[..., :n_plant]  # (P_out, P_in, n)
+    return OrbitResponse(base_x, base_u, ramp_x, ramp_u, np.ascontiguousarray(x_w.transpose(2, 0, 1, 3)),
+                         np.ascontiguousarray(u_w.transpose(1, 0, 2)), x_w.sum(axis=2), u_w.sum(axis=1))
+
+
+def free_response(model: PeriodicModel, gains: np.ndarray, horizon: int, envelope_rows: list[int],
+                  envelope: np.ndarray, angle_rows: bool) -> np.ndarray:
+    """F (P, m, n_d): with no constraint binding, the QP's solution from start phase p0 is the periodic
+    LQR loop du_k = -K[p_k] dx_k (the Riccati terminal cost makes it the infinite-horizon optimum),
+    and F[p0] @ dx_0 stacks what the constraints read along it: the moves du_0..du_{N-1}; with
+    `angle_rows` the last model state at k = 1..N; the plant states / envelope at `envelope_rows`."""
+    steps, n = model.B.shape
+    n_plant = len(envelope)
+    phases = np.arange(steps)
+    closed = model.A - model.B[:, :, None] * gains[:, None, :]  # (P, n, n): A[p] - B[p] K[p]
+    Phi = np.broadcast_to(np.eye(n), (steps, n, n)).copy()  # dx_k = Phi[p0] dx_0, all start phases at once
+    moves, angles, rows = [], [], []
+    for k in range(horizon):
+        p = (phases + k) % steps
+        moves.append(-np.einsum("pj,pjl->pl", gains[p], Phi))
+        Phi = np.einsum("pij,pjl->pil", closed[p], Phi)
+        if angle_rows:
+            angles.append(Phi[:, -1])
+        if k + 1 in envelope_rows:
+            rows.append(Phi[:, :n_plant] / envelope[None, :, None])
+    parts = [np.stack(moves, axis=1)]
+    if angle_rows:
+        parts.append(np.stack(angles, axis=1))
+    if rows:
+        parts.append(np.concatenate(rows, axis=1))
+    return np.concatenate(parts, axis=1)
+
+
 def floquet_radius(model: PeriodicModel, gains: np.ndarray) -> float:
     """Spectral radius of the one-period monodromy of x' = (A - B[p] K[p]) x (< 1: stable loop)."""
     M = np.eye(model.B.shape[1])
@@ -209,6 +295,10 @@ __all__ = [
     "periodic_riccati",
     "periodic_gains",
     "optimal_orbit_map",
+    "OrbitResponse",
+    "orbit_response",
+    "free_response",
+    "known_load_forcing",
     "floquet_radius",
     "steps_per_fin_period",
     "output_weight",

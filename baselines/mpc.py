@@ -19,18 +19,29 @@ r (obs[1]) and the fin phase p (obs[3:5]); observation="state", designed from th
    need ~10 rad/s).
 
 Condensed form, one OSQP instance per start phase (the phase-dependent B[p] changes the
-matrices), all set up once per model (per episode for the oracle); each step updates only q, l, u
-and warm-starts from the previous solution shifted by one step. A transport delay (env kwarg
-`actuator_delay_steps`) is compensated by predicting the state over the commands in flight; an
-actuator lag (`actuator_time_constant`) is a model state (`lag_augmented`), run by the controller.
+matrices), each set up the first time its phase needs a QP; each step updates only q, l, u and
+warm-starts from the previous solution shifted by one step. Most steps need no QP: with no
+constraint binding, the QP's solution is the periodic LQR loop (`free_response`, a precomputed
+linear map of the state), so each step first checks that loop's moves, angles and envelope rows
+against the bounds, and OSQP runs only where one is violated (the convex QP's optimum otherwise).
+A transport delay (env kwarg `actuator_delay_steps`) is compensated by predicting the state over
+the commands in flight; an actuator lag (`actuator_time_constant`) is a model state
+(`lag_augmented`), run by the controller.
+
+One source for one episode or many: `_step` takes N episodes' observations at once (the observer,
+delay prediction, orbit and the unconstrained check as arrays, then OSQP per episode where needed,
+each episode with its own solvers and warm start); the single-env `act` is the batch of one, and
+`batch(n)` gives an `MPCBatch`. The oracle designs each episode on its vehicle's true plant and
+drawn disturbance (`known_load_forcing`): `vector_env.true_plants[i]` / `true_disturbances[i]`.
 """
 
 from __future__ import annotations
 
 import collections
+import copy
 import math
 import time
-from typing import Any
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
@@ -39,17 +50,21 @@ from bauv_gym.envs import EFFORT_WEIGHT
 from . import register_controller
 from ._design import check_design_keys, non_negative_int, positive_float
 from ._periodic_lq import (
+    OrbitResponse,
     PeriodicModel,
     effort_weight,
+    free_response,
+    known_load_forcing,
+    lag_augmented,
     optimal_orbit_map,
+    orbit_response,
     output_weight,
     periodic_gains,
     periodic_model,
     periodic_riccati,
-    lag_augmented,
     rate_augmented,
 )
-from .base import Controller
+from .base import BatchPolicy, Controller
 
 DESIGN_ARGUMENTS = {
     "horizon_periods": "prediction horizon in fin periods (N = periods x steps per period), integer >= 1",
@@ -80,6 +95,7 @@ DEFAULT_DESIGN = {
 SLACK_LINEAR, SLACK_QUADRATIC = 1e4, 1e4  # exact penalty on the envelope slack (dimensionless)
 OSQP_SETTINGS = {"verbose": False, "warm_starting": True, "polishing": False, "max_iter": 1000,
                  "check_termination": 10, "adaptive_rho": True}
+DESIGN_CACHE = 64  # designs kept per controller (the oracle: one per true plant and load; fixed cases repeat)
 INSTALL_HINT = 'the "mpc" controllers need the OSQP solver: pip install "bauv_gym[mpc]" (or pip install osqp)'
 
 
@@ -106,6 +122,18 @@ def actuator_limits(base) -> tuple[float, int, float]:
     return rate, int(delay or 0), float(tau or 0.0)
 
 
+class _PhaseQP(NamedTuple):
+    """The condensed QP from one start phase: move maps, constraint rows and the OSQP matrices."""
+
+    Mx: np.ndarray  # (N, n): du = Mx dx0 + Mv v
+    Mv: np.ndarray  # (N, N)
+    Phi_rows: np.ndarray  # envelope rows' free part (dimensionless)
+    Phi_angle: np.ndarray | None  # (N, n): the last model state at k = 1..N
+    linear: np.ndarray  # (N, n): q = linear dx0 (zero for prestabilised moves)
+    hessian: Any  # scipy.sparse, upper triangle
+    constraints: Any  # scipy.sparse
+
+
 class CondensedQP:
     """The MPC's QP for every start phase, in moves v (plus slack s), on a `PeriodicModel`.
 
@@ -117,94 +145,127 @@ class CondensedQP:
     which each step only changes the bounds: |u_k| <= input_limit; with `angle_limit` the last
     model state (the angle, in the rate-augmented model) |x_k[-1]| <= angle_limit, k = 1..N; soft
     envelope rows on the plant states every `envelope_every` steps, +- s; s >= 0.
+
+    A start phase's matrices and its OSQP instance are set up when it is first solved (most
+    steps need no QP, `free_response`); `spawn()` gives an instance with its own solvers and warm
+    start that shares the (immutable) matrices, one per episode of a batch.
     """
 
     def __init__(self, model: PeriodicModel, riccati: np.ndarray, gains: np.ndarray, Q: np.ndarray, r: float,
                  horizon: int, input_limit: float, angle_limit: float | None, envelope: np.ndarray,
                  envelope_every: int, eps: float, prestabilised: bool = True):
         osqp = _import_osqp()
-        import scipy.sparse as sp
-
-        A, B = model.A, model.B
-        self.steps, n = B.shape
+        self._osqp = osqp
+        self.model, self.riccati, self.gains, self.Q, self.r = model, riccati, gains, Q, r
+        self.steps = model.B.shape[0]
         self.horizon, self.input_limit, self.angle_limit = horizon, input_limit, angle_limit
         self.envelope = envelope  # (n_plant,), already the fraction of the env's
-        n_plant = len(envelope)
         self.rows = list(range(envelope_every, horizon + 1, envelope_every))
-        N = horizon
-        self.Mx, self.Mv, self.Phi_rows, self.Phi_angle, self.linear = [], [], [], [], []
-        self.solvers = []
-        for p0 in range(self.steps):
-            phases = (p0 + np.arange(N)) % self.steps
-            Phi, Gam = np.eye(n), np.zeros((n, N))
-            Phis, Gams = [Phi], [Gam]
-            Mx, Mv, h = np.zeros((N, n)), np.zeros((N, N)), np.zeros(N)
-            for k, p in enumerate(phases):
-                K, b = (gains[p] if prestabilised else np.zeros(n)), B[p]
-                Mx[k] = -K @ Phi
-                Mv[k] = -K @ Gam
-                Mv[k, k] += 1.0
-                h[k] = r + b @ riccati[(p + 1) % self.steps] @ b
-                A_cl = A[p] - np.outer(b, K)
-                Phi, Gam = A_cl @ Phi, A_cl @ Gam
-                Gam[:, k] += b
-                Phis.append(Phi)
-                Gams.append(Gam)
-            scale = envelope[:, None]
-            G = np.vstack([Gams[k][:n_plant] / scale for k in self.rows])  # state / bound, dimensionless
-            self.Phi_rows.append(np.vstack([Phis[k][:n_plant] / scale for k in self.rows]))
-            self.Mx.append(Mx)
-            self.Mv.append(Mv)
-            if prestabilised:  # diagonal by construction; no linear term
-                hessian = sp.diags(np.concatenate([2.0 * h, [2.0 * SLACK_QUADRATIC]]), format="csc")
-                self.linear.append(np.zeros((N, n)))
-            else:  # plain moves: dense H and a linear term 2 F dx0
-                P_end = riccati[(p0 + N) % self.steps]
-                H = r * np.eye(N) + sum(Gams[k].T @ Q @ Gams[k] for k in range(1, N)) + Gams[N].T @ P_end @ Gams[N]
-                F = sum(Gams[k].T @ Q @ Phis[k] for k in range(1, N)) + Gams[N].T @ P_end @ Phis[N]
-                dense = np.zeros((N + 1, N + 1))
-                dense[:N, :N] = H + H.T
-                dense[N, N] = 2.0 * SLACK_QUADRATIC
-                hessian = sp.triu(sp.csc_matrix(dense), format="csc")
-                self.linear.append(2.0 * F)
-            ones = np.ones((G.shape[0], 1))
-            blocks = [[Mv, np.zeros((N, 1))]]
-            if angle_limit is not None:
-                angle_rows = np.vstack([Gams[k][-1] for k in range(1, N + 1)])
-                self.Phi_angle.append(np.vstack([Phis[k][-1] for k in range(1, N + 1)]))
-                blocks.append([angle_rows, np.zeros((N, 1))])
-            blocks += [[G, -ones], [G, ones], [np.zeros((1, N)), np.ones((1, 1))]]
-            A_con = sp.csc_matrix(np.block(blocks))
-            m = A_con.shape[0]
-            solver = osqp.OSQP()
-            solver.setup(hessian, np.zeros(N + 1), A_con, -np.ones(m), np.ones(m), eps_abs=eps, eps_rel=eps, **OSQP_SETTINGS)
-            self.solvers.append(solver)
-        self.n_move_rows = N * (1 if angle_limit is None else 2)
-        self.n_rows = m
+        self.eps, self.prestabilised = eps, prestabilised
+        self.n_move_rows = horizon * (1 if angle_limit is None else 2)
+        self.n_rows = self.n_move_rows + 2 * len(self.rows) * len(envelope) + 1
+        self._phases: dict[int, _PhaseQP] = {}  # shared by spawned instances
+        self.solvers: dict[int, Any] = {}  # own
         self._osqp_solved = osqp.SolverStatus.OSQP_SOLVED
         self.last_info: tuple[str, int] = ("", 0)
+        self.last_v = np.zeros(horizon + 1)
+        self.last_y = self.cold_dual()
+
+    def spawn(self) -> "CondensedQP":
+        """The same QP with no solver set up and no warm start of its own (the matrices are shared)."""
+        fresh = copy.copy(self)
+        fresh.solvers = {}
+        fresh.last_v, fresh.last_y = np.zeros(self.horizon + 1), self.cold_dual()
+        return fresh
+
+    def cold_dual(self) -> np.ndarray:
+        """No constraint active, the slack row's dual balancing its price (a cold zero there costs 1000+ iterations)."""
+        y = np.zeros(self.n_rows)
+        y[-1] = -SLACK_LINEAR
+        return y
+
+    def phase(self, p0: int) -> _PhaseQP:
+        if p0 not in self._phases:
+            self._phases[p0] = self._condense(p0)
+        return self._phases[p0]
+
+    def _condense(self, p0: int) -> _PhaseQP:
+        import scipy.sparse as sp
+
+        A, B, N = self.model.A, self.model.B, self.horizon
+        n = B.shape[1]
+        n_plant = len(self.envelope)
+        phases = (p0 + np.arange(N)) % self.steps
+        Phi, Gam = np.eye(n), np.zeros((n, N))
+        Phis, Gams = [Phi], [Gam]
+        Mx, Mv, h = np.zeros((N, n)), np.zeros((N, N)), np.zeros(N)
+        for k, p in enumerate(phases):
+            K, b = (self.gains[p] if self.prestabilised else np.zeros(n)), B[p]
+            Mx[k] = -K @ Phi
+            Mv[k] = -K @ Gam
+            Mv[k, k] += 1.0
+            h[k] = self.r + b @ self.riccati[(p + 1) % self.steps] @ b
+            A_cl = A[p] - np.outer(b, K)
+            Phi, Gam = A_cl @ Phi, A_cl @ Gam
+            Gam[:, k] += b
+            Phis.append(Phi)
+            Gams.append(Gam)
+        scale = self.envelope[:, None]
+        G = np.vstack([Gams[k][:n_plant] / scale for k in self.rows])  # state / bound, dimensionless
+        Phi_rows = np.vstack([Phis[k][:n_plant] / scale for k in self.rows])
+        if self.prestabilised:  # diagonal by construction; no linear term
+            hessian = sp.diags(np.concatenate([2.0 * h, [2.0 * SLACK_QUADRATIC]]), format="csc")
+            linear = np.zeros((N, n))
+        else:  # plain moves: dense H and a linear term 2 F dx0
+            P_end = self.riccati[(p0 + N) % self.steps]
+            Q = self.Q
+            H = self.r * np.eye(N) + sum(Gams[k].T @ Q @ Gams[k] for k in range(1, N)) + Gams[N].T @ P_end @ Gams[N]
+            F = sum(Gams[k].T @ Q @ Phis[k] for k in range(1, N)) + Gams[N].T @ P_end @ Phis[N]
+            dense = np.zeros((N + 1, N + 1))
+            dense[:N, :N] = H + H.T
+            dense[N, N] = 2.0 * SLACK_QUADRATIC
+            hessian = sp.triu(sp.csc_matrix(dense), format="csc")
+            linear = 2.0 * F
+        ones = np.ones((G.shape[0], 1))
+        blocks = [[Mv, np.zeros((N, 1))]]
+        Phi_angle = None
+        if self.angle_limit is not None:
+            blocks.append([np.vstack([Gams[k][-1] for k in range(1, N + 1)]), np.zeros((N, 1))])
+            Phi_angle = np.vstack([Phis[k][-1] for k in range(1, N + 1)])
+        blocks += [[G, -ones], [G, ones], [np.zeros((1, N)), np.ones((1, 1))]]
+        return _PhaseQP(Mx, Mv, Phi_rows, Phi_angle, linear, hessian, sp.csc_matrix(np.block(blocks)))
+
+    def _solver(self, p0: int):
+        if p0 not in self.solvers:
+            qp = self.phase(p0)
+            solver = self._osqp.OSQP()
+            m = self.n_rows
+            solver.setup(qp.hessian, np.zeros(self.horizon + 1), qp.constraints, -np.ones(m), np.ones(m),
+                         eps_abs=self.eps, eps_rel=self.eps, **OSQP_SETTINGS)
+            self.solvers[p0] = solver
+        return self.solvers[p0]
 
     def solve(self, p0: int, dx0: np.ndarray, x_orbit: np.ndarray, u_orbit: np.ndarray,
               warm: tuple[np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, bool]:
         """Deviations du (N,) from the orbit moves u_orbit (N,); x_orbit (N + 1, n): the orbit along the horizon."""
-        free_u = u_orbit + self.Mx[p0] @ dx0  # u_k when v = 0
+        qp = self.phase(p0)
+        free_u = u_orbit + qp.Mx @ dx0  # u_k when v = 0
         lower = [-self.input_limit - free_u]
         upper = [self.input_limit - free_u]
         if self.angle_limit is not None:
-            free_angle = x_orbit[1:, -1] + self.Phi_angle[p0] @ dx0
+            free_angle = x_orbit[1:, -1] + qp.Phi_angle @ dx0
             lower.append(-self.angle_limit - free_angle)
             upper.append(self.angle_limit - free_angle)
         # soft envelope: -1 <= (x_orbit + Phi dx0 + Gamma v) / e_max <= 1, softened by s
         n_plant = len(self.envelope)
-        free_x = (x_orbit[self.rows, :n_plant] / self.envelope).reshape(-1) + self.Phi_rows[p0] @ dx0
+        free_x = (x_orbit[self.rows, :n_plant] / self.envelope).reshape(-1) + qp.Phi_rows @ dx0
         lower += [-1.0 - free_x, np.full(free_x.size, -np.inf), [0.0]]
         upper += [np.full(free_x.size, np.inf), 1.0 - free_x, [np.inf]]
-        solver = self.solvers[p0]
-        q_qp = np.concatenate([self.linear[p0] @ dx0, [SLACK_LINEAR]])
+        solver = self._solver(p0)
+        q_qp = np.concatenate([qp.linear @ dx0, [SLACK_LINEAR]])
         solver.update(q=q_qp, l=np.concatenate(lower), u=np.concatenate(upper))
-        if warm is None:  # cold: v = 0, no constraint active, the slack row's dual balancing its price
-            warm = (np.zeros(self.horizon + 1), np.zeros(self.n_rows))
-            warm[1][-1] = -SLACK_LINEAR
+        if warm is None:  # cold: v = 0, no constraint active
+            warm = (np.zeros(self.horizon + 1), self.cold_dual())
         solver.warm_start(x=warm[0], y=warm[1])
         result = solver.solve(raise_error=False)
         self.last_info = (result.info.status, result.info.iter)
@@ -212,7 +273,15 @@ class CondensedQP:
         finite = result.x is not None and np.all(np.isfinite(result.x)) and np.all(np.isfinite(result.y))
         self.last_v = result.x if finite else np.zeros(self.horizon + 1)
         self.last_y = result.y if finite else warm[1]
-        return self.Mx[p0] @ dx0 + self.Mv[p0] @ self.last_v[: self.horizon], ok
+        return qp.Mx @ dx0 + qp.Mv @ self.last_v[: self.horizon], ok
+
+    def free_warm_start(self, free_moves: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The unconstrained optimum as a warm start (after steps that needed no QP): v = 0 for
+        prestabilised moves, the free moves themselves for plain ones; no constraint active."""
+        x = np.zeros(self.horizon + 1)
+        if not self.prestabilised:
+            x[: self.horizon] = free_moves
+        return x, self.cold_dual()
 
     def shifted_warm_start(self) -> tuple[np.ndarray, np.ndarray]:
         """Primal and dual of the last solve moved one step on (the move rows shift; the others keep theirs)."""
@@ -226,11 +295,86 @@ class CondensedQP:
         return x, y
 
 
+class MPCDesign(NamedTuple):
+    """Everything the MPC derives from one plant (and, for the oracle, one known load); immutable."""
+
+    model: PeriodicModel  # the plant's sampled model (observer, delay prediction); D includes a known load
+    design_model: PeriodicModel  # with the lag / last angle as states when the actuator has them
+    lag: tuple[float, float] | None  # (phi, gamma) of the actuator lag, or None
+    rate_augmented: bool
+    riccati: np.ndarray
+    gains: np.ndarray
+    orbit: OrbitResponse
+    free: np.ndarray  # (P, m, n_d): `free_response`
+    qp: CondensedQP  # template; each episode spawns its own solvers
+
+
+class _Episodes:
+    """The per-episode state of a batch of N episodes (arrays with a leading episode axis).
+
+    The single-env controller holds one of N = 1 and runs the same `_step` as a batch.
+    """
+
+    def __init__(self, designs: list[MPCDesign], delay_steps: int):
+        self.designs = designs
+        self.n = n = len(designs)
+        first = designs[0]
+        self.shared = all(d is first for d in designs)
+
+        def stack(get):
+            return np.broadcast_to(get(first), (n, *np.shape(get(first)))) if self.shared else np.stack([get(d) for d in designs])
+
+        self.A = stack(lambda d: d.model.A)
+        self.B = stack(lambda d: d.model.B)
+        self.D = stack(lambda d: d.model.D)
+        self.free = stack(lambda d: d.free)
+        self.base_x, self.base_u = stack(lambda d: d.orbit.base_x), stack(lambda d: d.orbit.base_u)
+        self.ramp_x, self.ramp_u = stack(lambda d: d.orbit.ramp_x), stack(lambda d: d.orbit.ramp_u)
+        self.step_x, self.step_u = stack(lambda d: d.orbit.step_x), stack(lambda d: d.orbit.step_u)
+        self.const_x, self.const_u = stack(lambda d: d.orbit.const_x), stack(lambda d: d.orbit.const_u)
+        steps, n_plant = first.model.B.shape
+        self.index = np.arange(n)
+        self.d = np.zeros((n, steps, n_plant))  # disturbance estimate, per fin phase
+        self.orbit_x = np.zeros(self.base_x.shape)  # the orbit's response to d (kept as d changes)
+        self.orbit_u = np.zeros(self.base_u.shape)
+        self.commands = np.zeros((n, delay_steps + 1))  # [0]: leaves the delay line next; [-1]: the last command
+        self.applied = np.zeros(n)  # the lag's output at the current step start (own model; 0 at rest)
+        self.previous: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # (x, phase, reference)
+        self.qps = [d.qp.spawn() for d in designs]
+        self.warm: list[tuple[np.ndarray, np.ndarray] | None] = [None] * n  # None: the last step needed no QP
+        self.failures = np.zeros(n, dtype=np.int64)
+        self.shared_times: list[tuple[float, float]] = []  # per step: (wall, CPU) s of the batch's closed-form part
+        self.osqp_times: list[list[tuple[int, float, float]]] = [[] for _ in range(n)]  # (step, wall, CPU) per OSQP call
+
+    def solve_time_stats(self, i: int) -> dict[str, float]:
+        """Episode i's per-step QP time: the closed-form part (the batch's, shared equally) plus its OSQP
+        update + solve where one ran; wall clock and this thread's CPU time, s. With OSQP call counts."""
+        steps = len(self.shared_times)
+        if steps == 0:
+            nan = math.nan
+            return {"median": nan, "p99": nan, "cpu_median": nan, "cpu_p99": nan, "steps": 0, "osqp_calls": 0,
+                    "osqp_fraction": nan, "osqp_cpu_median": nan, "osqp_cpu_p99": nan, "failures": 0}
+        shared = np.asarray(self.shared_times) / self.n
+        wall, cpu = shared[:, 0].copy(), shared[:, 1].copy()
+        calls = np.asarray(self.osqp_times[i]).reshape(-1, 3)
+        at = calls[:, 0].astype(int)
+        wall[at] += calls[:, 1]
+        cpu[at] += calls[:, 2]
+        osqp_cpu = calls[:, 2]
+        return {"median": float(np.median(wall)), "p99": float(np.percentile(wall, 99)),
+                "cpu_median": float(np.median(cpu)), "cpu_p99": float(np.percentile(cpu, 99)), "steps": steps,
+                "osqp_calls": int(len(calls)), "osqp_fraction": len(calls) / steps,
+                "osqp_cpu_median": float(np.median(osqp_cpu)) if len(calls) else math.nan,
+                "osqp_cpu_p99": float(np.percentile(osqp_cpu, 99)) if len(calls) else math.nan,
+                "failures": int(self.failures[i])}
+
+
 class ModelPredictiveController(Controller):
     """Shared machinery of "mpc" (nominal model) and "mpc-oracle" (the episode's true plant)."""
 
     planes = ("dive", "yaw")
     observation_mode = "state"
+    knows_truth: ClassVar[bool] = False  # the oracle: designed on each episode's true plant and load
 
     def _design(self, **design: Any) -> None:
         check_design_keys(self.name, design, DESIGN_ARGUMENTS)
@@ -264,31 +408,35 @@ class ModelPredictiveController(Controller):
         self.moves = d["moves"] if d["moves"] != "auto" else ("plain" if constrained_rate else "prestabilised")
         n = len(self.nominal_plant_model_output())
         self.envelope = np.asarray(base.spec_plane.envelope[:n], dtype=float) * self.envelope_fraction
-        self._built_for = None
-        self._build(self.nominal_plant)
+        self._designs: collections.OrderedDict = collections.OrderedDict()  # (fins, load) -> MPCDesign
+        self.nominal_design = self._design_for(self.nominal_plant)
+        self._use(self.nominal_design)
 
     def nominal_plant_model_output(self) -> np.ndarray:
         from bauv_gym.linearize import linear_model
 
         return linear_model(self.nominal_plant).C
 
-    def _build(self, plant) -> None:
-        """Model, Riccati matrices, orbit map and the OSQP instances for `plant` (once per plant)."""
-        key = plant.fins.as_matrix().tobytes()
-        if key == self._built_for:
-            return
-        self.model = periodic_model(plant, self.control_period)  # the plant: observer and delay prediction
-        self.steps, self.n = self.model.B.shape
-        self.horizon = self.horizon_periods * self.steps
-        C = self.model.C
+    def _design_for(self, plant, known_load: np.ndarray | None = None) -> MPCDesign:
+        """The design for `plant` with `known_load` (P, n) added to D (the oracle's true disturbance); cached."""
+        key = (plant.fins.as_matrix().tobytes(), None if known_load is None else np.asarray(known_load).tobytes())
+        if key in self._designs:
+            self._designs.move_to_end(key)
+            return self._designs[key]
+        model = periodic_model(plant, self.control_period)  # the plant: observer and delay prediction
+        if known_load is not None:
+            model = model._replace(D=model.D + known_load)
+        steps, n = model.B.shape
+        horizon = self.horizon_periods * steps
+        C = model.C
         # the env's tracking term; optionally a weight on the other states (a steadier, smaller-angle
         # target at some cost in the env's reward; off by default)
         Q_plant = self.q * np.outer(C, C) + np.diag(self.state_weight * (C == 0) / self.envelope**2)
-        design, Q, r_input = self.model, Q_plant, self.r
-        self.lag = None
+        design, Q, r_input = model, Q_plant, self.r
+        lag = None
         if self.time_constant > 0.0:  # the applied angle lags the command: a state, with the effort on it
             design, phi, gamma = lag_augmented(design, self.time_constant)
-            self.lag = (phi, gamma)
+            lag = (phi, gamma)
             Q = np.pad(Q, ((0, 1), (0, 1)))
             Q[-1, -1] = self.r
         input_limit, angle_limit = self.max_bias_angle, None
@@ -296,106 +444,212 @@ class ModelPredictiveController(Controller):
         # lag (the weight alone, on the rate the lag can follow, beta_max / tau: without it the
         # env-weight design commands bang-bang through the lag and the dive loop is lost)
         rate_scale = self.rate_limit if math.isfinite(self.rate_limit) else (
-            self.max_bias_angle / self.time_constant if self.lag is not None else None)
-        self.rate_augmented = rate_scale is not None
-        if self.rate_augmented:
+            self.max_bias_angle / self.time_constant if lag is not None else None)
+        augmented = rate_scale is not None
+        if augmented:
             design = rate_augmented(design)
             Q = np.pad(Q, ((0, 1), (0, 1)))
-            if self.lag is None:
+            if lag is None:
                 Q[-1, -1] = self.r  # the env's effort term, on the angle now a state
             r_input = self.rate_weight * EFFORT_WEIGHT / (rate_scale * self.control_period) ** 2
             input_limit, angle_limit = self.rate_limit * self.control_period, self.max_bias_angle
-        self.design_model = design
-        self.riccati = periodic_riccati(self.design_model, Q, r_input)
-        self.gains = periodic_gains(self.design_model, self.riccati, r_input)
-        self.orbit_map = optimal_orbit_map(self.design_model, Q, self.q, r_input)
-        self.qp = CondensedQP(self.design_model, self.riccati, self.gains, Q, r_input, self.horizon, input_limit,
-                              angle_limit, self.envelope, self.envelope_every, self.eps, self.moves == "prestabilised")
-        self._built_for = key
+        riccati = periodic_riccati(design, Q, r_input)
+        gains = periodic_gains(design, riccati, r_input)
+        orbit = orbit_response(optimal_orbit_map(design, Q, self.q, r_input), design.D, design.C, n)
+        qp = CondensedQP(design, riccati, gains, Q, r_input, horizon, input_limit, angle_limit, self.envelope,
+                         self.envelope_every, self.eps, self.moves == "prestabilised")
+        free = free_response(design, gains, horizon, qp.rows, self.envelope, angle_limit is not None)
+        result = MPCDesign(model, design, lag, augmented, riccati, gains, orbit, free, qp)
+        self._designs[key] = result
+        while len(self._designs) > DESIGN_CACHE:
+            self._designs.popitem(last=False)
+        return result
+
+    def _use(self, design: MPCDesign) -> None:
+        """The design's pieces as attributes (what the tests and docs read: model, design_model, lag, qp ...)."""
+        self.model, self.design_model, self.lag = design.model, design.design_model, design.lag
+        self.rate_augmented, self.riccati, self.gains, self.qp = design.rate_augmented, design.riccati, design.gains, design.qp
+        self.steps, self.n = design.model.B.shape
+        self.horizon = self.horizon_periods * self.steps
+
+    def _episode_design(self, plant, disturbance) -> MPCDesign:
+        """The nominal design; the oracle's for the episode's true plant and drawn disturbance."""
+        if not self.knows_truth:
+            return self.nominal_design
+        load = None if disturbance is None else known_load_forcing(plant, self.control_period, disturbance)
+        return self._design_for(plant, load)
 
     def _reset(self) -> None:
-        self.d = np.zeros((self.steps, self.n))  # disturbance estimate, per fin phase
-        self._commands = collections.deque([0.0] * (self.delay_steps + 1), maxlen=self.delay_steps + 1)
-        self._previous: tuple[np.ndarray, int, float] | None = None  # (x, phase, reference) at the last act
-        self._warm: tuple[np.ndarray, np.ndarray] | None = None
-        self._applied = 0.0  # the lag's output a at the current step start (own model; 0 at rest)
-        self.solve_times: list[float] = []  # s per OSQP update + solve, wall clock
-        self.solve_cpu_times: list[float] = []  # the same in this thread's CPU time (no preemption)
-        self.solver_failures = 0
+        base = self._env_base  # the oracle: the truth of the episode just drawn
+        design = self._episode_design(base.true_plant, getattr(base, "true_disturbance", None))
+        self._use(design)
+        self._episodes = _Episodes([design], self.delay_steps)
 
-    def _phase(self, obs: np.ndarray) -> int:
-        angle = math.atan2(obs[3], obs[4]) % (2.0 * math.pi)
-        return int(round(angle / (2.0 * math.pi) * self.steps)) % self.steps
+    def _reset_member(self, env, index: int) -> None:
+        base = env.unwrapped
+        design = self._episode_design(base.true_plants[index], base.true_disturbances[index])
+        self._use(design)
+        self._episodes = _Episodes([design], self.delay_steps)
 
-    def _act(self, obs: np.ndarray) -> float:
-        model, steps, T = self.model, self.steps, self.control_period
-        x, reference, phase = obs[5 : 5 + self.n], float(obs[1]), self._phase(obs)
-        rate = 0.0
-        if self._previous is not None:  # residual of the last step: the disturbance seen
-            x_prev, p_prev, reference_prev = self._previous
-            applied, self._applied = self._seen(self._applied, self._commands[0])  # command that left the delay line
-            residual = x - (model.A[p_prev] @ x_prev + model.B[p_prev] * applied + model.D[p_prev])
-            if self.disturbance == "periodic":
-                self.d[p_prev] += self.observer_gain * (residual - self.d[p_prev])
-            else:
-                self.d += self.observer_gain * (residual - self.d[p_prev])
-            if self.reference_model == "ramp":
-                rate = (reference - reference_prev) / T
-        forcing = model.D + self.d
-        # the state when this command takes effect: the commands still in flight go first
-        x_start, lag_start, p0 = x.copy(), self._applied, phase
-        for command in list(self._commands)[1:]:
-            seen, lag_start = self._seen(lag_start, command)
-            x_start = model.A[p0] @ x_start + model.B[p0] * seen + forcing[p0]
-            p0 = (p0 + 1) % steps
-        # relative to a reference moving at `rate` (the output does not feed back: A C' = C'), the
-        # ramp is one more constant forcing, -C' rate T per step, and the set point is 0
-        reference_start = reference + rate * T * self.delay_steps
-        forcing_rel = forcing - np.outer(np.ones(steps), model.C) * (rate * T)
-        extra = [lag_start] if self.lag is not None else []
-        if self.rate_augmented:
-            extra.append(self._commands[-1])
-        augmented = bool(extra)
-        if augmented:
-            x_start = np.concatenate([x_start, extra])
-            forcing_rel = np.concatenate([forcing_rel, np.zeros((steps, len(extra)))], axis=1)
-        e_out = self.design_model.C
-        x_orbit, u_orbit = self.orbit_map.orbit(0.0, forcing_rel)
-        along = (p0 + np.arange(self.horizon + 1)) % steps
-        dx0 = x_start - e_out * reference_start - x_orbit[p0]
-        x_along = x_orbit[along] + np.outer(reference_start + rate * T * np.arange(self.horizon + 1), e_out)
-        wall, cpu = time.perf_counter(), time.thread_time()
-        du, ok = self.qp.solve(p0, dx0, x_along, u_orbit[along[:-1]], self._warm)
-        self.solve_cpu_times.append(time.thread_time() - cpu)
-        self.solve_times.append(time.perf_counter() - wall)
-        move = u_orbit[p0] + du[0]  # not solved to tolerance: OSQP's last iterate (v = 0 if not finite), counted
-        self.solver_failures += not ok
-        self._warm = self.qp.shifted_warm_start()
-        if self.rate_augmented:
-            step = self.rate_limit * T
-            move = float(np.clip(move, -step, step))
-            beta = float(np.clip(self._commands[-1] + move, -self.max_bias_angle, self.max_bias_angle))
-        else:
-            beta = float(np.clip(move, -self.max_bias_angle, self.max_bias_angle))
-        self._previous = (x.copy(), phase, reference)
-        self._commands.append(beta)
-        return beta
+    def __copy__(self):
+        """A copy with its own episode state (solvers, warm start, estimate): `predict` and batches use copies."""
+        fresh = object.__new__(type(self))
+        fresh.__dict__.update(self.__dict__)
+        fresh._episodes = _Episodes(list(self._episodes.designs), self.delay_steps)
+        return fresh
 
-    def _seen(self, applied: float, command: float) -> tuple[float, float]:
-        """(angle the plant sees over a step on average, lag output at its end) for a held command."""
-        if self.lag is None:
-            return command, command
-        phi, gamma = self.lag
-        return gamma * applied + (1.0 - gamma) * command, phi * applied + (1.0 - phi) * command
+    def batch(self, n: int) -> "MPCBatch":
+        return MPCBatch(self, n)
+
+    @property
+    def solver_failures(self) -> int:
+        """Non-converged OSQP solves (their last iterate was used) since the last reset."""
+        return int(self._episodes.failures[0])
 
     def solve_time_stats(self) -> dict[str, float]:
-        """Median and 99th percentile of the per-step OSQP update + solve (s) since the last reset:
-        wall clock, and this thread's CPU time (the wall figure includes preemption by other load)."""
-        wall, cpu = np.asarray(self.solve_times), np.asarray(self.solve_cpu_times)
-        if wall.size == 0:
-            return {"median": math.nan, "p99": math.nan, "cpu_median": math.nan, "cpu_p99": math.nan, "steps": 0}
-        return {"median": float(np.median(wall)), "p99": float(np.percentile(wall, 99)),
-                "cpu_median": float(np.median(cpu)), "cpu_p99": float(np.percentile(cpu, 99)), "steps": int(wall.size)}
+        """Median and 99th percentile of the per-step QP time (s) since the last reset: wall clock and
+        this thread's CPU time (the wall figure includes preemption by other load); with how often
+        OSQP ran (the other steps' unconstrained optimum was feasible: `_step`)."""
+        return self._episodes.solve_time_stats(0)
+
+    def _act(self, obs: np.ndarray) -> float:
+        return float(self._step(self._episodes, obs[None, :])[0])
+
+    @staticmethod
+    def _seen(lag: tuple[float, float] | None, applied, command):
+        """(angle the plant sees over a step on average, lag output at its end) for a held command."""
+        if lag is None:
+            return command, command
+        phi, gamma = lag
+        return gamma * applied + (1.0 - gamma) * command, phi * applied + (1.0 - phi) * command
+
+    def _step(self, ep: _Episodes, obs: np.ndarray) -> np.ndarray:
+        """Bias angles (N,) for observations (N, obs_dim) of the N episodes in `ep` (one source for one or N)."""
+        wall, cpu = time.perf_counter(), time.thread_time()
+        first = ep.designs[0]  # what the settings fix (sizes, limits, actuator model) is the same in every design
+        qp, lag = first.qp, first.lag
+        (steps, n), T, H = first.model.B.shape, self.control_period, qp.horizon
+        at = ep.index
+        x, reference = obs[:, 5 : 5 + n], obs[:, 1]
+        angle = np.mod(np.arctan2(obs[:, 3], obs[:, 4]), 2.0 * math.pi)
+        phase = np.rint(angle / (2.0 * math.pi) * steps).astype(np.int64) % steps
+        rate = np.zeros(ep.n)
+        if ep.previous is not None:  # residual of the last step: the disturbance seen
+            x_prev, p_prev, reference_prev = ep.previous
+            seen, ep.applied = self._seen(lag, ep.applied, ep.commands[:, 0])  # command that left the delay line
+            predicted = np.einsum("kij,kj->ki", ep.A[at, p_prev], x_prev) + ep.B[at, p_prev] * seen[:, None] + ep.D[at, p_prev]
+            if self.disturbance == "periodic":
+                change = self.observer_gain * (x - predicted - ep.d[at, p_prev])
+                ep.d[at, p_prev] += change
+                ep.orbit_x += np.einsum("kqij,kj->kqi", ep.step_x[at, p_prev], change)
+                ep.orbit_u += np.einsum("kqj,kj->kq", ep.step_u[at, p_prev], change)
+            else:
+                change = self.observer_gain * (x - predicted - ep.d[:, 0])
+                ep.d += change[:, None, :]
+                ep.orbit_x += np.einsum("kqij,kj->kqi", ep.const_x, change)
+                ep.orbit_u += np.einsum("kqj,kj->kq", ep.const_u, change)
+            if self.reference_model == "ramp":
+                rate = (reference - reference_prev) / T
+        # the state when this command takes effect: the commands still in flight go first
+        x_start, lag_start, p0 = x.copy(), ep.applied, phase
+        for j in range(1, self.delay_steps + 1):
+            seen, lag_start = self._seen(lag, lag_start, ep.commands[:, j])
+            x_start = (np.einsum("kij,kj->ki", ep.A[at, p0], x_start) + ep.B[at, p0] * seen[:, None]
+                       + ep.D[at, p0] + ep.d[at, p0])
+            p0 = (p0 + 1) % steps
+        # relative to a reference moving at `rate` (the output does not feed back: A C' = C'), the
+        # ramp is one more constant forcing, -C' rate T per step, and the set point is 0; the orbit
+        # is linear in the forcing: orbit(D) + orbit(d) (kept) + rate T orbit(-C')
+        ramp = rate * T
+        reference_start = reference + ramp * self.delay_steps
+        extra = ([lag_start] if lag is not None else []) + ([ep.commands[:, -1]] if first.rate_augmented else [])
+        if extra:
+            x_start = np.column_stack([x_start, *extra])
+        x_orbit = ep.base_x + ep.orbit_x + ramp[:, None, None] * ep.ramp_x
+        u_orbit = ep.base_u + ep.orbit_u + ramp[:, None] * ep.ramp_u
+        e_out = first.design_model.C
+        along = (p0[:, None] + np.arange(H + 1)) % steps
+        dx0 = x_start - reference_start[:, None] * e_out - x_orbit[at, p0]
+        x_along = x_orbit[at[:, None], along] + (reference_start[:, None] + ramp[:, None] * np.arange(H + 1))[:, :, None] * e_out
+        u_along = u_orbit[at[:, None], along[:, :-1]]
+        # the unconstrained optimum (the periodic LQR loop); where it meets every constraint with no
+        # slack it is the QP's solution, and OSQP runs only for the others
+        free = np.einsum("kij,kj->ki", ep.free[at, p0], dx0)
+        feasible = np.all(np.abs(u_along + free[:, :H]) <= qp.input_limit, axis=1)
+        rows = H
+        if qp.angle_limit is not None:
+            feasible &= np.all(np.abs(x_along[:, 1:, -1] + free[:, H : 2 * H]) <= qp.angle_limit, axis=1)
+            rows = 2 * H
+        envelope_now = (x_along[:, qp.rows, : len(qp.envelope)] / qp.envelope).reshape(ep.n, -1) + free[:, rows:]
+        feasible &= np.all(np.abs(envelope_now) <= 1.0, axis=1)
+        du0 = free[:, 0].copy()
+        ep.shared_times.append((time.perf_counter() - wall, time.thread_time() - cpu))
+        step_number = len(ep.shared_times) - 1
+        for i in np.flatnonzero(~feasible):
+            member_qp = ep.qps[i]
+            warm = ep.warm[i] if ep.warm[i] is not None else member_qp.free_warm_start(free[i, :H])
+            wall_i, cpu_i = time.perf_counter(), time.thread_time()
+            du, ok = member_qp.solve(int(p0[i]), dx0[i], x_along[i], u_along[i], warm)
+            ep.osqp_times[i].append((step_number, time.perf_counter() - wall_i, time.thread_time() - cpu_i))
+            du0[i] = du[0]  # not solved to tolerance: OSQP's last iterate (v = 0 if not finite), counted
+            ep.failures[i] += not ok
+            ep.warm[i] = member_qp.shifted_warm_start()
+        for i in np.flatnonzero(feasible):
+            ep.warm[i] = None
+        move = u_orbit[at, p0] + du0
+        if first.rate_augmented:
+            step = self.rate_limit * T
+            beta = np.clip(ep.commands[:, -1] + np.clip(move, -step, step), -self.max_bias_angle, self.max_bias_angle)
+        else:
+            beta = np.clip(move, -self.max_bias_angle, self.max_bias_angle)
+        ep.previous = (x.copy(), phase, reference.copy())
+        ep.commands[:, :-1] = ep.commands[:, 1:]
+        ep.commands[:, -1] = beta
+        return beta
+
+
+class MPCBatch(BatchPolicy):
+    """N episodes of one MPC design stepped as arrays (`ModelPredictiveController._step`); OSQP runs
+    per episode, with its own solvers and warm start, only where the unconstrained optimum is infeasible."""
+
+    def __init__(self, controller: "ModelPredictiveController", n: int):
+        if int(n) != n or n < 1:
+            raise ValueError(f"n={n!r} is not valid; a batch has an integer number of episodes >= 1")
+        self.controller, self.n = controller, int(n)
+        self.observes = controller.observes
+        self._episodes: _Episodes | None = None
+
+    def reset(self, env=None) -> None:
+        """Every episode starts; the oracle reads each vehicle's true plant and disturbance from the vector env."""
+        c = self.controller
+        if env is None:
+            if c.knows_truth:
+                raise ValueError(f"controller {c.name!r} designs each episode on its vehicle's true plant: "
+                                 "call reset(vector_env) with the vector env the batch runs on")
+            designs = [c.nominal_design] * self.n
+        else:
+            c.check_env(env)
+            base = env.unwrapped
+            if base.num_envs != self.n:
+                raise ValueError(f"a batch of {self.n} episodes cannot run on a vector env of num_envs={base.num_envs}")
+            designs = [c._episode_design(base.true_plants[i], base.true_disturbances[i]) for i in range(self.n)]
+        self._episodes = _Episodes(designs, c.delay_steps)
+
+    def act(self, observations) -> np.ndarray:
+        obs = np.asarray(observations, dtype=float)
+        expected = (self.n, *self.controller.designed_for.observation_shape)
+        if obs.shape != expected:
+            raise ValueError(f"controller {self.controller.name!r} batch of {self.n}: observations must have shape "
+                             f"{expected}; got {obs.shape}")
+        if self._episodes is None:
+            self.reset()
+        return self.controller._step(self._episodes, obs).astype(np.float32)
+
+    def solve_time_stats(self) -> list[dict[str, float]]:
+        """`ModelPredictiveController.solve_time_stats` of every episode of the batch, in order."""
+        if self._episodes is None:
+            return []
+        return [self._episodes.solve_time_stats(i) for i in range(self.n)]
 
 
 @register_controller
@@ -412,15 +666,15 @@ class MPC(ModelPredictiveController):
 
 @register_controller
 class MPCOracle(ModelPredictiveController):
-    """UPPER BOUND, not a baseline: the same MPC given the episode's true plant at every reset."""
+    """UPPER BOUND, not a baseline: the same MPC designed at every reset on the episode's true plant
+    and, with the realism layer, its drawn disturbance (`known_load_forcing`)."""
 
     name = "mpc-oracle"
-    observes = "ORACLE: as mpc, plus the episode's true plant (env.unwrapped.true_plant); an upper bound, not a baseline"
+    observes = ("ORACLE: as mpc, plus the episode's true plant and drawn disturbance (env.unwrapped.true_plant, "
+                "true_disturbance); an upper bound, not a baseline")
+    knows_truth = True
 
     def __init__(self, env, **design: Any):
         self._env_base = env.unwrapped
         super().__init__(env, **design)
 
-    def _reset(self) -> None:
-        self._build(self._env_base.true_plant)  # the truth of the episode just drawn
-        super()._reset()

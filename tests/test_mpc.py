@@ -181,3 +181,103 @@ def test_actuator_lag_is_modelled(osqp):
     assert not terminated
     assert np.sqrt(np.mean(last_periods(errors) ** 2)) < 0.05
     assert mpc.solver_failures == 0
+
+
+# ----- batched evaluation (issue 11 / benchmark v2): one source for one episode or N --------------
+BATCH_CASES = [
+    ("BAUVDive-v0", "mpc", {}, 2.0),  # nominal: the climb saturates (OSQP), fin scale 1.2 does not
+    ("BAUVYaw-v0", "mpc", {"realism": "realistic"}, 1.0),  # noise and the rate limit: OSQP on most steps
+    ("BAUVDive-v0", "mpc-oracle", {"realism": "realistic"}, 1.0),  # per-vehicle true plant and load
+]
+
+
+@pytest.mark.parametrize("env_id, name, kwargs, duration", BATCH_CASES)
+def test_batched_equals_single(osqp, env_id, name, kwargs, duration):
+    from bauv_gym.evaluation import episode_metrics, run_episode, run_episodes
+
+    seeds = [3, 4, 5]
+    options = [{"fin_scale": 0.8}, None, {"fin_scale": 1.2}] if not kwargs else [None] * 3
+    env = gym.make(env_id, observation="state", episode_duration=duration, **kwargs)
+    vector_env = gym.make_vec(env_id, num_envs=3, observation="state", episode_duration=duration, **kwargs)
+    controller = make_controller(name, env)
+    batch = controller.batch(3)
+    batched = run_episodes(vector_env, batch, seeds, options)
+    plane, T = env.unwrapped.spec_plane.name, env.unwrapped.control_period
+    fractions = []
+    for i, (seed, opts) in enumerate(zip(seeds, options)):
+        single = run_episode(env, controller, seed, opts)
+        np.testing.assert_array_equal(batched[i].beta, single.beta)  # the same actions, bit for bit
+        a, b = episode_metrics(batched[i], plane, T, duration), episode_metrics(single, plane, T, duration)
+        for key in a:
+            assert a[key] == pytest.approx(b[key], rel=1e-9, abs=1e-12, nan_ok=True), key
+        stats, single_stats = batch.solve_time_stats()[i], controller.solve_time_stats()
+        assert stats["steps"] == single_stats["steps"] == len(single.beta) - 1
+        assert stats["osqp_calls"] == single_stats["osqp_calls"] and stats["failures"] == single_stats["failures"]
+        fractions.append(stats["osqp_fraction"])
+    assert max(fractions) > 0.0 and min(fractions) < 1.0  # both paths ran: OSQP, and the unconstrained optimum
+
+
+def test_skipping_the_qp_returns_its_optimum(osqp):
+    """Where no constraint binds, the free response (the periodic LQR loop) is what OSQP finds, for
+    plain moves with a rate limit (angle rows) and for prestabilised ones, from every start phase."""
+    rng = np.random.default_rng(0)
+    for kwargs in ({}, {"actuator_rate_limit": 10.0}):
+        env = gym.make("BAUVDive-v0", observation="state", **kwargs)
+        mpc = make_controller("mpc", env, eps=1e-10)
+        design = mpc.nominal_design
+        qp = design.qp.spawn()
+        n_d = design.design_model.B.shape[1]
+        for p0 in (0, 5, 11):
+            dx0 = 1e-3 * rng.standard_normal(n_d)
+            free = design.free[p0] @ dx0
+            x_orbit = np.zeros((qp.horizon + 1, n_d))
+            assert np.all(np.abs(free[: qp.horizon]) < qp.input_limit)  # inside every bound
+            du, ok = qp.solve(p0, dx0, x_orbit, np.zeros(qp.horizon), None)
+            assert ok
+            np.testing.assert_allclose(du, free[: qp.horizon], atol=1e-7 * np.abs(free[: qp.horizon]).max() + 1e-12)
+
+
+def test_oracle_designs_each_vehicle_on_its_true_plant_and_load(osqp):
+    env = gym.make("BAUVDive-v0", observation="state", episode_duration=1.0, realism="realistic")
+    vector_env = gym.make_vec("BAUVDive-v0", num_envs=3, observation="state", episode_duration=1.0, realism="realistic")
+    oracle = make_controller("mpc-oracle", env)
+    batch = oracle.batch(3)
+    with pytest.raises(ValueError, match="vector env"):
+        batch.reset()  # the truth is per vehicle: no reset without the env
+    vector_env.reset(seed=[10, 11, 12])
+    batch.reset(vector_env)
+    nominal = oracle.nominal_design.model
+    from baselines._periodic_lq import known_load_forcing, periodic_model
+
+    for i, design in enumerate(batch._episodes.designs):
+        plant, draw = vector_env.unwrapped.true_plants[i], vector_env.unwrapped.true_disturbances[i]
+        truth = periodic_model(plant, oracle.control_period)
+        scale = vector_env.unwrapped._fin_scale[i]
+        np.testing.assert_allclose(design.model.B, scale * nominal.B, rtol=1e-9)  # the vehicle's own fins
+        load = known_load_forcing(plant, oracle.control_period, draw)
+        assert np.abs(load).max() > 1e-4  # the preset's load is not zero ...
+        np.testing.assert_allclose(design.model.D, truth.D + load, rtol=1e-12, atol=1e-15)  # ... and the oracle has it
+    assert len({d.model.B.tobytes() for d in batch._episodes.designs}) == 3
+
+
+def test_known_load_is_the_exact_hold_of_a_constant_force():
+    """A constant heave force F_0 alone: D_load[p] = int_0^T e^{A s} ds M^-1 (F_0, 0), the same every phase."""
+    import scipy.linalg
+
+    from bauv_gym.disturbances import DisturbanceDraw
+    from bauv_gym.linearize import linear_model
+    from bauv_gym.params import dive_coefficients
+    from baselines._periodic_lq import known_load_forcing
+
+    env = gym.make("BAUVDive-v0", observation="state")
+    plant, T = env.unwrapped.nominal_plant, env.unwrapped.control_period
+    draw = DisturbanceDraw(force=5.0, moment=0.0, wave_force=0.0, wave_moment=0.0, wave_omega=plant.fin_omega,
+                           wave_phase=0.0, current_mean=0.0, current_start=0.0)
+    c = dive_coefficients(plant)
+    b = np.zeros(4)
+    b[:2] = np.array([[c.inv11, c.inv12], [c.inv21, c.inv22]]) @ [5.0, 0.0]
+    block = np.zeros((5, 5))
+    block[:4, :4], block[:4, 4] = linear_model(plant).A, b
+    expected = scipy.linalg.expm(block * T)[:4, 4]
+    load = known_load_forcing(plant, T, draw)
+    np.testing.assert_allclose(load, np.broadcast_to(expected, load.shape), rtol=1e-9, atol=1e-15)
