@@ -36,7 +36,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--env-id", default=None, help="the id the model was trained on (default: the run's record)")
     parser.add_argument("--algo", choices=ALGORITHMS, default=None, help="default: read from the zip")
     parser.add_argument("--episodes", type=cli.number(1, integer=True), default=10)
-    parser.add_argument("--fin-frequency", type=cli.number(0, 20.0, low_open=True), default=8.0, help="Hz")
+    parser.add_argument("--fin-frequency", type=cli.number(0, 20.0, low_open=True), default=None,
+                        help="Hz (default: the run's env kwargs, else the env's 8 Hz)")
     parser.add_argument("--fin-uncertainty", type=cli.number(0, 1, high_open=True), default=None,
                         help="fin scale c ~ U[1 - u, 1 + u] (default: the env's, or the run's env kwargs)")
     parser.add_argument("--seed", type=cli.number(0, 2**31 - 1, integer=True), default=0)
@@ -44,9 +45,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not os.path.isfile(args.model_path):
         parser.error(f"model_path {args.model_path!r}: no such file")
-    overrides = {"fin_frequency": args.fin_frequency}
-    if args.fin_uncertainty is not None:
-        overrides["fin_uncertainty"] = args.fin_uncertainty
+    given = {"fin_frequency": args.fin_frequency, "fin_uncertainty": args.fin_uncertainty}
+    overrides = {k: v for k, v in given.items() if v is not None}  # the rest: as the model's run recorded them
     settings = os.path.join(os.path.dirname(args.model_path), "train.json")
     if os.path.isfile(settings):  # agents.train's model: its own agent view (agents/policy.py)
         try:
@@ -92,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
         from benchmarks import atomic
 
         atomic.write_json(args.json, {"model": args.model_path, "seeds": [args.seed + i for i in range(args.episodes)],
-                                      "fin_frequency": args.fin_frequency, "episodes": rows, "mean": means})
+                                      "fin_frequency": float(base.fin_frequency), "episodes": rows, "mean": means})
     return 0
 
 

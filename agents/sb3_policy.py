@@ -52,6 +52,11 @@ def algorithm_class(algo: str):
     return getattr(sb3_contrib, contrib[algo])
 
 
+def policy_name(algo: str) -> str:
+    """SB3's name of the MLP policy of `algo` (RecurrentPPO's has an LSTM)."""
+    return "MlpLstmPolicy" if algo == "ppo_lstm" else "MlpPolicy"
+
+
 def algorithm_of(model_path: str) -> str:
     """The algorithm of a saved SB3 zip, from the policy class and settings it recorded."""
     try:
@@ -60,9 +65,9 @@ def algorithm_of(model_path: str) -> str:
     except (OSError, KeyError, ValueError, zipfile.BadZipFile) as err:
         raise ValueError(f"{model_path!r} is not a stable-baselines3 model zip: {err!r}") from None
     module = str(data.get("policy_class", {}).get("__module__", ""))
-    for name in ("sac", "td3", "tqc", "crossq", "ars"):
+    for name in ("sac", "td3", "tqc", "crossq", "ars"):  # DDPG saves TD3's policy: "td3" (it loads as TD3)
         if f".{name}." in module:
-            return "ddpg" if name == "td3" and "DDPG" in str(data.get("policy_class")) else name
+            return name
     if "recurrent" in module:
         return "ppo_lstm"
     if "clip_range" in data:

@@ -133,13 +133,13 @@ def run_trial(spec: TrialSpec, folder: str) -> dict[str, Any]:
 
     from bauv_gym.sb3 import make_vec_env
 
-    from .sb3_policy import algorithm_class
+    from .sb3_policy import algorithm_class, policy_name
 
     check_spec(spec)
     os.makedirs(folder, exist_ok=True)
     torch.set_num_threads(1)
     venv = make_vec_env(spec.env_id, n_envs=spec.n_envs, seed=spec.seed, **spec.env_kwargs)
-    model = algorithm_class(spec.algo)("MlpPolicy", venv, seed=spec.seed, device="cpu", verbose=0, **spec.hyperparams)
+    model = algorithm_class(spec.algo)(policy_name(spec.algo), venv, seed=spec.seed, device="cpu", verbose=0, **spec.hyperparams)
     curve = _curve_callback(max(spec.total_timesteps // spec.curve_points, 1))
     start = time.perf_counter()
     model.learn(total_timesteps=spec.total_timesteps, callback=curve)

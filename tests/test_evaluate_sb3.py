@@ -12,16 +12,16 @@ pytest.importorskip("stable_baselines3")
 SHORT = {"episode_duration": 2.0}
 
 
-def _train(algo: str, env_id: str, path, steps: int = 200):
+def _train(algo: str, env_id: str, path, steps: int = 128):
     import gymnasium as gym
-    from stable_baselines3 import A2C, PPO, SAC, TD3
 
     import bauv_gym  # noqa: F401
+    from agents.sb3_policy import algorithm_class, policy_name
 
-    cls = {"ppo": PPO, "sac": SAC, "a2c": A2C, "td3": TD3}[algo]
-    extra = {"ppo": {"n_steps": 64, "batch_size": 32}, "a2c": {"n_steps": 8}}.get(algo, {"learning_starts": 10})
+    on_policy = {"n_steps": 64, "batch_size": 32, "n_epochs": 2}
+    extra = {"ppo": on_policy, "ppo_lstm": on_policy, "a2c": {"n_steps": 8}}.get(algo, {"learning_starts": 10})
     env = gym.make(env_id, **SHORT)
-    model = cls("MlpPolicy", env, seed=0, device="cpu", **extra).learn(steps)
+    model = algorithm_class(algo)(policy_name(algo), env, seed=0, device="cpu", **extra).learn(steps)
     model.save(str(path))
     return model, env
 
@@ -29,19 +29,24 @@ def _train(algo: str, env_id: str, path, steps: int = 200):
 def _rl_view_rollout(model, env, seed: int) -> tuple[float, int]:
     """The raw env's return and control steps of one episode on the RL id itself, actions from predict."""
     obs, _ = env.reset(seed=seed)
-    total, steps = 0.0, 0
+    total, steps, state, start = 0.0, 0, None, True
     while True:
-        action, _ = model.predict(obs, deterministic=True)
+        action, state = model.predict(obs, state=state, episode_start=np.array([start]), deterministic=True)
+        start = False
         obs, _, terminated, truncated, info = env.step(action)
         total, steps = total + info["env_reward"], steps + info["env_steps"]
         if terminated or truncated:
             return total, steps
 
 
-@pytest.mark.parametrize("algo, env_id", [("sac", "BAUVYawRL-v0"), ("ppo", "BAUVDiveRealisticRL-v0")])
+@pytest.mark.parametrize("algo, env_id", [("sac", "BAUVYawRL-v0"), ("ppo", "BAUVDiveRealisticRL-v0"),
+                                          ("ppo_lstm", "BAUVDiveRL-v0")])
 def test_sb3_policy_on_the_raw_env_replays_the_rl_view(tmp_path, algo, env_id):
     """Same seed: the raw env's return and episode length under SB3Policy equal those of the RL id
-    driven by model.predict (features, error integral, repeat, applied angle on the realistic id)."""
+    driven by model.predict (features, error integral, repeat, applied angle on the realistic id,
+    the LSTM state of RecurrentPPO)."""
+    if algo == "ppo_lstm":
+        pytest.importorskip("sb3_contrib")
     from agents.sb3_policy import SB3Policy, TrainedEnv, algorithm_of, make_eval_env
     from bauv_gym.evaluation import run_episode
 
