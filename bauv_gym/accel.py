@@ -1,24 +1,35 @@
 """Optional numba compilation of the control step, from the same source functions.
 
-Nothing here restates an equation: :func:`control_step_kernel` compiles
-``integrate.rk4_control_step`` and the plane's ``dynamics`` function (and the
-``fins`` helpers they call) with numba, so the single env (state shape (n,))
-and the vector env (shape (n, N)) run the very code the pure-numpy path runs.
-Without numba, or with ``BAUV_GYM_DISABLE_JIT=1`` in the environment, the
-kernel is the plain numpy function and the numbers are the same (tests check).
+Nothing here restates an equation or a step: every kernel is a numba clone of a function of
+``stepping`` / ``integrate`` / ``dynamics`` / ``realism`` / ``task`` / ``fins`` whose global
+names (the functions it calls) resolve to their compiled clones. So the single env (one vehicle)
+and the vector env (a ``numba.prange`` loop over vehicles, ``stepping.vector_step``) run the very
+code the numpy path runs. Without numba, or with ``BAUV_GYM_DISABLE_JIT=1`` in the environment,
+the kernels are the plain functions (the vector env then calls ``stepping.batch_step`` on arrays)
+and the numbers are the same (tests check).
+
+Threads: the vector kernel runs on numba's thread pool, ``NUMBA_NUM_THREADS`` (default: all
+cores) threads; set it before the first import of numba, e.g. ``NUMBA_NUM_THREADS=1``, or call
+``numba.set_num_threads(k)`` at run time (k <= NUMBA_NUM_THREADS). docs/speed.md has the figures.
 """
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import os
 import types
 from typing import Any, Callable, NamedTuple
 
 import numpy as np
 
-from . import actuator, disturbances, fins, integrate, realism
+from . import actuator, disturbances, dynamics, fins, integrate, realism, stepping, task
 
 DISABLE_JIT_ENV_VAR = "BAUV_GYM_DISABLE_JIT"
+
+# numba's OpenMP threads otherwise spin, then sleep, between parallel regions: on a loaded machine a
+# region then waits milliseconds for a descheduled thread (measured: 7 ms against 6 us passive).
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 try:  # optional extra "fast"
     import numba
@@ -30,7 +41,7 @@ JIT_ENABLED = numba is not None and os.environ.get(DISABLE_JIT_ENV_VAR, "0").str
 ControlStep = Callable[[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray], np.ndarray]
 
 
-def _compiled(func, **compiled_globals):
+def _compiled(func, parallel: bool = False, defaults: tuple | None = None, **compiled_globals):
     """numba.njit of `func` with the named globals swapped for their compiled versions.
 
     numba cannot call a plain Python function from compiled code, so the clone
@@ -39,8 +50,9 @@ def _compiled(func, **compiled_globals):
     notice an edit to dynamics.py; compilation costs about a second per kernel.
     """
     namespace = dict(func.__globals__, **compiled_globals)
-    clone = types.FunctionType(func.__code__, namespace, func.__name__, func.__defaults__, func.__closure__)
-    return numba.njit(clone)
+    defaults = func.__defaults__ if defaults is None else defaults
+    clone = types.FunctionType(func.__code__, namespace, func.__name__, defaults, func.__closure__)
+    return numba.njit(clone, parallel=parallel)
 
 
 def _unpacker(coefficient_type: type[NamedTuple]):
@@ -51,40 +63,180 @@ def _unpacker(coefficient_type: type[NamedTuple]):
     return numba.njit(namespace["unpack"])
 
 
-_KERNELS: dict[tuple[Any, type, bool], ControlStep] = {}
+def _square():
+    """Compiled task.square: libm's pow(x, 2.0) through ctypes (an opaque call LLVM does not fold to x * x), so compiled
+    rewards equal the Python ones bit for bit; x * x where no libm is found."""
+    name = ctypes.util.find_library("m")
+    if name is None:  # pragma: no cover - not on Linux or macOS
+        return numba.njit(lambda x: x * x)
+    libm_pow = ctypes.CDLL(name).pow
+    libm_pow.argtypes, libm_pow.restype = (ctypes.c_double, ctypes.c_double), ctypes.c_double
+    return numba.njit(lambda x: libm_pow(x, 2.0))
+
+
+_LIBRARY: dict[str, Any] = {}
+
+
+def _library() -> dict[str, Any]:
+    """Every function the step kernels call, compiled once, by the name their callers use."""
+    if not _LIBRARY:
+        lib = _LIBRARY
+        lib["square"] = _square()
+        lib["where"] = numba.njit(lambda condition, a, b: a if condition else b)
+        # task.step_reward's `xp` for compiled one-vehicle code: scalar functions (as task.ScalarOps for Python floats)
+        scalar_ops = types.ModuleType("bauv_gym_scalar_ops")
+        scalar_ops.minimum = numba.njit(lambda a, b: np.minimum(a, b))
+        scalar_ops.maximum = numba.njit(lambda a, b: np.maximum(a, b))
+        scalar_ops.where = lib["where"]
+        for module, names in (
+            (fins, ("fin_load", "net_fin_load")),
+            (actuator, ("lag_knee", "lagged_at", "rate_limited_at", "saturated")),
+            (disturbances, ("disturbance_load", "wave_sine")),
+        ):
+            for name in names:
+                lib[name] = numba.njit(getattr(module, name))
+        lib["add_scaled"] = numba.njit(integrate.add_scaled_by_component)
+        lib["rk4_update"] = numba.njit(integrate.rk4_update_by_component)
+        for module, name in (
+            (dynamics, "dive_rates"), (dynamics, "yaw_rates"), (integrate, "rk4_advance"),
+            (task, "outside_envelope"), (task, "all_finite"), (task, "finite_last_state"), (task, "step_reward"), (task, "end_of_step"),
+            (realism, "vehicle_stage_inputs"), (realism, "fill_stage_inputs"),
+            (stepping, "end_fin_load"), (stepping, "nonlinear_step"), (stepping, "linear_step"),
+        ):  # in call order: each clone sees the compiled versions of what it calls
+            defaults = (scalar_ops,) if name == "step_reward" else None
+            lib[name] = _compiled(getattr(module, name), defaults=defaults, **lib)
+    return _LIBRARY
+
+
+RATES = {dynamics.dive_derivatives: "dive_rates", dynamics.yaw_derivatives: "yaw_rates"}
+
+
+def _jit(jit: bool | None) -> bool:
+    return JIT_ENABLED if jit is None else (bool(jit) and numba is not None)
+
+
+_KERNELS: dict[tuple[Any, ...], Any] = {}
 
 
 def control_step_kernel(derivatives, coefficient_type: type[NamedTuple], jit: bool | None = None) -> ControlStep:
     """`step(x, stage_inputs, stage_loads, h, coefficient_array) -> x_next`: one control step of RK4.
 
     Same arguments as ``integrate.rk4_control_step`` except that the coefficients
-    come as ``np.array(coefficients)``. `jit=None` follows :data:`JIT_ENABLED`;
-    `jit=False` gives the pure-numpy reference path.
+    come as ``np.array(coefficients)``; x has shape (n,) or (n, N). `jit=None` follows
+    :data:`JIT_ENABLED`; `jit=False` gives the pure-numpy reference path.
     """
-    jit = JIT_ENABLED if jit is None else (bool(jit) and numba is not None)
-    key = (derivatives, coefficient_type, jit)
+    jit = _jit(jit)
+    key = ("control", derivatives, coefficient_type, jit)
+    if key not in _KERNELS:
+        rates_name = RATES[derivatives]
+        if jit:
+            lib = _library()
+            rates, rk4, unpack = lib[rates_name], lib["rk4_advance"], _unpacker(coefficient_type)
+
+            @numba.njit
+            def step(x, stage_inputs, stage_loads, h, coefficient_array):
+                out = x.copy()
+                rk4(rates, out, np.empty((integrate.N_WORK,) + x.shape), stage_inputs, stage_loads, h, unpack(coefficient_array))
+                return out
+
+        else:
+            rates = getattr(dynamics, rates_name)
+
+            def step(x, stage_inputs, stage_loads, h, coefficient_array):
+                out = np.array(x, dtype=float)
+                with np.errstate(over="ignore", invalid="ignore"):  # as compiled code: a vehicle past its envelope may overflow
+                    integrate.rk4_advance(rates, out, np.empty((integrate.N_WORK,) + out.shape), stage_inputs, stage_loads, h,
+                                          coefficient_type(*coefficient_array.tolist()))
+                return out
+
+        _KERNELS[key] = step
+    return _KERNELS[key]
+
+
+def single_step_kernel(derivatives, coefficient_type: type[NamedTuple], model: str, jit: bool | None = None) -> Callable:
+    """One vehicle's whole control step after its stage inputs (stepping.nonlinear_step / linear_step), one call.
+
+    nonlinear: `step(x, work, inputs, loads, coefficient_array, envelope, settings, output_index, reference, time, bias_angle)`;
+    linear: `step(x, work, A_d, B_d, D_d, inputs, loads, envelope, settings, output_index, reference, time, bias_angle)`;
+    settings = [h, d_cg, error_scale, max_bias_angle, control_period, episode_duration] (few arguments: numba's
+    dispatch costs about 70 ns an argument, the physics of a step about 1 us). Returns (reward, terminated, f_p, m_p);
+    x is advanced in place.
+    """
+    jit = _jit(jit)
+    key = ("single", derivatives, coefficient_type, model, jit)
     if key in _KERNELS:
         return _KERNELS[key]
     if jit:
-        fin_load = numba.njit(fins.fin_load)
-        net_fin_load = numba.njit(fins.net_fin_load)
-        rhs = _compiled(derivatives, net_fin_load=net_fin_load)
-        rk4 = _compiled(integrate.rk4_control_step, fin_load=fin_load)
-        unpack = _unpacker(coefficient_type)
+        lib = _library()
+        rates, nonlinear_step, linear_step, unpack = lib[RATES[derivatives]], lib["nonlinear_step"], lib["linear_step"], _unpacker(coefficient_type)
+        reward_params = task.RewardParams
+    else:
+        rates, nonlinear_step, linear_step = getattr(dynamics, RATES[derivatives]), stepping.nonlinear_step, stepping.linear_step
 
-        @numba.njit
-        def step(x, stage_inputs, stage_loads, h, coefficient_array):
-            return rk4(rhs, x, stage_inputs, stage_loads, h, unpack(coefficient_array))
+        def unpack(a):
+            return coefficient_type(*a.tolist())
+
+        def reward_params(*values):
+            return task.RewardParams(*(float(v) for v in values))
+
+    if model == "nonlinear":
+
+        def step(x, work, inputs, loads, coefficient_array, envelope, settings, output_index, reference, time, bias_angle):
+            p = reward_params(settings[2], settings[3], settings[4], settings[5])
+            return nonlinear_step(rates, x, work, inputs, loads, settings[0], unpack(coefficient_array), envelope, output_index,
+                                  reference, time, bias_angle, p, settings[1])
 
     else:
 
-        def step(x, stage_inputs, stage_loads, h, coefficient_array):
-            coefficients = coefficient_type(*coefficient_array.tolist())
+        def step(x, work, A_d, B_d, D_d, inputs, loads, envelope, settings, output_index, reference, time, bias_angle):
+            p = reward_params(settings[2], settings[3], settings[4], settings[5])
+            return linear_step(x, work, A_d, B_d, D_d, inputs, loads, envelope, output_index, reference, time, bias_angle, p, settings[1])
+
+    if jit:
+        step = numba.njit(step)
+    else:
+        plain = step
+
+        def step(*args):
             with np.errstate(over="ignore", invalid="ignore"):  # as compiled code: a vehicle past its envelope may overflow
-                return integrate.rk4_control_step(derivatives, x, stage_inputs, stage_loads, h, coefficients)
+                return plain(*args)
 
     _KERNELS[key] = step
     return step
+
+
+PARALLEL_MIN_VEHICLES = 1024  # below this a step is too short (< ~0.3 ms) to gain from a second thread
+
+
+def vector_step_kernel(derivatives, jit: bool | None = None) -> Callable:
+    """stepping.vector_step compiled (or stepping.batch_step, the numpy path), the plane's rates bound.
+
+    `step(x, command, step_index, ...)`: the arguments of stepping.vector_step after `rates`. From
+    PARALLEL_MIN_VEHICLES vehicles on, and with numba.get_num_threads() > 1, the vehicle loop is a prange
+    over numba's threads; smaller batches run the same code on the calling thread.
+    """
+    jit = _jit(jit)
+    key = ("vector", derivatives, jit)
+    if key not in _KERNELS:
+        rates_name = RATES[derivatives]
+        if jit:
+            lib = _library()
+            serial = _compiled(stepping.vector_step, **lib)
+            parallel = _compiled(stepping.vector_step, parallel=True, prange=numba.prange, **lib)
+            rates = lib[rates_name]
+
+            def step(x, *args):
+                kernel = parallel if x.shape[1] >= PARALLEL_MIN_VEHICLES and numba.get_num_threads() > 1 else serial
+                return kernel(rates, x, *args)
+
+        else:
+            rates = getattr(dynamics, rates_name)
+
+            def step(*args):
+                return stepping.batch_step(rates, *args)
+
+        _KERNELS[key] = step
+    return _KERNELS[key]
 
 
 def _net_fin_load_of_row(table_row, bias_angle, d_cg):
@@ -95,38 +247,16 @@ def _net_fin_load_of_row(table_row, bias_angle, d_cg):
 fin_load, net_fin_load = fins.fin_load, fins.net_fin_load  # the names _net_fin_load_of_row calls
 
 
-_NET_FIN_LOAD: dict[bool, Callable] = {}
-
-
 def net_fin_load_kernel(jit: bool | None = None) -> Callable:
     """`(table_row, bias_angle, d_cg) -> (f_p, m_p)`: fins.fin_load then fins.net_fin_load, compiled or not."""
-    jit = JIT_ENABLED if jit is None else (bool(jit) and numba is not None)
-    if jit not in _NET_FIN_LOAD:
-        if jit:
-            compiled = {"fin_load": numba.njit(fins.fin_load), "net_fin_load": numba.njit(fins.net_fin_load)}
-            _NET_FIN_LOAD[jit] = _compiled(_net_fin_load_of_row, **compiled)
-        else:
-            _NET_FIN_LOAD[jit] = _net_fin_load_of_row
-    return _NET_FIN_LOAD[jit]
-
-
-_STAGE_INPUTS: dict[bool, Callable] = {}
+    jit = _jit(jit)
+    key = ("net_fin_load", jit)
+    if key not in _KERNELS:
+        _KERNELS[key] = _compiled(_net_fin_load_of_row, **_library()) if jit else _net_fin_load_of_row
+    return _KERNELS[key]
 
 
 def stage_inputs_kernel(jit: bool | None = None) -> Callable:
     """realism.fill_stage_inputs, compiled with the actuator and disturbance functions it calls, or not."""
-    jit = JIT_ENABLED if jit is None else (bool(jit) and numba is not None)
-    if jit not in _STAGE_INPUTS:
-        if jit:
-            compiled = {
-                "lag_knee": numba.njit(actuator.lag_knee),
-                "lagged_at": numba.njit(actuator.lagged_at),
-                "rate_limited_at": numba.njit(actuator.rate_limited_at),
-                "saturated": numba.njit(actuator.saturated),
-                "disturbance_load": numba.njit(disturbances.disturbance_load),
-                "wave_sine": numba.njit(disturbances.wave_sine),
-            }
-            _STAGE_INPUTS[jit] = _compiled(realism.fill_stage_inputs, **compiled)
-        else:
-            _STAGE_INPUTS[jit] = realism.fill_stage_inputs
-    return _STAGE_INPUTS[jit]
+    jit = _jit(jit)
+    return _library()["fill_stage_inputs"] if jit else realism.fill_stage_inputs

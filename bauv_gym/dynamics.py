@@ -1,7 +1,9 @@
 """Nonlinear equations of motion: pure functions of (state, fin load, coefficients).
 
 States carry their components on axis 0, so one function serves one vehicle
-(shape (n,)) or N vehicles (shape (n, N)):
+(shape (n,)) or N vehicles (shape (n, N)). `dive_rates` / `yaw_rates` write the
+derivatives into a caller's buffer, so that compiled code calls them per vehicle
+without allocating (bauv_gym.accel); `*_derivatives` return a new array:
   dive (eq. 2.3):       x = (w, q, z, theta)       [m/s, rad/s, m, rad]
   yaw  (eq. 2.9, 2.10): x = (v, r, psi, X, Y)      [m/s, rad/s, rad, m, m]
 """
@@ -20,6 +22,22 @@ YAW_STATE_NAMES = ("v", "r", "psi", "X", "Y")
 def dive_derivatives(
     x: np.ndarray, fin_force, fin_moment, c: DiveCoefficients, disturbance_force=0.0, disturbance_moment=0.0, current=0.0
 ) -> np.ndarray:
+    """x_dot of eq. 2.3 as a new array (see dive_rates)."""
+    out = np.empty_like(x)
+    dive_rates(out, x, fin_force, fin_moment, c, disturbance_force, disturbance_moment, current)
+    return out
+
+
+def yaw_derivatives(
+    x: np.ndarray, fin_force, fin_moment, c: YawCoefficients, disturbance_force=0.0, disturbance_moment=0.0, current=0.0
+) -> np.ndarray:
+    """x_dot of eq. 2.9, 2.10 as a new array (see yaw_rates)."""
+    out = np.empty_like(x)
+    yaw_rates(out, x, fin_force, fin_moment, c, disturbance_force, disturbance_moment, current)
+    return out
+
+
+def dive_rates(out: np.ndarray, x: np.ndarray, fin_force, fin_moment, c: DiveCoefficients, disturbance_force, disturbance_moment, current) -> None:
     """Eq. 2.3 solved for (w_dot, q_dot, z_dot, theta_dot); u = U constant.
 
     Heave: m(w_dot - U q - z_G q^2 - x_G q_dot) = Z_qdot q_dot + Z_wdot w_dot + Z_q U q + Z_w U w + f_p
@@ -48,17 +66,13 @@ def dive_derivatives(
         + m_p
         + disturbance_moment
     )
-    out = np.empty_like(x)
     out[0] = c.inv11 * heave + c.inv12 * pitch
     out[1] = c.inv21 * heave + c.inv22 * pitch
     out[2] = -u * sin_t + w * cos_t  # eq. 2.3, depth kinematics
     out[3] = q
-    return out
 
 
-def yaw_derivatives(
-    x: np.ndarray, fin_force, fin_moment, c: YawCoefficients, disturbance_force=0.0, disturbance_moment=0.0, current=0.0
-) -> np.ndarray:
+def yaw_rates(out: np.ndarray, x: np.ndarray, fin_force, fin_moment, c: YawCoefficients, disturbance_force, disturbance_moment, current) -> None:
     """Eq. 2.9 solved for (v_dot, r_dot), psi_dot = r, and the kinematics eq. 2.10.
 
     Sway: m(v_dot + U r + X_G r_dot - Y_G r^2) = Y_rdot r_dot + Y_vdot v_dot + Y_r U r + Y_v U v + f_p
@@ -75,10 +89,8 @@ def yaw_derivatives(
     v_r = v - current * cos_p
     sway = -c.mass * u * r + c.mass * c.y_g * r * r + c.y_r * u * r + c.y_v * u * v_r + f_p + disturbance_force
     yaw = -c.mass * c.x_g * u * r - c.mass * c.y_g * v * r + c.n_r * u * r + c.n_v * u * v_r + m_p + disturbance_moment
-    out = np.empty_like(x)
     out[0] = c.inv11 * sway + c.inv12 * yaw
     out[1] = c.inv21 * sway + c.inv22 * yaw
     out[2] = r
     out[3] = u * cos_p - v * sin_p  # eq. 2.10
     out[4] = u * sin_p + v * cos_p
-    return out

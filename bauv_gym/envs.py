@@ -11,12 +11,12 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .accel import control_step_kernel, net_fin_load_kernel, stage_inputs_kernel
+from .accel import net_fin_load_kernel, single_step_kernel, stage_inputs_kernel
 from .dynamics import DIVE_STATE_NAMES, YAW_STATE_NAMES, dive_derivatives, yaw_derivatives
 from .actuator import rest_state
 from .disturbances import LOAD_FIELDS, current_decay, current_step, disturbance_load, load_parameters, wave_sine
 from .fins import fin_load_table, fourier_basis
-from .integrate import BIAS_ANGLE, DISTURBANCE_FORCE, DISTURBANCE_MOMENT, held_inputs
+from .integrate import BIAS_ANGLE, DISTURBANCE_FORCE, DISTURBANCE_MOMENT, N_WORK, held_inputs
 from .linearize import HoldTransition, exosystem_hold, harmonic_generator, linear_model
 from .params import (
     D_CG_BY_CHAPTER,
@@ -34,6 +34,7 @@ from .params import (
 from .realism import EpisodeRealism, draw_episode_realism, realism_config
 from .references import REFERENCE_KINDS, Reference
 from .sensors import NOISE_BLOCK_STEPS, measured_state, noise_block
+from .task import COST_CAP, EFFORT_WEIGHT, HUGE_STATE, RewardParams, ScalarOps, finite_last_state, outside_envelope, step_reward  # noqa: F401  (re-exported)
 from .validation import checked_number
 
 OBSERVATION_MODES = ("output", "state")
@@ -42,11 +43,8 @@ RESET_OPTIONS = ("target", "fin_scale", "initial_state")
 MODELS = ("nonlinear", "linear")
 
 DEFAULT_STEPS_PER_FIN_PERIOD = 16  # control period = fin period / 16 (128 Hz at 8 Hz)
-EFFORT_WEIGHT = 0.01  # weight of (beta / max_bias_angle)^2 in the cost
-COST_CAP = 100.0  # per-second tracking cost is capped at this value; see Rewards
 MAX_FIN_FREQUENCY = 100.0  # Hz: far above any pectoral fin; bounds the per-episode tables
 MAX_EPISODE_STEPS = 2_000_000  # control steps per episode (the per-episode tables hold one row each)
-HUGE_STATE = 1e6  # a terminated state is clipped to +-this, so the last observation stays finite in float32
 
 
 @dataclass(frozen=True)
@@ -150,16 +148,7 @@ def checked_actions(actions: Any, num_envs: int | None, max_bias_angle: float) -
     return arr
 
 
-# ----- pure task functions, shared by the single env and the vector env (scalars or arrays) -----
-class RewardParams(NamedTuple):
-    """What the reward needs besides the step's values (see Rewards)."""
-
-    error_scale: float
-    max_bias_angle: float
-    control_period: float
-    episode_duration: float
-
-
+# ----- pure task functions, shared by the single env and the vector env (scalars or arrays; see also bauv_gym.task) -----
 def draw_episode(rng: np.random.Generator, target_range, fin_uncertainty: float, randomization: str):
     """Reset draws in a fixed order, so that fixing one option does not shift the other draws.
 
@@ -170,37 +159,6 @@ def draw_episode(rng: np.random.Generator, target_range, fin_uncertainty: float,
     if randomization == "scalar":
         return target, float(rng.uniform(1.0 - u, 1.0 + u))
     return target, rng.uniform(1.0 - u, 1.0 + u, size=(NUM_FOURIER, 4))
-
-
-class ScalarOps:
-    """The numpy functions the task functions use, for Python floats: numpy's per-call overhead
-    on a scalar costs more than the whole RK4 step (pass `xp=ScalarOps` from the single env)."""
-
-    minimum = staticmethod(min)
-    maximum = staticmethod(max)
-
-    @staticmethod
-    def where(condition, a, b):
-        return a if condition else b
-
-
-def outside_envelope(x: np.ndarray, envelope: np.ndarray):
-    """True where any state leaves the safe envelope or is not finite; x has its components on axis 0."""
-    return ~(np.abs(x) <= envelope).all(axis=0)  # NaN compares False, so it counts as outside
-
-
-def finite_last_state(x: np.ndarray) -> np.ndarray:
-    """A terminated state made finite and bounded (NaN -> 0, beyond +-HUGE_STATE -> +-HUGE_STATE), so the last observation stays finite."""
-    return np.clip(np.nan_to_num(x, nan=0.0, posinf=HUGE_STATE, neginf=-HUGE_STATE), -HUGE_STATE, HUGE_STATE)
-
-
-def step_reward(error, finite, terminated, bias_angle, time, p: RewardParams, xp=np):
-    """r = -T_c [min((e / e_s)^2, 100) + 0.01 (beta / beta_max)^2], minus 100 (t_end - t) on termination."""
-    ratio = xp.minimum(abs(error / p.error_scale), 1e3)  # |e / e_s| > 10 costs the cap; no float overflow on huge e
-    tracking = xp.where(finite, xp.minimum(ratio**2, COST_CAP), COST_CAP)
-    cost = tracking + EFFORT_WEIGHT * (bias_angle / p.max_bias_angle) ** 2
-    penalty = xp.where(terminated, COST_CAP * xp.maximum(p.episode_duration - time, 0.0), 0.0)
-    return -cost * p.control_period - penalty
 
 
 def fin_phase_table(omega: float, control_period: float, n_steps: int, first: int = 0) -> np.ndarray:
@@ -403,19 +361,20 @@ class BAUVEnv(gym.Env):
         self._reference_shape = np.asarray(self.reference(np.arange(self.max_episode_steps + 1) * self.control_period, 1.0))
         self._phase_table = fin_phase_table(self.nominal_plant.fin_omega, self.control_period, self.max_episode_steps + 1)
         self._coefficient_array = np.array(self._coefficients, dtype=float)
-        self._rk4_step = control_step_kernel(plane.derivatives, plane.coefficient_type)
-        self._net_fin_load_of_row = net_fin_load_kernel()
         self._stage_offsets = np.arange(2 * self.substeps + 1) * (self._h / 2.0)
         self._stage_offsets[-1] = self.control_period  # the step's end, exactly
         tau = self.realism.actuator.time_constant
         self._lag_decay = np.exp(-self._stage_offsets / tau) if tau > 0.0 else np.ones_like(self._stage_offsets)  # actuator.lagged_at
         self._current_decay = current_decay(self.realism.disturbance, self.control_period)
-        self._fill_stage_inputs = stage_inputs_kernel()
         # what the step needs to know of the realism layer, decided once (the properties cost more than a step)
         self._ideal_inputs = self.realism.actuator.is_ideal and self.realism.disturbance.is_off
         self._has_load = self.realism.disturbance.has_load
         self._has_current = self.realism.disturbance.has_current
         self._has_sensor_noise = self.realism.has_sensor_noise
+        # the step kernel's constant arguments (accel.single_step_kernel)
+        self._step_settings = np.array([self._h, self.d_cg, *self._reward_params[:2], self.control_period, self.episode_duration])
+        self._work = np.empty((N_WORK, len(plane.state_names)))
+        self._use_kernels()
         # max |dr/dt| / |target| over an episode, for the feasibility warning (dive: |z_dot| <= U)
         shape_rate = np.abs(np.diff(self._reference_shape)) / self.control_period
         self._max_reference_rate = float(shape_rate.max()) if shape_rate.size else 0.0
@@ -456,6 +415,13 @@ class BAUVEnv(gym.Env):
         self._noise = None
         self._current = 0.0
         self._has_reset = False
+
+    def _use_kernels(self, jit: bool | None = None) -> None:
+        """The compiled step kernels (accel; jit=None: numba when available) or, jit=False, the same functions in numpy."""
+        plane = self.spec_plane
+        self._step_kernel = single_step_kernel(plane.derivatives, plane.coefficient_type, self.model, jit)
+        self._net_fin_load_of_row = net_fin_load_kernel(jit)
+        self._fill_stage_inputs = stage_inputs_kernel(jit)
 
     # ----- public read-only views ------------------------------------------------
     @property
@@ -530,18 +496,15 @@ class BAUVEnv(gym.Env):
         k = self._step_index
         loads = self._stage_loads(k)
         inputs = self._stage_inputs(command, k)
-        x = self._advance(self._x, inputs, loads, k)
         k_next = k + 1
         t = k_next * self.control_period
         ref = self._ref_at(k_next)
         out = self.spec_plane.output_index
-        terminated = bool(outside_envelope(x, self._envelope))
+        # plant update, termination, reward (stepping.nonlinear_step / linear_step); a terminated x is made finite
+        x = self._x.copy()
+        reward, terminated, fin_force, fin_moment = self._advance(x, inputs, loads, k, ref, t, command)
+        reward, terminated = float(reward), bool(terminated)
         truncated = (not terminated) and k_next >= self.max_episode_steps
-        finite = (not terminated) or bool(np.all(np.isfinite(x)))
-        error = float(x[out]) - ref
-        reward = float(step_reward(error, finite, terminated, command, t, self._reward_params, ScalarOps))
-        if terminated:  # keep the last observation finite; the episode ends here
-            x = finite_last_state(x)
         current = self._next_current(k)
         # commit (the actuator's state advanced with the stage inputs; nothing after the action check raises)
         if self._ideal_inputs:
@@ -557,7 +520,6 @@ class BAUVEnv(gym.Env):
         y = float(x[out])
         if self.render_mode == "rgb_array":  # only what render() draws; nothing kept otherwise
             self._history.append((t, y, ref, applied))
-        fin_force, fin_moment = self._net_fin_load(loads[-1], applied)
         info = self._info(command, applied, fin_force, fin_moment, ref=ref, y=y, load=end_load, current=acting_current)
         return self._observation(ref), reward, terminated, truncated, info
 
@@ -687,18 +649,21 @@ class BAUVEnv(gym.Env):
         noise = self._noise[step_index % NOISE_BLOCK_STEPS, -1]
         return float(current_step(self._current, draw.current_mean, decay, drive, noise))
 
-    def _advance(self, x: np.ndarray, inputs: np.ndarray, loads: np.ndarray, step_index: int) -> np.ndarray:
-        """One control step of the plant: RK4 sub-steps (nonlinear) or the exact hold update (linear)."""
+    def _advance(self, x: np.ndarray, inputs: np.ndarray, loads: np.ndarray, step_index: int, ref: float, time: float, command: float):
+        """One control step of the plant, x in place: RK4 sub-steps (nonlinear) or the exact hold update (linear, beta
+        held), then termination and reward. Returns (reward, terminated, f_p, m_p), f_p, m_p the net fin load at the end."""
+        out = self.spec_plane.output_index
         if self.model == "nonlinear":
-            return self._rk4_step(x, inputs, loads, self._h, self._coefficient_array)
-        bias_angle = inputs[0, BIAS_ANGLE]  # held over the step (the linear model takes no rate limit or lag)
+            return self._step_kernel(x, self._work, inputs, loads, self._coefficient_array, self._envelope, self._step_settings, out,
+                                     ref, time, command)
         hold, phase_tables = self._linear_tables
         if phase_tables is None:  # the control period does not divide the fin period: phi(t0) for this step
-            B_d, D_d = hold_phase_tables(hold, self.nominal_plant.fin_omega, np.array([step_index * self.control_period]))
-            return hold.A_d @ x + B_d[0] * bias_angle + D_d[0]
-        B_d, D_d = phase_tables
-        phase = step_index % self._steps_per_fin_period
-        return hold.A_d @ x + B_d[phase] * bias_angle + D_d[phase]
+            B_d, D_d = (table[0] for table in hold_phase_tables(hold, self.nominal_plant.fin_omega, np.array([step_index * self.control_period])))
+        else:
+            phase = step_index % self._steps_per_fin_period
+            B_d, D_d = phase_tables[0][phase], phase_tables[1][phase]
+        return self._step_kernel(x, self._work, hold.A_d, B_d, D_d, inputs, loads, self._envelope, self._step_settings, out, ref,
+                                 time, command)
 
     def _ref(self, t: float) -> float:
         return float(self.reference(t, self.target))

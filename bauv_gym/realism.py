@@ -215,6 +215,68 @@ def draw_episode_realism(rng: np.random.Generator, config: RealismConfig, fin_om
     return EpisodeRealism(disturbance, bias, noise)
 
 
+def vehicle_stage_inputs(
+    out: np.ndarray,
+    vehicle: int,
+    command: float,
+    step_index: int,
+    delay_line: np.ndarray,
+    rate_limited: np.ndarray,
+    applied: np.ndarray,
+    offsets: np.ndarray,
+    lag_decay: np.ndarray,
+    control_period: float,
+    rate_limit: float,
+    time_constant: float,
+    max_bias_angle: float,
+    load: np.ndarray,
+    current: float,
+    has_load: bool,
+    has_current: bool,
+) -> None:
+    """Fill the stage-input table `out` (S, 4) of one control step of one vehicle (integrate.BIAS_ANGLE ...).
+
+    The command leaves the delay line (ring slot k mod d), the applied angle at every RK4 stage time
+    is the closed form of actuator.lagged_at (lag_decay[j] = exp(-offsets[j] / tau)), saturated; the
+    disturbance load is disturbances.disturbance_load at the stage times, with load[:, vehicle] its
+    parameters (LOAD_FIELDS) and the wave's sine rotated stage by stage (offsets must be uniform, as
+    RK4 half steps are); the current is held. The actuator state of `vehicle` (column of delay_line
+    (d, N), entry of rate_limited and applied (N,)) is advanced in place to the step's end,
+    offsets[-1] = T_c. Scalar code: numba compiles it into the per-vehicle step kernels.
+    """
+    n_slots, last = delay_line.shape[0], offsets.shape[0] - 1
+    end = offsets[last]
+    u = command
+    if n_slots > 0:
+        slot = step_index % n_slots
+        delayed = delay_line[slot, vehicle]
+        delay_line[slot, vehicle] = u
+        u = delayed
+    rate_start, lag_start = rate_limited[vehicle], applied[vehicle]
+    knee, ramp_rate, knee_angle = lag_knee(u, rate_start, lag_start, rate_limit, time_constant, end)
+    rate_limited[vehicle] = rate_limited_at(end, u, rate_start, rate_limit)
+    sine = cosine = sin_half = cos_half = 0.0
+    if has_load:  # the wave's sine at the step start and its rotation over half a sub-step
+        start = step_index * control_period
+        omega, phase = load[4, vehicle], load[5, vehicle]
+        sine, cosine = wave_sine(start, omega, phase), wave_sine(start, omega, phase + 0.5 * math.pi)
+        half = offsets[1] - offsets[0]
+        sin_half, cos_half = math.sin(omega * half), math.cos(omega * half)
+    for j in range(last + 1):
+        angle = lagged_at(offsets[j], lag_decay[j], u, rate_start, lag_start, time_constant, knee, ramp_rate, knee_angle)
+        if j == last:
+            applied[vehicle] = angle  # the lag state carried into the next step, before saturation
+        out[j, BIAS_ANGLE] = saturated(angle, max_bias_angle)
+        force = moment = 0.0
+        if has_load:
+            force, moment = disturbance_load(sine, load[0, vehicle], load[1, vehicle], load[2, vehicle], load[3, vehicle])
+            # wave_sine at the next stage, t + h/2, by angle addition (the stage times are uniform)
+            sine, cosine = sine * cos_half + cosine * sin_half, cosine * cos_half - sine * sin_half
+        out[j, DISTURBANCE_FORCE] = force
+        out[j, DISTURBANCE_MOMENT] = moment
+        out[j, CURRENT] = current if has_current else 0.0
+
+
 def fill_stage_inputs(
     out: np.ndarray,
     command: np.ndarray,
@@ -233,53 +295,7 @@ def fill_stage_inputs(
     has_load: bool,
     has_current: bool,
 ) -> None:
-    """Fill the stage-input table `out` (S, 4, N) of one control step of N vehicles (integrate.BIAS_ANGLE ...).
-
-    Per vehicle i: the command leaves the delay line (ring slot k mod d), the applied angle at every
-    RK4 stage time is the closed form of actuator.lagged_at (lag_decay[j] = exp(-offsets[j] / tau)),
-    saturated; the disturbance load is disturbances.disturbance_load at the stage times, with
-    load[:, i] its parameters (LOAD_FIELDS) and the wave's sine rotated stage by stage (offsets must
-    be uniform, as RK4 half steps are); the current is held. The actuator state (delay_line
-    (d, N), rate_limited and applied (N,)) is advanced in place to the step's end, offsets[-1] = T_c.
-    The single env passes N = 1.
-    """
-    n_vehicles, n_slots, last = command.shape[0], delay_line.shape[0], offsets.shape[0] - 1
-    end = offsets[last]
-    held, rate_start, lag_start = np.empty(n_vehicles), np.empty(n_vehicles), np.empty(n_vehicles)
-    knee, ramp_rate, knee_angle = np.empty(n_vehicles), np.empty(n_vehicles), np.empty(n_vehicles)
-    for i in range(n_vehicles):  # per vehicle: the command out of the delay line, the step's rate-limit knee
-        u = command[i]
-        if n_slots > 0:
-            slot = step_index[i] % n_slots
-            delayed = delay_line[slot, i]
-            delay_line[slot, i] = u
-            u = delayed
-        held[i], rate_start[i], lag_start[i] = u, rate_limited[i], applied[i]
-        knee[i], ramp_rate[i], knee_angle[i] = lag_knee(u, rate_limited[i], applied[i], rate_limit, time_constant, end)
-        rate_limited[i] = rate_limited_at(end, u, rate_start[i], rate_limit)
-    if has_load:  # the wave's sine at the step start and its rotation over half a sub-step, per vehicle
-        half = offsets[1] - offsets[0]
-        sine, cosine = np.empty(n_vehicles), np.empty(n_vehicles)
-        sin_half, cos_half = np.empty(n_vehicles), np.empty(n_vehicles)
-        for i in range(n_vehicles):
-            start = step_index[i] * control_period
-            sine[i] = wave_sine(start, load[4, i], load[5, i])
-            cosine[i] = wave_sine(start, load[4, i], load[5, i] + 0.5 * math.pi)
-            sin_half[i], cos_half[i] = math.sin(load[4, i] * half), math.cos(load[4, i] * half)
-    for j in range(last + 1):  # stage-major, so that every write runs along the vehicles
-        s, decay = offsets[j], lag_decay[j]
-        for i in range(n_vehicles):
-            angle = lagged_at(s, decay, held[i], rate_start[i], lag_start[i], time_constant, knee[i], ramp_rate[i], knee_angle[i])
-            if j == last:
-                applied[i] = angle  # the lag state carried into the next step, before saturation
-            out[j, BIAS_ANGLE, i] = saturated(angle, max_bias_angle)
-        if has_load:
-            for i in range(n_vehicles):
-                force, moment = disturbance_load(sine[i], load[0, i], load[1, i], load[2, i], load[3, i])
-                out[j, DISTURBANCE_FORCE, i] = force
-                out[j, DISTURBANCE_MOMENT, i] = moment
-                # wave_sine at the next stage, t + h/2, by angle addition (the stage times are uniform)
-                sine[i], cosine[i] = sine[i] * cos_half[i] + cosine[i] * sin_half[i], cosine[i] * cos_half[i] - sine[i] * sin_half[i]
-        if has_current:
-            for i in range(n_vehicles):
-                out[j, CURRENT, i] = current[i]
+    """vehicle_stage_inputs for each of N vehicles: `out` (S, 4, N), command, step_index and current (N,)."""
+    for i in range(command.shape[0]):
+        vehicle_stage_inputs(out[:, :, i], i, command[i], step_index[i], delay_line, rate_limited, applied, offsets, lag_decay,
+                             control_period, rate_limit, time_constant, max_bias_angle, load, current[i], has_load, has_current)

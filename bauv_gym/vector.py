@@ -3,10 +3,13 @@
 ``gym.make_vec("BAUVDive-v0", num_envs=N)`` gives :class:`BAUVDiveVectorEnv`. Each vehicle has
 its own random generator, seeded as ``SyncVectorEnv`` seeds N single envs (``seed + i``), its own
 randomised fins, reference and time, so that N single envs and one vector env given the same seeds
-and actions return the same numbers (tests/test_vector.py). The physics is the same compiled (or
-numpy) control step as the single env's, called on states of shape (n, N); rewards, terminations
-and observations are the pure task functions of :mod:`bauv_gym.envs`. Only the bookkeeping (which
-vehicle is at which step) lives here.
+and actions return the same numbers (tests/test_vector.py). A step is one call of
+``accel.vector_step_kernel``: with numba, ``stepping.vector_step`` compiled with ``prange``, which
+runs the single env's own one-vehicle functions (stage inputs, RK4 or the linear update,
+termination, reward, end fin load) vehicle by vehicle on numba's threads (``NUMBA_NUM_THREADS``);
+without it, ``stepping.batch_step``, the same functions on (n, N) arrays. Observations are the
+pure task functions of :mod:`bauv_gym.envs`. Only the bookkeeping (which vehicle is at which
+step) lives here.
 
 Autoreset: ``AutoresetMode.NEXT_STEP`` (Gymnasium 1.x default). The step after a vehicle
 terminates or truncates resets it, ignores its action and returns its first observation with
@@ -24,22 +27,14 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from .accel import vector_step_kernel
 from .actuator import rest_state
 from .disturbances import LOAD_FIELDS, current_step, disturbance_load, load_parameters, wave_sine
-from .envs import (
-    BAUVDiveEnv,
-    BAUVEnv,
-    BAUVYawEnv,
-    Episode,
-    checked_actions,
-    finite_last_state,
-    observation_entries,
-    outside_envelope,
-    step_reward,
-)
+from .envs import BAUVDiveEnv, BAUVEnv, BAUVYawEnv, Episode, checked_actions, observation_entries
 from .fins import fourier_basis
-from .integrate import BIAS_ANGLE, DISTURBANCE_FORCE, DISTURBANCE_MOMENT, held_inputs
+from .integrate import BIAS_ANGLE, DISTURBANCE_FORCE, DISTURBANCE_MOMENT, N_STAGE_INPUTS
 from .sensors import NOISE_BLOCK_STEPS, measured_state, noise_block
+from .stepping import StageSettings
 
 RESET_MASK = "reset_mask"
 
@@ -68,13 +63,15 @@ class BAUVVectorEnv(VectorEnv):
         t = self.template
         plane = t.spec_plane
         n_state = len(plane.state_names)
-        self._envelope = t._envelope[:, None]
         self._rngs: list[np.random.Generator | None] = [None] * n
         self._x = np.zeros((n_state, n))
         self._step_index = np.zeros(n, dtype=np.int64)
         self._target = np.zeros(n)
         # each vehicle's fin scale as its episode drew or was given it: a float or a (9, 4) array
         self._fin_scale: list[float | np.ndarray] = [1.0] * n
+        self._fin_scale_values = np.ones((n, 9, 4))  # the same, as per-coefficient factors (the info reads these)
+        self._scalar_fin_scales = np.ones(n, dtype=bool)
+        self._fin_scale_scalars = np.ones(n)  # the scalar ones (or the first factor)
         self._true_plants = [t.nominal_plant] * n  # each vehicle's randomised plant (analysis and oracles only)
         self._true_disturbances: list = [None] * n
         self._fins_matrix = np.broadcast_to(t.nominal_plant.fins.as_matrix(), (n, 9, 4)).copy()
@@ -89,7 +86,7 @@ class BAUVVectorEnv(VectorEnv):
         self._needs_reset = True
         # the realism layer's per-vehicle state (see the single env's fields of the same names)
         realism = t.realism
-        self._inputs = held_inputs(np.zeros(n), 2 * t.substeps + 1)  # (S, 4, N), reused
+        self._end_inputs = np.zeros((N_STAGE_INPUTS, n))  # each vehicle's stage inputs at its step's end (the kernel writes them)
         self._actuator = rest_state(realism.actuator, n)
         self._load_parameters = np.zeros((len(LOAD_FIELDS), n))
         self._current_mean = np.zeros(n)
@@ -104,6 +101,13 @@ class BAUVVectorEnv(VectorEnv):
             self._G_b = np.zeros((n, n_lin, 9))
             self._B_table = np.zeros((periods, n_lin, n))  # rolled like self._loads
             self._D_table = np.zeros((periods, n_lin, n))
+        else:  # the kernel's linear arguments, unused
+            self._A_d = np.zeros((1, 1))
+            self._B_table = self._D_table = np.zeros((1, 1, 1))
+        a = realism.actuator
+        self._stage_settings = StageSettings(t._stage_offsets, t._lag_decay, t.control_period, a.rate_limit, a.time_constant,
+                                             a.max_bias_angle, t._ideal_inputs, t._has_load, t._has_current)
+        self._step_kernel = vector_step_kernel(plane.derivatives)
 
     # ----- read-only views ---------------------------------------------------------
     @property
@@ -173,32 +177,28 @@ class BAUVVectorEnv(VectorEnv):
         beta = np.where(clipped, np.copysign(t.max_bias_angle, beta), beta)
 
         k = self._step_index
-        loads = self._stage_loads(k)  # (2 substeps + 1, N, 4)
-        inputs = self._stage_inputs(beta, k)
-        with np.errstate(over="ignore", invalid="ignore"):  # a vehicle past its envelope may overflow; it ends here
-            x = self._advance(self._x, inputs, loads, k)
+        loads, column = self._stage_loads(k)
+        B_table, D_table = self._linear_tables(k)
+        reward, terminated = np.empty(n), np.empty(n, dtype=bool)
+        fin_loads = (np.empty(n), np.empty(n))  # net fin force and moment at the end of the step, as the single env's info
+        # stage inputs, plant update (self._x in place), termination, reward; a terminated state is made finite
+        # (a vehicle that autoresets below may be one step past its reference table; its values are discarded)
+        self._step_kernel(
+            self._x, beta, k, loads, column, self._end_inputs, *self._actuator, self._load_parameters, self._current,
+            self._stage_settings, t._h, t._coefficients, t.model == "linear", self._A_d, B_table, D_table, t._envelope,
+            t.spec_plane.output_index, self._target, t._reference_shape, t._reward_params, t.d_cg, reward, terminated, *fin_loads,
+        )
         self._clipped_actions += clipped
         acting_current = self._current
         self._current = self._next_current(k)
         k = k + 1
-        time = k * t.control_period
-        # (a vehicle that autoresets below may be one step past its table; its values are discarded)
-        ref = self._target * t._reference_shape[np.minimum(k, t.max_episode_steps)]
-        out = t.spec_plane.output_index
-        terminated = outside_envelope(x, self._envelope)
         truncated = ~terminated & (k >= t.max_episode_steps)
-        finite = ~terminated | np.isfinite(x).all(axis=0)
-        with np.errstate(over="ignore", invalid="ignore"):
-            reward = step_reward(x[out] - ref, finite, terminated, beta, time, t._reward_params)
-        if terminated.any():  # keep the last observation finite; the episode ends here
-            x = np.where(terminated, finite_last_state(x), x)
-        self._x, self._step_index = x, k
+        self._step_index = k
         self._clock += 1
         if self._noise is not None:  # (a vehicle that autoresets draws its new episode instead, as a single env would)
             self._refill_noise(np.flatnonzero((k % NOISE_BLOCK_STEPS == 0) & ~resetting))
-        applied = inputs[-1, BIAS_ANGLE].copy()
-        end_load = (inputs[-1, DISTURBANCE_FORCE].copy(), inputs[-1, DISTURBANCE_MOMENT].copy())
-        fin_loads = self._fin_loads(loads[-1], applied)  # at the end of the step, as the single env's info
+        applied = self._end_inputs[BIAS_ANGLE].copy()
+        end_load = (self._end_inputs[DISTURBANCE_FORCE].copy(), self._end_inputs[DISTURBANCE_MOMENT].copy())
 
         if resetting.any():
             indices = np.flatnonzero(resetting)
@@ -241,6 +241,9 @@ class BAUVVectorEnv(VectorEnv):
                 self._noise[i] = realism.noise
             self._target[i] = episode.target
             self._fin_scale[i] = episode.fin_scale
+            self._fin_scale_values[i] = episode.fin_scale
+            self._scalar_fin_scales[i] = isinstance(episode.fin_scale, float)
+            self._fin_scale_scalars[i] = self._fin_scale_values[i, 0, 0]
             self._true_plants[i], self._true_disturbances[i] = episode.true_plant, realism.disturbance
             self._fins_matrix[i] = episode.true_plant.fins.as_matrix()
             self._loads[:, :, i] = np.roll(episode.loads, shift, axis=0).swapaxes(0, 1)
@@ -254,30 +257,24 @@ class BAUVVectorEnv(VectorEnv):
         self._clipped_actions[indices] = 0
         for field in self._actuator:  # at rest
             field[..., indices] = 0.0
-        self._inputs[:, :, indices] = 0.0  # the applied angle observed at reset is the rest angle
+        self._end_inputs[:, indices] = 0.0  # the applied angle observed at reset is the rest angle
 
-    def _stage_loads(self, step_index: np.ndarray) -> np.ndarray:
-        """Fin load tables at the RK4 stage times of each vehicle's step, shape (2 substeps + 1, N, 4)."""
+    def _stage_loads(self, step_index: np.ndarray) -> tuple[np.ndarray, int]:
+        """(tables, column): fin load tables at the RK4 stage times of each vehicle's step are tables[:, column], (S, N, 4)."""
         t = self.template
         if t._steps_per_fin_period is not None:
-            return np.ascontiguousarray(self._loads[:, self._clock % t._steps_per_fin_period])  # one layout: one compile
+            return self._loads, self._clock % t._steps_per_fin_period
         offsets = np.arange(2 * t.substeps + 1) * t._h / 2.0
         phi = fourier_basis(t.nominal_plant.fin_omega, step_index[:, None] * t.control_period + offsets)
-        return np.ascontiguousarray(np.matmul(phi, self._fins_matrix).transpose(1, 0, 2))  # = fin_load_table per vehicle
+        return np.ascontiguousarray(np.matmul(phi, self._fins_matrix).transpose(1, 0, 2))[:, None], 0  # = fin_load_table per vehicle
 
-    def _advance(self, x: np.ndarray, inputs: np.ndarray, loads: np.ndarray, step_index: np.ndarray) -> np.ndarray:
+    def _linear_tables(self, step_index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(B_d, D_d) of model="linear", shape (P, n, N), this step's at the column _stage_loads gives."""
         t = self.template
-        if t.model == "nonlinear":
-            return t._rk4_step(x, inputs, loads, t._h, t._coefficient_array)
-        bias_angle = inputs[0, BIAS_ANGLE]  # held over the step (the linear model takes no rate limit or lag)
-        if t._steps_per_fin_period is None:
-            starts = step_index * t.control_period
-            phi = fourier_basis(t.nominal_plant.fin_omega, starts)  # (N, 9)
-            B_d, D_d = np.einsum("nij,nj->in", self._G_b, phi), np.einsum("nij,nj->in", self._G_a, phi)
-        else:
-            column = self._clock % t._steps_per_fin_period
-            B_d, D_d = self._B_table[column], self._D_table[column]
-        return self._A_d @ x + B_d * bias_angle + D_d
+        if t.model != "linear" or t._steps_per_fin_period is not None:
+            return self._B_table, self._D_table
+        phi = fourier_basis(t.nominal_plant.fin_omega, step_index * t.control_period)  # (N, 9)
+        return np.einsum("nij,nj->in", self._G_b, phi)[None], np.einsum("nij,nj->in", self._G_a, phi)[None]
 
     def _fin_loads(self, table_rows: np.ndarray, bias_angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Net fin force and moment of each vehicle (fins.fin_load, fins.net_fin_load) for one load-table row each."""
@@ -304,24 +301,11 @@ class BAUVVectorEnv(VectorEnv):
         x = measured if t.observation_mode == "state" else None
         entries = observation_entries(y, ref, sin_phase, cos_phase, x)
         if t.observes_applied_angle:
-            entries.append(self._inputs[-1, BIAS_ANGLE])
+            entries.append(self._end_inputs[BIAS_ANGLE])
         with np.errstate(over="ignore", invalid="ignore"):
             obs = np.stack(entries, axis=1).astype(np.float32)
         space = self.single_observation_space
         return np.minimum(np.maximum(obs, space.low, out=obs), space.high, out=obs)
-
-    def _stage_inputs(self, beta: np.ndarray, step_index: np.ndarray) -> np.ndarray:
-        """The step's stage-input table (S, 4, N): realism.fill_stage_inputs, as the single env's."""
-        t = self.template
-        if t._ideal_inputs:
-            self._inputs[:, BIAS_ANGLE] = beta
-            return self._inputs
-        a = t.realism.actuator
-        t._fill_stage_inputs(
-            self._inputs, beta, step_index, *self._actuator, t._stage_offsets, t._lag_decay, t.control_period,
-            a.rate_limit, a.time_constant, a.max_bias_angle, self._load_parameters, self._current, t._has_load, t._has_current,
-        )
-        return self._inputs
 
     def _start_disturbance_load(self, envs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The disturbance load at t = 0 (the reset info, as the single env's)."""
@@ -352,9 +336,9 @@ class BAUVVectorEnv(VectorEnv):
 
     def _fin_scale_info(self) -> np.ndarray:
         """(N,) when every vehicle has a scalar fin scale, else (N, 9, 4) per-coefficient factors."""
-        if all(isinstance(c, float) for c in self._fin_scale):
-            return np.array(self._fin_scale)
-        return np.stack([np.broadcast_to(c, (9, 4)) for c in self._fin_scale]).astype(float)
+        if self._scalar_fin_scales.all():
+            return self._fin_scale_scalars.copy()
+        return self._fin_scale_values.copy()
 
     def _infos(self, bias_angle: np.ndarray, fin_loads: tuple[np.ndarray, np.ndarray], applied: np.ndarray, load, current, mask: np.ndarray | None = None) -> dict[str, Any]:
         t = self.template

@@ -177,7 +177,8 @@ def test_compiled_kernel_equals_numpy_kernel(plane):
     t = env.template
     rng = np.random.default_rng(0)
     x = rng.normal(scale=0.3, size=(len(spec.state_names), 7))
-    loads = env._stage_loads(env._step_index + 3)
+    tables, column = env._stage_loads(env._step_index + 3)
+    loads = np.ascontiguousarray(tables[:, column])
     fast = accel.control_step_kernel(spec.derivatives, spec.coefficient_type, jit=True)
     reference = accel.control_step_kernel(spec.derivatives, spec.coefficient_type, jit=False)
     # every stage input non-zero (bias angle, disturbance force and moment, current), varying by stage
@@ -185,6 +186,44 @@ def test_compiled_kernel_equals_numpy_kernel(plane):
     np.testing.assert_allclose(fast(x, inputs, loads, t._h, t._coefficient_array), reference(x, inputs, loads, t._h, t._coefficient_array), rtol=0, atol=1e-13)
     single = np.ascontiguousarray(inputs[:, :, 0])
     np.testing.assert_allclose(fast(x[:, 0].copy(), single, loads[:, 0], t._h, t._coefficient_array), reference(x[:, 0], single, loads[:, 0], t._h, t._coefficient_array), rtol=0, atol=1e-13)
+
+
+@pytest.mark.skipif(not accel.JIT_ENABLED, reason="numba not installed or disabled: only the numpy path exists")
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {},
+        {**ALL_FEATURES, "observation": "state", "randomization": "per-coefficient", "episode_duration": 0.5},
+        {**ALL_FEATURES, "control_period": 0.011, "reference": "sinusoidal", "episode_duration": 0.4},
+        {"model": "linear", "actuator_delay_steps": 2, "sensor_noise_std": 0.02, "episode_duration": 0.4},
+        {"model": "linear", "control_period": 0.011, "episode_duration": 0.3},
+    ],
+)
+@pytest.mark.parametrize("env_id", ["BAUVDive-v0", "BAUVYaw-v0"])
+def test_compiled_step_equals_numpy_step(env_id, kwargs):
+    """The fused prange kernel (stepping.vector_step) == stepping.batch_step on arrays, and the single env's compiled step ==
+    its numpy path, all realism features on, through autoresets and a termination-prone action range."""
+    envs = {}
+    for jit in (True, False):
+        vector = gym.make_vec(env_id, num_envs=4, **kwargs).unwrapped
+        single = gym.make(env_id, **kwargs).unwrapped
+        if not jit:
+            vector._step_kernel = accel.vector_step_kernel(vector.template.spec_plane.derivatives, jit=False)
+            single._use_kernels(jit=False)
+        envs[jit] = (vector, single)
+    rng = np.random.default_rng(4)
+    outs = {jit: [envs[jit][0].reset(seed=7)[0], envs[jit][1].reset(seed=7)[0]] for jit in envs}
+    for step in range(160):
+        actions = rng.uniform(-1.3, 1.3, size=(4, 1))
+        for jit, (vector, single) in envs.items():
+            obs, reward, terminated, truncated, info = vector.step(actions)
+            outs[jit] = [obs, reward, terminated, truncated, info["fin_force"], info["applied_bias_angle"], info["disturbance_force"], vector.state]
+            s_obs, s_reward, s_term, s_trunc, s_info = single.step(actions[0])
+            outs[jit] += [s_obs, s_reward, s_term, s_trunc, s_info["fin_force"], s_info["applied_bias_angle"], single.state]
+            if s_term or s_trunc:
+                single.reset()
+        for a, b in zip(outs[True], outs[False]):
+            _assert_same(a, b, f"step {step}")
 
 
 def test_works_without_numba():
