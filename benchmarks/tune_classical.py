@@ -1,6 +1,7 @@
 """Budgeted tuning of the classical controllers on the validation split (issue 15).
 
     python -m benchmarks.tune_classical --out results/tune_classical.json --write-module   # baselines/tuned.py
+    python -m benchmarks.tune_classical --out results/tune_classical.json --render         # tuned.py from that JSON
     python -m benchmarks.tune_classical --rows "servo k=0" --planes dive --tracks nominal --candidates 4 4 --out /tmp/t.json
 
 Rows: "servo k=0" and "servo k=2" (k fixed, the benchmark's two servo rows) over r, q_plant,
@@ -69,6 +70,7 @@ class Args:
     episode_duration: float
     out: str
     write_module: bool
+    render: bool
 
 
 def parse_args(argv: list[str] | None = None) -> Args:
@@ -87,9 +89,11 @@ def parse_args(argv: list[str] | None = None) -> Args:
                         help="seconds per episode (the benchmark's 60; shorter only for smoke tests)")
     parser.add_argument("--out", required=True, help="JSON of every candidate, the winners and the episodes spent")
     parser.add_argument("--write-module", action="store_true", help=f"also write the winners into {MODULE_PATH}")
+    parser.add_argument("--render", action="store_true",
+                        help=f"run nothing: write {MODULE_PATH} from the results already in --out")
     ns = parser.parse_args(argv)
     return Args(ns.rows, ns.planes, ns.tracks, ns.screen, ns.confirm, list(ns.candidates), ns.finalists, ns.sigma,
-                ns.seed, ns.episode_duration, ns.out, ns.write_module)
+                ns.seed, ns.episode_duration, ns.out, ns.write_module, ns.render)
 
 
 def _log_uniform(rng: np.random.Generator, low: float, high: float) -> float:
@@ -185,8 +189,8 @@ def tune(tuner: Tuner, args: Args, rng: np.random.Generator) -> dict:
 
 
 def module_text(results: list[dict], command: str, stamp: str) -> str:
-    def fmt(design: dict) -> str:
-        return "{" + ", ".join(f"{k!r}: {v:.4g}" if isinstance(v, float) else f"{k!r}: {v!r}" for k, v in design.items()) + "}"
+    def fmt(design: dict) -> str:  # full precision: the designs exactly as they were scored
+        return "{" + ", ".join(f"{k!r}: {v!r}" for k, v in design.items()) + "}"
 
     tuned = "\n".join(f"    ({r['row']!r}, {r['plane']!r}, {r['track']!r}): {fmt(r['design'])}," for r in results)
     scores = "\n".join(
@@ -226,8 +230,19 @@ def tuned_design(row: str, plane: str, track: str) -> dict:
 '''
 
 
+def write_module(results: list[dict], command: str, stamp: str) -> None:
+    with open(MODULE_PATH, "w") as fh:
+        fh.write(module_text(results, command, stamp))
+    print(f"wrote {MODULE_PATH}")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    if args.render:
+        with open(args.out) as fh:
+            record = json.load(fh)
+        write_module(record["results"], record["command"], record["stamp"])
+        return 0
     splits.check_disjoint()
     rng = np.random.default_rng(args.seed)
     command = "python -m benchmarks.tune_classical " + " ".join(sys.argv[1:] if argv is None else argv)
@@ -253,9 +268,7 @@ def main(argv: list[str] | None = None) -> int:
                    "episodes": sum(r["episodes"] for r in results)}, fh, indent=1)
     print(f"episodes spent: {sum(r['episodes'] for r in results)}; {stamp}")
     if args.write_module:
-        with open(MODULE_PATH, "w") as fh:
-            fh.write(module_text(results, command, stamp))
-        print(f"wrote {MODULE_PATH}")
+        write_module(results, command, stamp)
     return 0
 
 

@@ -1,0 +1,47 @@
+"""Classical designs tuned on the validation split (issue 15), written by benchmarks.tune_classical:
+
+    python -m benchmarks.tune_classical --out results/tune_classical.json --write-module
+
+(2026-12-13 05:34 UTC, git fdb3cc4, 1264 s). Keys: (benchmark row, plane, track); values: the design arguments of the row's
+controller (`ROW_CONTROLLER`), to pass as `make_controller(ROW_CONTROLLER[row], env, **design)`.
+`VALIDATION`: each winner's mean return, reached-5 % and failure fractions on the validation
+episodes it was chosen on (benchmarks/splits.py seeds, disjoint from every benchmark track), the
+package default's mean return on the same episodes, and the episodes the search spent.
+The defaults of every controller stay the thesis-faithful ones; these are opt-in rows.
+"""
+
+ROW_CONTROLLER = {"servo k=0": "servo", "servo k=2": "servo", "adaptive-yaw": "adaptive-yaw"}
+
+TUNED = {
+    ('servo k=0', 'dive', 'nominal'): {'k': 0, 'r': 36.47249586399448, 'q_plant': 2.520723059541102, 'q_internal': 33920.51796467642},
+    ('servo k=0', 'dive', 'realistic'): {'k': 0, 'r': 29.432770094919547, 'q_plant': 0.009615886841053406, 'q_internal': 102.0209379824271, 'anti_windup': True, 'anti_windup_gain': 0.08449132280298774},
+    ('servo k=0', 'yaw', 'nominal'): {'k': 0, 'r': 0.0007537357896228373, 'q_plant': 0.001, 'q_internal': 12715.673354233932, 'anti_windup': True, 'anti_windup_gain': 0.03428874512725859},
+    ('servo k=0', 'yaw', 'realistic'): {'k': 0, 'r': 0.2125969874129473, 'q_plant': 0.02096023495953567, 'q_internal': 408.6593598350269},
+    ('servo k=2', 'dive', 'nominal'): {'k': 2, 'r': 18.73163569685566, 'q_plant': 0.26323838978265707, 'q_internal': 36514.2474940945},
+    ('servo k=2', 'dive', 'realistic'): {'k': 2, 'r': 4.198049939009832, 'q_plant': 0.001, 'q_internal': 10.35558821541451, 'anti_windup': True, 'anti_windup_gain': 0.07706836314720279},
+    ('servo k=2', 'yaw', 'nominal'): {'k': 2, 'r': 0.0039378691854245395, 'q_plant': 0.008138921620619225, 'q_internal': 859975.109454868, 'anti_windup': True, 'anti_windup_gain': 0.03},
+    ('servo k=2', 'yaw', 'realistic'): {'k': 2, 'r': 83.07745399034567, 'q_plant': 0.0014546490984072033, 'q_internal': 167818.8718456474, 'anti_windup': True, 'anti_windup_gain': 0.14716656768239963},
+    ('adaptive-yaw', 'yaw', 'nominal'): {'lam': 0.0327086962552766, 'mu': 8.799187864626525, 'k_hat0': 2.9490690075926307, 'gamma': 0.1},
+    ('adaptive-yaw', 'yaw', 'realistic'): {'lam': 0.7277934177245344, 'mu': 3.014536470645436, 'k_hat0': 2.7772158700978085, 'gamma': 0.3174490361731542},
+}
+
+VALIDATION = {
+    ('servo k=0', 'dive', 'nominal'): {'return': -6.715, 'reached_5pct': 0.938, 'failed': 0, 'episodes': 48, 'default_return': -20.94, 'spent': 636},
+    ('servo k=0', 'dive', 'realistic'): {'return': -137.3, 'reached_5pct': 0.292, 'failed': 0.0208, 'episodes': 48, 'default_return': -5620, 'spent': 636},
+    ('servo k=0', 'yaw', 'nominal'): {'return': -0.1934, 'reached_5pct': 1, 'failed': 0, 'episodes': 48, 'default_return': -43.35, 'spent': 636},
+    ('servo k=0', 'yaw', 'realistic'): {'return': -2.052, 'reached_5pct': 0.75, 'failed': 0, 'episodes': 48, 'default_return': -129.6, 'spent': 636},
+    ('servo k=2', 'dive', 'nominal'): {'return': -6.492, 'reached_5pct': 1, 'failed': 0, 'episodes': 48, 'default_return': -9.332, 'spent': 636},
+    ('servo k=2', 'dive', 'realistic'): {'return': -13.98, 'reached_5pct': 0.625, 'failed': 0, 'episodes': 48, 'default_return': -5969, 'spent': 636},
+    ('servo k=2', 'yaw', 'nominal'): {'return': -0.1687, 'reached_5pct': 1, 'failed': 0, 'episodes': 48, 'default_return': -0.37, 'spent': 636},
+    ('servo k=2', 'yaw', 'realistic'): {'return': -1.844, 'reached_5pct': 0.75, 'failed': 0, 'episodes': 48, 'default_return': -5904, 'spent': 636},
+    ('adaptive-yaw', 'yaw', 'nominal'): {'return': -0.02722, 'reached_5pct': 1, 'failed': 0, 'episodes': 48, 'default_return': -565.6, 'spent': 636},
+    ('adaptive-yaw', 'yaw', 'realistic'): {'return': -0.6645, 'reached_5pct': 0.833, 'failed': 0, 'episodes': 48, 'default_return': -5890, 'spent': 636},
+}
+
+
+def tuned_design(row: str, plane: str, track: str) -> dict:
+    """The tuned design of a benchmark row on a plane and track; KeyError naming what exists otherwise."""
+    key = (row, plane, track)
+    if key not in TUNED:
+        raise KeyError(f"no tuned design for {key}; tuned: {sorted(TUNED)}")
+    return dict(TUNED[key])
