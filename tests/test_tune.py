@@ -95,3 +95,23 @@ def test_iqm_and_its_bootstrap_interval(monkeypatch, with_rliable):
     assert median_seed({0: 3.0, 1: 1.0, 2: 2.0, 3: 9.0}) == 2
     with pytest.raises(ValueError, match="one finite score per seed"):
         iqm_interval([1.0, float("nan")])
+
+
+def test_one_sac_trial_without_ray(tmp_path):
+    """agents.trial on its own (what each Ray trial runs), off-policy on 2 vehicles: its evaluation
+    is the raw env's, episode for episode, under agents.sb3_policy."""
+    from agents.sb3_policy import SB3Policy, TrainedEnv, make_eval_env
+    from agents.trial import TrialSpec, load_trial, run_trial
+    from bauv_gym.evaluation import run_episode
+
+    spec = TrialSpec(env_id="BAUVDiveRL-v0", algo="sac", seed=4, total_timesteps=64, n_envs=2,
+                     hyperparams={"learning_starts": 16, "batch_size": 16}, env_kwargs={"episode_duration": 2.0},
+                     eval_episodes=2, eval_seed=510)
+    summary = run_trial(spec, str(tmp_path / "trial"))
+    record = load_trial(str(tmp_path / "trial"))
+    assert record["algo"] == "sac" and record["timesteps"] >= 64 and record["spec"]["hyperparams"]["batch_size"] == 16
+    raw, config = make_eval_env(TrainedEnv("BAUVDiveRL-v0", {"episode_duration": 2.0}), fin_uncertainty=0.0)
+    policy = SB3Policy(raw, model_path=str(tmp_path / "trial" / "model.zip"), config=config)
+    returns = [run_episode(raw, policy, seed=s).episode_return for s in (510, 511)]
+    assert [e["return"] for e in record["evaluation"]["episodes"]] == pytest.approx(returns, rel=1e-12)
+    assert summary["return"] == pytest.approx(np.mean(returns))
