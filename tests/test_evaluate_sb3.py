@@ -63,6 +63,29 @@ def test_sb3_policy_on_the_raw_env_replays_the_rl_view(tmp_path, algo, env_id):
         assert np.all(np.abs(traj.beta[1:]) <= config.bias_limit + 1e-7)
 
 
+def test_a_model_of_a_raw_id_acts_on_the_raw_observation(tmp_path):
+    """No RL view: SB3Policy passes the raw observation through and commands the bias angle itself."""
+    from agents.sb3_policy import SB3Policy, TrainedEnv, make_eval_env
+    from bauv_gym.evaluation import run_episode
+
+    model, env = _train("ppo", "BAUVYaw-v0", tmp_path / "raw.zip", steps=64)
+    raw, config = make_eval_env(TrainedEnv("BAUVYaw-v0", dict(SHORT)))
+    assert config is None and raw.observation_mode == "output"
+    policy = SB3Policy(raw, model_path=str(tmp_path / "raw.zip"))
+    obs, _ = env.reset(seed=2)
+    total, betas = 0.0, []
+    while True:
+        action, _ = model.predict(obs, deterministic=True)
+        obs, reward, terminated, truncated, info = env.step(action)
+        total += reward
+        betas.append(info["bias_angle"])
+        if terminated or truncated:
+            break
+    traj = run_episode(raw, policy, seed=2)
+    assert traj.episode_return == pytest.approx(total, rel=1e-9)
+    assert np.allclose(traj.beta[1:], betas)
+
+
 def test_algorithm_is_read_from_the_zip(tmp_path):
     from agents.sb3_policy import algorithm_of
 
