@@ -3,17 +3,23 @@
     python -m agents.recipe agents/recipes/dive.json              # stages under runs/recipes/dive
     python -m agents.recipe agents/recipes/dive.json --install    # ... then replace agents/models/dive with the result
 
-A recipe (agents/recipes/*.json) lists the model's agents.train stages with every setting; stage k
-continues stage k-1's model (--init-model). The runner trains them in order, each in its own
-process (`python -m agents.train`, so every stage's train.json records its own command), into
-`<out>/stage<k>/`, then assembles the shipped layout in `<out>/model/`: `model.zip` and
-`train.json` of the last stage, `stages/stage<k>.json` (each stage's train.json) and the staged
-`curve.png` (agents.curves). `<out>/recipe_run.json` records the command, the recipe, any
-overrides and every stage's wall time. Paths in all of these are relative to the repository root.
+A recipe (agents/recipes/*.json) is one of two kinds:
 
-`--set name=value` overrides a setting of every stage (only to try a recipe on a tiny budget,
-tests/test_recipe.py); a run with overrides cannot --install. An interrupted stage continues with
-`python -m agents.train --resume <out>/stage<k>`, then rerun with `--from-stage k+1`.
+- `stages`: the model's agents.train stages with every setting; stage k continues stage k-1's
+  model (--init-model). The runner trains them in order, each in its own process
+  (`python -m agents.train`, so every stage's train.json records its own command), into
+  `<out>/stage<k>/`, then assembles the shipped layout in `<out>/model/`: `model.zip` and
+  `train.json` of the last stage, `stages/stage<k>.json` (each stage's train.json) and the staged
+  `curve.png` (agents.curves). An interrupted stage continues with
+  `python -m agents.train --resume <out>/stage<k>`, then rerun with `--from-stage k+1`.
+- `tune`: agents.tune's arguments for one (algorithm, settings) over several seeds. The runner
+  runs the sweep into `<out>/tune/` and ships the median seed's trial folder (model, records,
+  curve, evaluation) with the summary over seeds and every seed's records under `seeds/`.
+
+`<out>/recipe_run.json` records the command, the recipe, any overrides and every run's wall time;
+paths in all records are relative to the repository root. `--set name=value` overrides a setting
+(every stage's, or an agents.tune flag) only to try a recipe on a tiny budget (tests/test_recipe.py);
+a run with overrides cannot --install.
 """
 
 from __future__ import annotations
@@ -34,13 +40,21 @@ REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def load_recipe(path: str) -> dict[str, Any]:
-    """The recipe, checked: every stage names every agents.train setting except the paths."""
+    """The recipe, checked. Two kinds: `stages` (agents.train stages, each naming every agents.train
+    setting except the paths) or `tune` (agents.tune's arguments, one setting over several seeds;
+    the median seed is shipped)."""
     from .train import Args
 
     with open(path) as fh:
         recipe = json.load(fh)
+    if "model" not in recipe or ("stages" in recipe) == ("tune" in recipe):
+        raise ValueError(f"{path!r}: a recipe names its `model` folder and either `stages` or `tune`")
+    if "tune" in recipe:
+        if not isinstance(recipe["tune"], list) or not all(isinstance(a, str) for a in recipe["tune"]) or "--out" in recipe["tune"]:
+            raise ValueError(f"{path!r}: `tune` is agents.tune's argument list (strings), without --out")
+        return recipe
     expected = {f.name for f in dataclasses.fields(Args)} - {"out", "init_model", "resume", "progress_bar"}
-    if not recipe.get("stages"):
+    if not recipe["stages"]:
         raise ValueError(f"{path!r}: no stages")
     for k, stage in enumerate(recipe["stages"], start=1):
         given = set(stage.get("args", {}))
@@ -109,12 +123,14 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as err:
         parser.error(str(err))
     overrides = dict(args.set)
-    unknown = sorted(set(overrides) - set(recipe["stages"][0]["args"]))
+    unknown = [] if "tune" in recipe else sorted(set(overrides) - set(recipe["stages"][0]["args"]))
     if unknown:
         parser.error(f"--set {unknown}: not settings of the recipe's stages")
+    if "tune" in recipe and args.from_stage > 1:
+        parser.error("--from-stage applies to staged recipes; this one is an agents.tune run")
     if overrides and args.install:
         parser.error("--install replaces a shipped model; it cannot be combined with --set overrides")
-    if args.from_stage > len(recipe["stages"]):
+    if "stages" in recipe and args.from_stage > len(recipe["stages"]):
         parser.error(f"--from-stage {args.from_stage}: the recipe has {len(recipe['stages'])} stages")
     if args.from_stage > 1 and not os.path.isfile(os.path.join(REPO, out, f"stage{args.from_stage - 1}", "model.zip")):
         parser.error(f"--from-stage {args.from_stage}: {out}/stage{args.from_stage - 1}/model.zip does not exist")
@@ -122,34 +138,15 @@ def main(argv: list[str] | None = None) -> int:
         cli.check_out_folder(parser, os.path.join(REPO, out), args.force, in_place=True)
 
     command = "python -m agents.recipe " + " ".join(argv if argv is not None else sys.argv[1:])
-    runs = []
-    for k, stage in enumerate(recipe["stages"], start=1):
-        if k < args.from_stage:
-            continue
-        folder = os.path.join(out, f"stage{k}")
-        init = os.path.join(out, f"stage{k - 1}", "model.zip") if k > 1 else None
-        if os.path.isdir(os.path.join(REPO, folder)):
-            shutil.rmtree(os.path.join(REPO, folder))  # a stage starts from an empty folder (agents.train refuses others)
-        stage_argv = train_argv({**stage["args"], **overrides}, folder, init)
-        print(f"stage {k}/{len(recipe['stages'])}: python -m agents.train {' '.join(stage_argv)}", flush=True)
-        start = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "agents.train", *stage_argv], cwd=REPO, check=True)
-        runs.append({"stage": k, "command": "python -m agents.train " + " ".join(stage_argv),
-                     "wall_time_s": time.perf_counter() - start})
-    model = os.path.join(REPO, out, "model")
-    if os.path.isdir(model):
-        shutil.rmtree(model)
-    os.makedirs(os.path.join(model, "stages"))
-    last = os.path.join(REPO, out, f"stage{len(recipe['stages'])}")
-    shutil.copy(os.path.join(last, "model.zip"), os.path.join(model, "model.zip"))
-    shutil.copy(os.path.join(last, "train.json"), os.path.join(model, "train.json"))
-    for k in range(1, len(recipe["stages"]) + 1):
-        shutil.copy(os.path.join(REPO, out, f"stage{k}", "train.json"), os.path.join(model, "stages", f"stage{k}.json"))
-    from .curves import plot_stages
-
-    plot_stages(model)
+    if "tune" in recipe:
+        shutil.rmtree(os.path.join(REPO, out, "tune"), ignore_errors=True)  # no trial of an earlier run in the summary
+        runs = [_run(["agents.tune", *recipe["tune"], *flags(overrides), "--out", os.path.join(out, "tune")])]
+        model = _assemble_tune(out)
+    else:
+        runs = _run_stages(recipe, out, overrides, args.from_stage)
+        model = _assemble_stages(out, len(recipe["stages"]))
     atomic.write_json(os.path.join(REPO, out, "recipe_run.json"),
-                      {"command": command, "recipe": recipe_path, "overrides": overrides, "stages": runs,
+                      {"command": command, "recipe": recipe_path, "overrides": overrides, "runs": runs,
                        "wall_time_s": sum(r["wall_time_s"] for r in runs)})
     if args.install:
         target = os.path.join(REPO, recipe["model"])
@@ -159,8 +156,85 @@ def main(argv: list[str] | None = None) -> int:
         shutil.rmtree(target, ignore_errors=True)
         os.replace(staged, target)
         print(f"installed {out}/model -> {recipe['model']}")
-    print(f"{name}: {len(runs)} stage(s) in {sum(r['wall_time_s'] for r in runs) / 60:.1f} min -> {out}/model")
+    print(f"{name}: {len(runs)} run(s) in {sum(r['wall_time_s'] for r in runs) / 60:.1f} min -> {out}/model")
     return 0
+
+
+def flags(settings: dict[str, Any]) -> list[str]:
+    """`name=value` overrides as command-line flags (a list value: several arguments)."""
+    argv: list[str] = []
+    for name, value in settings.items():
+        argv += ["--" + name.replace("_", "-"), *(map(str, value) if isinstance(value, list) else [str(value)])]
+    return argv
+
+
+def _run(module_argv: list[str]) -> dict[str, Any]:
+    """`python -m <module_argv>` from the repository root; its command and wall time."""
+    text = "python -m " + " ".join(module_argv)
+    print(text, flush=True)
+    start = time.perf_counter()
+    subprocess.run([sys.executable, "-m", *module_argv], cwd=REPO, check=True)
+    return {"command": text, "wall_time_s": time.perf_counter() - start}
+
+
+def _run_stages(recipe: dict[str, Any], out: str, overrides: dict[str, Any], from_stage: int) -> list[dict[str, Any]]:
+    runs = []
+    for k, stage in enumerate(recipe["stages"], start=1):
+        if k < from_stage:
+            continue
+        folder = os.path.join(out, f"stage{k}")
+        init = os.path.join(out, f"stage{k - 1}", "model.zip") if k > 1 else None
+        if os.path.isdir(os.path.join(REPO, folder)):
+            shutil.rmtree(os.path.join(REPO, folder))  # a stage starts from an empty folder (agents.train refuses others)
+        runs.append({"stage": k, **_run(["agents.train", *train_argv({**stage["args"], **overrides}, folder, init)])})
+    return runs
+
+
+def _fresh(folder: str) -> str:
+    if os.path.isdir(folder):
+        shutil.rmtree(folder)
+    os.makedirs(folder)
+    return folder
+
+
+def _assemble_stages(out: str, n_stages: int) -> str:
+    """The shipped layout of a staged model in `<out>/model`: the last stage's model and record,
+    every stage's record under stages/, the staged curve."""
+    from .curves import plot_stages
+
+    model = _fresh(os.path.join(REPO, out, "model"))
+    os.makedirs(os.path.join(model, "stages"))
+    last = os.path.join(REPO, out, f"stage{n_stages}")
+    shutil.copy(os.path.join(last, "model.zip"), os.path.join(model, "model.zip"))
+    shutil.copy(os.path.join(last, "train.json"), os.path.join(model, "train.json"))
+    for k in range(1, n_stages + 1):
+        shutil.copy(os.path.join(REPO, out, f"stage{k}", "train.json"), os.path.join(model, "stages", f"stage{k}.json"))
+    plot_stages(model)
+    return model
+
+
+def _assemble_tune(out: str) -> str:
+    """The shipped layout of a multi-seed model in `<out>/model`: the median seed's trial folder
+    (model.zip, trial.json, curve, evaluation), the summary over seeds, and every seed's records
+    (without their models) under seeds/."""
+    sweep = os.path.join(REPO, out, "tune")
+    with open(os.path.join(sweep, "summary.json")) as fh:
+        rows = json.load(fh)["rows"]
+    if len(rows) != 1:
+        raise ValueError(f"{out}/tune holds {len(rows)} (algorithm, settings) groups; a shipped model's recipe trains one")
+    row = rows[0]
+    model = _fresh(os.path.join(REPO, out, "model"))
+    for name in os.listdir(os.path.join(sweep, row["median_seed_folder"])):
+        shutil.copy(os.path.join(sweep, row["median_seed_folder"], name), model)
+    for name in ("summary.json", "summary.md"):
+        shutil.copy(os.path.join(sweep, name), model)
+    seeds_dir = os.path.dirname(os.path.join(sweep, row["median_seed_folder"]))
+    for seed in row["seeds"]:
+        target = os.path.join(model, "seeds", f"seed{seed}")
+        os.makedirs(target)
+        for name in ("trial.json", "evaluation.json", "curve.json"):
+            shutil.copy(os.path.join(seeds_dir, f"seed{seed}", name), target)
+    return model
 
 
 if __name__ == "__main__":

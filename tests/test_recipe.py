@@ -79,7 +79,44 @@ def test_recipe_runner_on_a_tiny_budget(capsys):
         with open(os.path.join(folder, "recipe_run.json")) as fh:
             run = json.load(fh)
         assert run["recipe"] == RECIPES["yaw"] and run["overrides"]["total_timesteps"] == 256
-        assert len(run["stages"]) == 3 and all(s["wall_time_s"] > 0 for s in run["stages"])
+        assert [r["stage"] for r in run["runs"]] == [1, 2, 3] and all(r["wall_time_s"] > 0 for r in run["runs"])
+        assert all(r["command"].startswith("python -m agents.train ") for r in run["runs"])
         assert ROOT not in json.dumps(run)
     finally:
         shutil.rmtree(os.path.join(ROOT, out), ignore_errors=True)
+
+
+def test_a_tune_recipe_ships_the_median_seed(capsys):
+    """A recipe of kind `tune` on a tiny budget: agents.tune over two seeds on a local Ray instance,
+    then the median seed's trial folder, the summary and every seed's records in `<out>/model`."""
+    pytest.importorskip("ray")
+    from agents.recipe import main
+
+    scratch = os.path.join("runs", f"test_recipe_tune_{os.getpid()}")
+    recipe = os.path.join(scratch, "demo.json")
+    os.makedirs(os.path.join(ROOT, scratch))
+    try:
+        with open(os.path.join(ROOT, recipe), "w") as fh:
+            json.dump({"model": os.path.join(scratch, "shipped"),
+                       "tune": ["--env-id", "BAUVYawRL-v0", "--algo", "ppo", "--seeds", "0", "1", "2",
+                                "--total-timesteps", "200000", "--num-cpus", "1", "--object-store-mb", "80"]}, fh)
+        out = os.path.join(scratch, "run")
+        tiny = ["seeds=[0,1]", "total_timesteps=128", "n_envs=2", 'set=["n_steps=32","batch_size=32","n_epochs=1"]',
+                'env_kwargs=["episode_duration=2.0"]', "eval_episodes=1"]
+        assert main([recipe, "--out", out, "--set", *tiny]) == 0
+        model = os.path.join(ROOT, out, "model")
+        with open(os.path.join(model, "summary.json")) as fh:
+            row = json.load(fh)["rows"][0]
+        assert row["seeds"] == [0, 1]  # the overrides reached agents.tune
+        with open(os.path.join(model, "trial.json")) as fh:
+            shipped = json.load(fh)
+        assert shipped["spec"]["seed"] == row["median_seed"] and shipped["timesteps"] >= 128
+        assert os.path.getsize(os.path.join(model, "model.zip")) > 1000
+        assert sorted(os.listdir(os.path.join(model, "seeds"))) == ["seed0", "seed1"]
+        assert not os.path.exists(os.path.join(model, "seeds", "seed0", "model.zip"))
+        with open(os.path.join(ROOT, out, "recipe_run.json")) as fh:
+            run = json.load(fh)
+        assert run["runs"][0]["command"].startswith("python -m agents.tune --env-id BAUVYawRL-v0")
+        assert ROOT not in json.dumps(run)
+    finally:
+        shutil.rmtree(os.path.join(ROOT, scratch), ignore_errors=True)
