@@ -53,27 +53,49 @@ class PolicySpec:
     env_ids: tuple[str, ...] = ENV_IDS
     default: bool = True  # in the run unless --policies names others
     upper_bound: bool = False  # an oracle: shown next to the others, never ranked
+    tuned_row: str | None = None  # baselines.tuned row: the design tuned for the track (TUNED_FOR), on top of `design`
+    reference: bool = False  # thesis settings of a controller that has a tuned row: shown, ranked through its tuned row
+
+    @property
+    def ranked(self) -> bool:
+        return not (self.upper_bound or self.reference)
 
 
 POLICIES = (
     PolicySpec("zero", "zero"),
-    PolicySpec("adaptive-yaw (ch3)", "adaptive-yaw", env_ids=("BAUVYaw-v0",)),
-    PolicySpec("servo k=0 (ch4/5)", "servo", (("k", 0),)),
-    PolicySpec("servo k=2 (ch4/5)", "servo", (("k", 2),)),
+    PolicySpec("adaptive-yaw (ch3)", "adaptive-yaw", env_ids=("BAUVYaw-v0",), reference=True),
+    PolicySpec("servo k=0 (ch4/5)", "servo", (("k", 0),), reference=True),
+    PolicySpec("servo k=2 (ch4/5)", "servo", (("k", 2),), reference=True),
     PolicySpec("adaptive-dive (ch6)", "adaptive-dive", env_ids=("BAUVDive-v0",)),
+    PolicySpec("adaptive-yaw tuned", "adaptive-yaw", env_ids=("BAUVYaw-v0",), tuned_row="adaptive-yaw"),
+    PolicySpec("servo k=0 tuned", "servo", tuned_row="servo k=0"),
+    PolicySpec("servo k=2 tuned", "servo", tuned_row="servo k=2"),
     PolicySpec("ppo", "ppo"),
     # 2-30 s an episode (an OSQP solve a step): only when named, e.g. --policies servo ppo mpc
     PolicySpec("mpc", "mpc", default=False),
     PolicySpec("mpc-oracle (true plant; upper bound)", "mpc-oracle", default=False, upper_bound=True),
 )
 POLICY_ORDER = [p.label for p in POLICIES]
+# the tuned rows run the design tuned on the validation split of this track's conditions; held-out
+# conditions were never tuned on, so there the nominal design shows how the tuning generalises
+TUNED_FOR = {"nominal": "nominal", "held-out": "nominal", "realistic": "realistic"}
 
 _POLICY_CACHE: dict = {}
 
 
+def design_of(spec: PolicySpec, case: tracks.Case) -> dict:
+    """The design arguments of `spec` on `case`'s plane and track (baselines.tuned for the tuned rows)."""
+    design = dict(spec.design)
+    if spec.tuned_row is not None:
+        from baselines.tuned import tuned_design
+
+        design.update(tuned_design(spec.tuned_row, tracks.PLANE[case.env_id], TUNED_FOR[case.track]))
+    return design
+
+
 def make_policy(spec: PolicySpec, env, case: tracks.Case, models_dir: str):
     """The policy designed for `env` (cached per process and env configuration); ValueError when not available."""
-    key = (spec, case.env_id, case.fin_frequency, case.env_kwargs)
+    key = (spec, case.env_id, case.fin_frequency, case.env_kwargs, TUNED_FOR[case.track] if spec.tuned_row else None)
     if key not in _POLICY_CACHE:
         if spec.controller == "ppo":
             from agents.policy import PPOPolicy
@@ -83,7 +105,7 @@ def make_policy(spec: PolicySpec, env, case: tracks.Case, models_dir: str):
         else:
             from baselines import make_controller
 
-            _POLICY_CACHE[key] = make_controller(spec.controller, env, **dict(spec.design))
+            _POLICY_CACHE[key] = make_controller(spec.controller, env, **design_of(spec, case))
     return _POLICY_CACHE[key]
 
 
@@ -106,10 +128,10 @@ def _make_env(case: tracks.Case, mode: str, num_envs: int | None = None):
 
 
 def group_cases(cases: list[tracks.Case]) -> list[list[tracks.Case]]:
-    """Cases that share one env configuration (env id, fin frequency, env kwargs): one vector env each."""
+    """Cases of one track that share one env configuration (env id, fin frequency, env kwargs): one vector env each."""
     groups: dict[tuple, list[tracks.Case]] = {}
     for case in cases:
-        groups.setdefault((case.env_id, case.fin_frequency, case.env_kwargs), []).append(case)
+        groups.setdefault((case.track, case.env_id, case.fin_frequency, case.env_kwargs), []).append(case)
     return list(groups.values())
 
 
@@ -122,7 +144,7 @@ def run_job(job: tuple[PolicySpec, list[tracks.Case], str, str]) -> list[dict]:
     spec, cases, models_dir, driver = job
     first = cases[0]
     rows = [{"track": c.track, "env_id": c.env_id, "fin_frequency": c.fin_frequency, "case": c.name, "seed": c.seed,
-             "policy": spec.label, "upper_bound": spec.upper_bound} for c in cases]
+             "policy": spec.label, "ranked": spec.ranked} for c in cases]
     try:
         env = _make_env(first, observation_mode(spec))
         policy = make_policy(spec, env, first, models_dir)
@@ -146,7 +168,9 @@ def run_job(job: tuple[PolicySpec, list[tracks.Case], str, str]) -> list[dict]:
         if solve is not None:  # the MPCs: per-step QP time of this episode (s -> ms)
             row.update({f"solve_{k}_ms": solve[k] * 1e3 for k in ("median", "p99", "cpu_median", "cpu_p99")},
                        solve_steps=solve["steps"], osqp_fraction=solve.get("osqp_fraction", float("nan")))
-        row.update(target=traj.target, fin_scale=float(np.mean(traj.fin_scale)), observes=policy.observes)
+        observes = policy.observes + (f"; design tuned on the validation split of the {TUNED_FOR[case.track]} track "
+                                      "(baselines/tuned.py)" if spec.tuned_row else "")
+        row.update(target=traj.target, fin_scale=float(np.mean(traj.fin_scale)), observes=observes)
         row.update(episode_metrics(traj, base.spec_plane.name, base.control_period, base.episode_duration))
         row.update(effort_metrics(traj, base.control_period, base.fin_frequency, base.episode_duration))
         if case.keep:

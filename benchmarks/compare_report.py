@@ -75,7 +75,7 @@ def aggregate(rows: list[dict], order: list[str], n_resamples: int = 2000) -> tu
         steady = np.array([r["rms_error_steady"] for r in sel], dtype=float)
         steady = steady[np.isfinite(steady)]
         agg = {"track": track, "env_id": env_id, "policy": label, "episodes": len(sel), "observes": sel[0]["observes"],
-               "upper_bound": bool(sel[0].get("upper_bound", False)),
+               "ranked": bool(sel[0].get("ranked", True)),
                "failures": failures, "failure_rate": failures / len(sel), "failure_ci": list(wilson_interval(failures, len(sel))),
                "cvar10_rms_error_steady": cvar_worst(steady, 0.1),
                "cvar10_rms_error_steady_ci": list(bootstrap_ci(steady, lambda x: cvar_worst(x, 0.1), n_resamples=n_resamples, seed=i)),
@@ -99,11 +99,12 @@ RANKINGS = (("return", "mean", True), ("rms_error_steady", "median", False))  # 
 
 def rankings(aggs: list[dict]) -> list[dict]:
     """Per track and env: policies ordered by mean return and by median steady RMS error (episodes that
-    completed); each neighbour pair marked by whether their 95 % CIs overlap. Upper bounds (oracles) are not ranked."""
+    completed); each neighbour pair marked by whether their 95 % CIs overlap. Rows marked unranked (oracles; thesis settings
+    that have a tuned row) are left out."""
     out = []
     for track in TRACKS:
         for env_id in ENV_IDS:
-            sel = [a for a in aggs if a["track"] == track and a["env_id"] == env_id and not a["upper_bound"]]
+            sel = [a for a in aggs if a["track"] == track and a["env_id"] == env_id and a["ranked"]]
             for metric, stat, higher in RANKINGS:
                 ranked = [a for a in sel if a["metrics"][metric]["n"] > 0]
                 ranked.sort(key=lambda a: a["metrics"][metric][stat], reverse=higher)
@@ -162,7 +163,8 @@ def track_tables(aggs: list[dict], ranks: list[dict], track: str, details: bool 
                       f"| {_f(a['cvar10_rms_error_steady'] * e)} | {m['reached_5pct']['mean'] * 100:.0f} % "
                       f"| {_f(m['rms_beta']['mean'] * d)} | {_f(m['rms_beta_rate']['mean'] * d)} "
                       f"| {_f(m['beta_p2p_steady']['median'] * d)} | {_f(m['beta_p5']['mean'] * d)}..{_f(m['beta_p95']['mean'] * d)} |\n")
-        buf.write("\nRanking (`>`: 95 % CIs apart, `~`: they overlap):\n\n")
+        buf.write("\nRanking (`>`: 95 % CIs apart, `~`: they overlap; thesis settings that have a tuned row, and upper "
+                  "bounds, are shown for reference and not ranked):\n\n")
         for r in ranks:
             if r["track"] == track and r["env_id"] == env_id:
                 buf.write(f"- {ranking_line(r)}\n")
@@ -238,7 +240,7 @@ def solve_time_table(rows: list[dict]) -> str:
 
 def verdict(aggs: list[dict], track: str, env_id: str) -> str:
     """One plain sentence: the most precise policy among those that never failed, and who fails least."""
-    sel = [a for a in aggs if a["track"] == track and a["env_id"] == env_id and a["policy"] != "zero" and not a["upper_bound"]]
+    sel = [a for a in aggs if a["track"] == track and a["env_id"] == env_id and a["policy"] != "zero" and a["ranked"]]
     if not sel:
         return ""
     e, u = _scale(env_id, "error"), _unit(env_id)
@@ -272,7 +274,8 @@ def readme_section(aggs: list[dict], ranks: list[dict], settings: dict) -> str:
         buf.write(f"| {a['track']} | {tracks.PLANE[a['env_id']]} | {a['policy']} | {a['episodes']} "
                   f"| {_ci(m['rms_error_steady'], 'median', e)} {_unit(a['env_id'])} | {_failures(a)} | {_f(m['return']['mean'])} "
                   f"| {_f(m['rms_beta_rate']['mean'] * d)} | {_f(m['beta_p2p_steady']['median'] * d)} |\n")
-    buf.write("\nIn one line per track and plane (computed from the table):\n\n")
+    buf.write("\nIn one line per track and plane (computed from the table; among the ranked rows: the tuned ones stand for "
+              "their controller, thesis settings and upper bounds are for reference):\n\n")
     for track in TRACKS:
         for env_id in ENV_IDS:
             v = verdict(aggs, track, env_id)

@@ -132,7 +132,7 @@ def test_a_tiny_run_of_each_track(track, tmp_path):
     episodes = data["episodes"]
     assert {e["track"] for e in episodes} == {track}
     policies = {e["policy"] for e in episodes}
-    assert policies == {"zero", "servo k=0 (ch4/5)", "servo k=2 (ch4/5)", "ppo"}
+    assert policies == {"zero", "servo k=0 (ch4/5)", "servo k=2 (ch4/5)", "servo k=0 tuned", "servo k=2 tuned", "ppo"}
     # every policy on the same cases, seeds and draws
     cases = {p: sorted((e["env_id"], e["case"], e["seed"], e["target"], e["fin_scale"]) for e in episodes if e["policy"] == p)
              for p in policies}
@@ -141,6 +141,8 @@ def test_a_tiny_run_of_each_track(track, tmp_path):
     assert {"failure_ci", "cvar10_rms_error_steady", "metrics"} <= set(agg)
     assert {"mean_ci", "median_ci"} <= set(agg["metrics"]["rms_beta_rate"])
     assert {r["metric"] for r in data["rankings"]} == {"return", "rms_error_steady"}
+    ranked = {e["policy"] for r in data["rankings"] for e in r["entries"]}
+    assert ranked == {"zero", "servo k=0 tuned", "servo k=2 tuned", "ppo"}  # thesis settings with a tuned row: reference only
     text = (out / "compare.md").read_text()
     assert f"## Track: {track}" in text and "Ranking" in text and "Wilson" in text
     assert data["settings"]["seeds"][track] and data["settings"]["date"]
@@ -205,3 +207,19 @@ def test_docs_written_by_a_quick_run_have_the_committed_structure(tmp_path, monk
     written = (tmp_path / "README.md").read_text()
     assert _doc_structure(section(written)) == _doc_structure(section(committed_readme))
     assert written.split(compare_report.README_BEGIN)[0] == committed_readme.split(compare_report.README_BEGIN)[0]
+
+
+def test_tuned_rows_run_the_design_tuned_for_the_track():
+    """nominal and held-out run the nominal-tuned design, realistic the realistic one (baselines/tuned.py)."""
+    from baselines.tuned import TUNED
+    from benchmarks import compare
+
+    spec = next(p for p in compare.POLICIES if p.label == "servo k=2 tuned")
+    case = {t: next(c for c in cases if c.env_id == "BAUVYaw-v0") for t, cases in
+            (("nominal", tracks.nominal_cases(1, (8.0,))), ("held-out", tracks.held_out_cases(1)),
+             ("realistic", tracks.realistic_cases(2)))}
+    assert compare.design_of(spec, case["nominal"]) == TUNED[("servo k=2", "yaw", "nominal")]
+    assert compare.design_of(spec, case["held-out"]) == TUNED[("servo k=2", "yaw", "nominal")]
+    assert compare.design_of(spec, case["realistic"]) == TUNED[("servo k=2", "yaw", "realistic")]
+    thesis = next(p for p in compare.POLICIES if p.label == "servo k=2 (ch4/5)")
+    assert compare.design_of(thesis, case["realistic"]) == {"k": 2} and not thesis.ranked
