@@ -41,7 +41,7 @@ JIT_ENABLED = numba is not None and os.environ.get(DISABLE_JIT_ENV_VAR, "0").str
 ControlStep = Callable[[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray], np.ndarray]
 
 
-def _compiled(func, parallel: bool = False, defaults: tuple | None = None, **compiled_globals):
+def _compiled(func, parallel: bool = False, defaults: tuple | None = None, inline: str = "never", **compiled_globals):
     """numba.njit of `func` with the named globals swapped for their compiled versions.
 
     numba cannot call a plain Python function from compiled code, so the clone
@@ -52,7 +52,7 @@ def _compiled(func, parallel: bool = False, defaults: tuple | None = None, **com
     namespace = dict(func.__globals__, **compiled_globals)
     defaults = func.__defaults__ if defaults is None else defaults
     clone = types.FunctionType(func.__code__, namespace, func.__name__, defaults, func.__closure__)
-    return numba.njit(clone, parallel=parallel)
+    return numba.njit(clone, parallel=parallel, inline=inline)
 
 
 def _unpacker(coefficient_type: type[NamedTuple]):
@@ -75,6 +75,7 @@ def _square():
 
 
 _LIBRARY: dict[str, Any] = {}
+INLINE = os.environ.get("BAUV_INLINE", "always")
 
 
 def _library() -> dict[str, Any]:
@@ -94,9 +95,9 @@ def _library() -> dict[str, Any]:
             (disturbances, ("disturbance_load", "wave_sine")),
         ):
             for name in names:
-                lib[name] = numba.njit(getattr(module, name))
-        lib["add_scaled"] = numba.njit(integrate.add_scaled_by_component)
-        lib["rk4_update"] = numba.njit(integrate.rk4_update_by_component)
+                lib[name] = numba.njit(getattr(module, name), inline=INLINE)
+        lib["add_scaled"] = numba.njit(integrate.add_scaled_by_component, inline=INLINE)
+        lib["rk4_update"] = numba.njit(integrate.rk4_update_by_component, inline=INLINE)
         for module, name in (
             (dynamics, "dive_rates"), (dynamics, "yaw_rates"), (integrate, "rk4_advance"),
             (task, "outside_envelope"), (task, "all_finite"), (task, "finite_last_state"), (task, "step_reward"), (task, "end_of_step"),
@@ -104,7 +105,7 @@ def _library() -> dict[str, Any]:
             (stepping, "end_fin_load"), (stepping, "nonlinear_step"), (stepping, "linear_step"),
         ):  # in call order: each clone sees the compiled versions of what it calls
             defaults = (scalar_ops,) if name == "step_reward" else None
-            lib[name] = _compiled(getattr(module, name), defaults=defaults, **lib)
+            lib[name] = _compiled(getattr(module, name), defaults=defaults, inline=INLINE, **lib)
     return _LIBRARY
 
 

@@ -33,18 +33,19 @@ def rk4_advance(rates, x: np.ndarray, work: np.ndarray, stage_inputs: np.ndarray
     """
     k1, k2, k3, k4, stage = work[0], work[1], work[2], work[3], work[4]
     n_sub = (stage_loads.shape[0] - 1) // 2
+    u = stage_inputs
     for i in range(n_sub):
-        u0, u1, u2 = stage_inputs[2 * i], stage_inputs[2 * i + 1], stage_inputs[2 * i + 2]
-        f0, m0 = fin_load(stage_loads[2 * i], u0[0])
-        f1, m1 = fin_load(stage_loads[2 * i + 1], u1[0])
-        f2, m2 = fin_load(stage_loads[2 * i + 2], u2[0])
-        rates(k1, x, f0, m0, coefficients, u0[1], u0[2], u0[3])
+        j0, j1, j2 = 2 * i, 2 * i + 1, 2 * i + 2  # (2-D indexing, not row views: a compiled view costs a reference count)
+        f0, m0 = fin_load(stage_loads[j0], u[j0, BIAS_ANGLE])
+        f1, m1 = fin_load(stage_loads[j1], u[j1, BIAS_ANGLE])
+        f2, m2 = fin_load(stage_loads[j2], u[j2, BIAS_ANGLE])
+        rates(k1, x, f0, m0, coefficients, u[j0, DISTURBANCE_FORCE], u[j0, DISTURBANCE_MOMENT], u[j0, CURRENT])
         add_scaled(stage, x, 0.5 * h, k1)
-        rates(k2, stage, f1, m1, coefficients, u1[1], u1[2], u1[3])
+        rates(k2, stage, f1, m1, coefficients, u[j1, DISTURBANCE_FORCE], u[j1, DISTURBANCE_MOMENT], u[j1, CURRENT])
         add_scaled(stage, x, 0.5 * h, k2)
-        rates(k3, stage, f1, m1, coefficients, u1[1], u1[2], u1[3])
+        rates(k3, stage, f1, m1, coefficients, u[j1, DISTURBANCE_FORCE], u[j1, DISTURBANCE_MOMENT], u[j1, CURRENT])
         add_scaled(stage, x, h, k3)
-        rates(k4, stage, f2, m2, coefficients, u2[1], u2[2], u2[3])
+        rates(k4, stage, f2, m2, coefficients, u[j2, DISTURBANCE_FORCE], u[j2, DISTURBANCE_MOMENT], u[j2, CURRENT])
         rk4_update(x, h, k1, k2, k3, k4)
 
 

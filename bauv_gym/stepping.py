@@ -4,7 +4,8 @@ Composition only: every equation lives in dynamics / fins / integrate / realism 
 functions serve the single env (one vehicle), the compiled vector kernel (a `prange` loop over
 vehicles calling the one-vehicle functions on scalars and small buffers, see bauv_gym.accel) and
 the numpy vector path (`batch_step`: the very functions on (n, N) arrays). Layouts, vehicle axis
-last: x (n, N), stage inputs (S, 4[, N]), fin load tables (S, P, N, 4) read at phase `column`.
+last where it is read as rows: x (n, N), stage inputs (S, 4[, N]); the per-vehicle tables are read whole, so the
+vehicle comes before them: fin load tables (P, N, S, 4) and linear tables (P, N, n), read at phase `column`.
 """
 
 from __future__ import annotations
@@ -72,10 +73,10 @@ def vector_step(rates, x, command, step_index, loads, column, end_inputs, delay_
     """One control step of N vehicles, one vehicle at a time (compiled with prange by bauv_gym.accel).
 
     x (n, N) is advanced in place; end_inputs (4, N) gets each vehicle's last stage inputs; reward,
-    terminated, fin_force, fin_moment (N,) are written. B_table, D_table (P, n, N) are read at
-    `column` (model="linear"), as loads (S, P, N, 4).
+    terminated, fin_force, fin_moment (N,) are written. B_table, D_table (P, N, n) are read at
+    `column` (model="linear"), as loads (P, N, S, 4).
     """
-    n, n_vehicles, n_stages = x.shape[0], x.shape[1], loads.shape[0]
+    n, n_vehicles, n_stages = x.shape[0], x.shape[1], loads.shape[2]
     last_step = reference_shape.shape[0] - 1
     for chunk in prange((n_vehicles + CHUNK - 1) // CHUNK):
         inputs = np.zeros((n_stages, N_STAGE_INPUTS))
@@ -94,10 +95,10 @@ def vector_step(rates, x, command, step_index, loads, column, end_inputs, delay_
             k = step_index[i] + 1
             reference = target[i] * reference_shape[min(k, last_step)]
             if linear:
-                out = linear_step(state, work, A_d, B_table[column, :, i], D_table[column, :, i], inputs, loads[:, column, i],
+                out = linear_step(state, work, A_d, B_table[column, i], D_table[column, i], inputs, loads[column, i],
                                   envelope, output_index, reference, k * s.control_period, command[i], p, d_cg)
             else:
-                out = nonlinear_step(rates, state, work, inputs, loads[:, column, i], h, coefficients, envelope, output_index,
+                out = nonlinear_step(rates, state, work, inputs, loads[column, i], h, coefficients, envelope, output_index,
                                      reference, k * s.control_period, command[i], p, d_cg)
             for r in range(n):
                 x[r, i] = state[r]
@@ -110,7 +111,7 @@ def batch_step(rates, x, command, step_index, loads, column, end_inputs, delay_l
                s: StageSettings, h, coefficients, linear, A_d, B_table, D_table, envelope, output_index, target, reference_shape,
                p: RewardParams, d_cg, reward, terminated, fin_force, fin_moment):
     """vector_step on (n, N) arrays: the same functions, each called once for all vehicles (the numpy path)."""
-    n_stages = loads.shape[0]
+    n_stages = loads.shape[2]
     inputs = np.zeros((n_stages, N_STAGE_INPUTS, x.shape[1]))
     if s.ideal:
         inputs[:, BIAS_ANGLE] = command
@@ -122,10 +123,10 @@ def batch_step(rates, x, command, step_index, loads, column, end_inputs, delay_l
     work = np.empty((N_WORK,) + x.shape)
     with np.errstate(over="ignore", invalid="ignore"):  # as compiled code: a vehicle past its envelope may overflow; it ends here
         if linear:
-            out = linear_step(x, work, A_d, B_table[column], D_table[column], inputs, loads[:, column], envelope[:, None], output_index,
+            out = linear_step(x, work, A_d, B_table[column].T, D_table[column].T, inputs, loads[column].transpose(1, 0, 2), envelope[:, None], output_index,
                               reference, k * s.control_period, command, p, d_cg)
         else:
-            out = nonlinear_step(rates, x, work, inputs, loads[:, column], h, coefficients, envelope[:, None], output_index, reference,
+            out = nonlinear_step(rates, x, work, inputs, loads[column].transpose(1, 0, 2), h, coefficients, envelope[:, None], output_index, reference,
                                  k * s.control_period, command, p, d_cg)
     reward[:], terminated[:], fin_force[:], fin_moment[:] = out
     end_inputs[:] = inputs[n_stages - 1]

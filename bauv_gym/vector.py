@@ -78,9 +78,9 @@ class BAUVVectorEnv(VectorEnv):
         periods = t._steps_per_fin_period or 0
         # Per-vehicle fin tables, stored rolled so that column `clock % P` holds every vehicle's table
         # for the step about to be taken (vehicle i at step k_i): a step reads one slice, no gather.
-        # Layout (stage, phase, vehicle, column), so the slice is (stage, N, 4) as rk4_control_step wants.
+        # Layout (phase, vehicle, stage, column): one vehicle's table of a step is contiguous (the kernel reads it whole).
         self._clock = 0
-        self._loads = np.zeros((2 * t.substeps + 1, periods, n, 4))
+        self._loads = np.zeros((periods, n, 2 * t.substeps + 1, 4))
         self._clipped_actions = np.zeros(n, dtype=np.int64)
         self._autoreset = np.zeros(n, dtype=bool)
         self._needs_reset = True
@@ -99,8 +99,8 @@ class BAUVVectorEnv(VectorEnv):
             self._A_d = np.eye(n_lin)
             self._G_a = np.zeros((n, n_lin, 9))
             self._G_b = np.zeros((n, n_lin, 9))
-            self._B_table = np.zeros((periods, n_lin, n))  # rolled like self._loads
-            self._D_table = np.zeros((periods, n_lin, n))
+            self._B_table = np.zeros((periods, n, n_lin))  # rolled like self._loads, (phase, vehicle, state)
+            self._D_table = np.zeros((periods, n, n_lin))
         else:  # the kernel's linear arguments, unused
             self._A_d = np.zeros((1, 1))
             self._B_table = self._D_table = np.zeros((1, 1, 1))
@@ -246,13 +246,13 @@ class BAUVVectorEnv(VectorEnv):
             self._fin_scale_scalars[i] = self._fin_scale_values[i, 0, 0]
             self._true_plants[i], self._true_disturbances[i] = episode.true_plant, realism.disturbance
             self._fins_matrix[i] = episode.true_plant.fins.as_matrix()
-            self._loads[:, :, i] = np.roll(episode.loads, shift, axis=0).swapaxes(0, 1)
+            self._loads[:, i] = np.roll(episode.loads, shift, axis=0)
             if t.model == "linear":
                 hold, phase_tables = episode.linear_tables
                 self._A_d = hold.A_d  # the hull is not randomised: the same for every vehicle
                 self._G_a[i], self._G_b[i] = hold.G_a, hold.G_b
                 if phase_tables is not None:
-                    self._B_table[:, :, i], self._D_table[:, :, i] = (np.roll(table, shift, axis=0) for table in phase_tables)
+                    self._B_table[:, i], self._D_table[:, i] = (np.roll(table, shift, axis=0) for table in phase_tables)
         self._step_index[indices] = 0
         self._clipped_actions[indices] = 0
         for field in self._actuator:  # at rest
@@ -260,21 +260,21 @@ class BAUVVectorEnv(VectorEnv):
         self._end_inputs[:, indices] = 0.0  # the applied angle observed at reset is the rest angle
 
     def _stage_loads(self, step_index: np.ndarray) -> tuple[np.ndarray, int]:
-        """(tables, column): fin load tables at the RK4 stage times of each vehicle's step are tables[:, column], (S, N, 4)."""
+        """(tables, column): fin load tables at the RK4 stage times of each vehicle's step are tables[column], (N, S, 4)."""
         t = self.template
         if t._steps_per_fin_period is not None:
             return self._loads, self._clock % t._steps_per_fin_period
         offsets = np.arange(2 * t.substeps + 1) * t._h / 2.0
         phi = fourier_basis(t.nominal_plant.fin_omega, step_index[:, None] * t.control_period + offsets)
-        return np.ascontiguousarray(np.matmul(phi, self._fins_matrix).transpose(1, 0, 2))[:, None], 0  # = fin_load_table per vehicle
+        return np.matmul(phi, self._fins_matrix)[None], 0  # = fin_load_table per vehicle
 
     def _linear_tables(self, step_index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(B_d, D_d) of model="linear", shape (P, n, N), this step's at the column _stage_loads gives."""
+        """(B_d, D_d) of model="linear", shape (P, N, n), this step's at the column _stage_loads gives."""
         t = self.template
         if t.model != "linear" or t._steps_per_fin_period is not None:
             return self._B_table, self._D_table
         phi = fourier_basis(t.nominal_plant.fin_omega, step_index * t.control_period)  # (N, 9)
-        return np.einsum("nij,nj->in", self._G_b, phi)[None], np.einsum("nij,nj->in", self._G_a, phi)[None]
+        return np.einsum("nij,nj->ni", self._G_b, phi)[None], np.einsum("nij,nj->ni", self._G_a, phi)[None]
 
     def _fin_loads(self, table_rows: np.ndarray, bias_angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Net fin force and moment of each vehicle (fins.fin_load, fins.net_fin_load) for one load-table row each."""
@@ -286,7 +286,7 @@ class BAUVVectorEnv(VectorEnv):
         """The reset info's fin load: first stage row of step 0, beta = 0 (as the single env's reset)."""
         t = self.template
         if t._steps_per_fin_period is not None:
-            rows = self._loads[0, self._clock % t._steps_per_fin_period, envs]  # the step about to be taken
+            rows = self._loads[self._clock % t._steps_per_fin_period, envs, 0]  # the step about to be taken
         else:
             rows = np.stack([fin_load_table_row(self._fins_matrix[i], t, 0.0) for i in envs])
         return self._fin_loads(rows, np.zeros(len(envs)))

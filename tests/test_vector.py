@@ -178,7 +178,7 @@ def test_compiled_kernel_equals_numpy_kernel(plane):
     rng = np.random.default_rng(0)
     x = rng.normal(scale=0.3, size=(len(spec.state_names), 7))
     tables, column = env._stage_loads(env._step_index + 3)
-    loads = np.ascontiguousarray(tables[:, column])
+    loads = np.ascontiguousarray(tables[column].transpose(1, 0, 2))
     fast = accel.control_step_kernel(spec.derivatives, spec.coefficient_type, jit=True)
     reference = accel.control_step_kernel(spec.derivatives, spec.coefficient_type, jit=False)
     # every stage input non-zero (bias angle, disturbance force and moment, current), varying by stage
