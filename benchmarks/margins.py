@@ -11,7 +11,8 @@ climbed in order; the margin is the largest level before the first one at which 
 the episodes reach the set point (`reached_5pct`: within 5 % of the set point, or the floor, for
 the last 10 s or more, without leaving the envelope). With 20 episodes a level, 95 % = at most one
 miss. A level that fails is not retried, so the margin assumes the failure rate grows with the
-level (">" marks a policy that passed every level). Every level runs the same seeds (the margins
+level (">" marks a policy that passed every level; "none": it misses the 95 % already without delay
+or noise, the column "reached, no delay or noise"). Every level runs the same seeds (the margins
 split of benchmarks/splits.py, disjoint from the tracks, the tuning and training), fin 6 / 8 Hz
 alternating, set point and fin scale drawn from the seed.
 """
@@ -96,15 +97,16 @@ def _level(value, unit: str, scale: float = 1.0) -> str:
 
 
 def table(results: dict) -> str:
-    lines = ["| plane | policy | delay margin (steps) | first failing delay | noise margin | first failing noise |",
-             "|---|---|---|---|---|---|"]
+    lines = ["| plane | policy | reached, no delay or noise | delay margin (steps) | first failing delay | noise margin | first failing noise |",
+             "|---|---|---|---|---|---|---|"]
     for plane, rows in results.items():
         unit, scale = (" m", 1.0) if plane == "dive" else (" deg", 180.0 / math.pi)
         for label in rows["delay"]:
             d, n = rows["delay"][label], rows["noise"][label]
             delay = _level(d["margin"], "") if d["first_fail"] is not None else f"> {d['margin']}"
             noise = _level(n["margin"], unit, scale) if n["first_fail"] is not None else f"> {n['margin'] * scale:g}{unit}"
-            lines.append(f"| {plane} | {label} | {delay} | {_level(d['first_fail'], '')} | {noise} | "
+            ideal = d["reached"].get(0, float("nan"))
+            lines.append(f"| {plane} | {label} | {ideal:.0%} | {delay} | {_level(d['first_fail'], '')} | {noise} | "
                          f"{_level(n['first_fail'], unit, scale)} |")
     return "\n".join(lines)
 

@@ -44,7 +44,7 @@ def test_margin_is_the_last_level_before_the_first_miss():
     assert (result["margin"], result["first_fail"]) == (0, 64)
     assert 128 not in result["reached"]  # not climbed past the first failure
     row = margins.table({"yaw": {"delay": out, "noise": {"servo k=2": {"margin": math.radians(1.0), "first_fail": None}}}})
-    assert "| yaw | servo k=2 | 0 | 64 | > 1 deg | none |" in row
+    assert "| yaw | servo k=2 | 100% | 0 | 64 | > 1 deg | none |" in row
 
 
 def test_tune_script_tiny_run_keeps_the_default_when_it_wins_and_counts_episodes(tmp_path):

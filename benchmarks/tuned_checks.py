@@ -1,0 +1,75 @@
+"""Two checks behind docs/controllers.md's issue-15 section (each prints one line per design).
+
+    python -m benchmarks.tuned_checks anti-windup   # k = 0 / 2 dive from a +-0.5 m start depth, with and without anti-windup
+    python -m benchmarks.tuned_checks preview       # the realistic-tuned rows on the benchmark's realistic track
+
+anti-windup: 20 episodes at 8 Hz, start depth +0.5 m (even i) / -0.5 m (odd i), the held-out
+track's start-offset condition, on validation-split seeds `VALIDATION_SEED + 100 + i` (unused by
+the tuning's 48). preview: the realistic track's cases (benchmarks/tracks.py, seeds REALISTIC_SEED
++ i, fin 6 / 8 Hz alternating); run once after the tuning, nothing is selected on it, and the
+benchmark's own rows (benchmarks.compare, once the tuned rows are wired in) are the authority.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+
+import gymnasium as gym
+import numpy as np
+
+from baselines import make_controller
+from bauv_gym.evaluation import episode_metrics, run_episodes
+
+from . import splits, tracks
+
+AW_EPISODES = 20
+AW_SEEDS = splits.split_seeds(splits.VALIDATION_SEED, 100, AW_EPISODES)
+START_DEPTH = 0.5  # m
+
+
+def anti_windup() -> None:
+    options = [{"initial_state": (0.0, 0.0, START_DEPTH if i % 2 == 0 else -START_DEPTH, 0.0)} for i in range(AW_EPISODES)]
+    env = gym.make("BAUVDive-v0", observation="state", fin_frequency=8.0)
+    base = env.unwrapped
+    for design in ({"k": 2}, {"k": 2, "anti_windup": True}, {"k": 0}, {"k": 0, "anti_windup": True}):
+        vector = gym.make_vec("BAUVDive-v0", num_envs=AW_EPISODES, observation="state", fin_frequency=8.0)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            trajectories = run_episodes(vector, make_controller("servo", env, **design), AW_SEEDS, options)
+        rows = [episode_metrics(t, "dive", base.control_period, base.episode_duration) for t in trajectories]
+        s = splits.score(rows)
+        print(f"servo {design}: failed {s.failed * s.episodes:.0f}/{s.episodes}, reached {s.reached * s.episodes:.0f}/{s.episodes}, "
+              f"mean return {s.mean_return:.4g}")
+
+
+def preview() -> None:
+    from baselines.tuned import ROW_CONTROLLER, tuned_design
+
+    cases = tracks.realistic_cases(100)
+    assert [c.fin_frequency for c in cases[:2]] == list(splits.FIN_FREQUENCIES)  # the split's frequency rule
+    for plane, rows in (("dive", ["servo k=0", "servo k=2"]), ("yaw", ["servo k=0", "servo k=2", "adaptive-yaw"])):
+        env_id = splits.PLANES[plane]
+        seeds = [c.seed for c in cases if c.env_id == env_id]
+        makers = [lambda env, r=r: make_controller(ROW_CONTROLLER[r], env, **tuned_design(r, plane, "realistic")) for r in rows]
+        results = splits.evaluate_many(makers, env_id, seeds, tracks.REALISTIC_SEED, {"realism": "realistic"})
+        for row, metrics in zip(rows, results):
+            s = splits.score(metrics)
+            steady = np.nanmedian([m["rms_error_steady"] for m in metrics])
+            print(f"realistic {plane} {row} tuned (realistic): mean return {s.mean_return:.4g}, median "
+                  f"{np.median([m['return'] for m in metrics]):.4g}, failed {s.failed:.2f}, reached {s.reached:.2f}, "
+                  f"median steady RMS {steady:.4g}, n = {s.episodes}", flush=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("check", choices=("anti-windup", "preview"))
+    args = parser.parse_args(argv)
+    splits.check_disjoint()
+    anti_windup() if args.check == "anti-windup" else preview()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
