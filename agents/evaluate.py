@@ -64,8 +64,8 @@ def main(argv: list[str] | None = None) -> int:
         except (OSError, ValueError, KeyError, TypeError) as err:
             parser.error(str(err))
         if trained is None:
-            parser.error(f"{args.model_path!r} has no run record beside it (train.json, trial.json, RL Zoo's "
-                         "<env_id>/args.yml); pass --env-id with the id it was trained on")
+            parser.error(f"{settings!r}: no such file, nor another run record beside the model (agents.tune's "
+                         "trial.json, RL Zoo's <env_id>/args.yml); pass --env-id with the id it was trained on")
         if trained.env_id not in gym.registry:
             parser.error(f"--env-id {trained.env_id!r} is not registered; BAUV ids: "
                          f"{sorted(k for k in gym.registry if k.startswith('BAUV'))}")
