@@ -2,6 +2,7 @@
 
     python -m benchmarks.mpc_check                         # tables: thesis env, realistic preset, +-5 N dive load
     python -m benchmarks.mpc_check --cost --per-group 2    # CPU per episode on a sample of every track group
+    python -m benchmarks.mpc_check --cost --per-group 20 --tracks nominal
 
 Tables: servo k=2, "mpc", "mpc-oracle" (an upper bound: the true plant and, with the realism layer,
 the true disturbance) and "mpc" with effort_scale=0.01 on the same five cases per plane: fin scales
@@ -13,8 +14,8 @@ steady RMS error, max |beta|, failures, the share of steps on which OSQP ran (th
 unconstrained optimum was feasible), the per-step QP time (CPU median / p99 over every step of every
 episode) and the controller's CPU time per episode (its `act` and `reset`, not the env).
 
---cost takes the first --per-group cases of every (track, env, fin frequency, env kwargs) group of
-the full benchmark (`benchmarks.tracks`, as `benchmarks.compare` runs them), runs "mpc" and
+--cost takes the first --per-group cases of every (track, env, fin frequency, env kwargs; held-out:
+condition) group of the full benchmark (`benchmarks.tracks`, as `benchmarks.compare` runs them), runs "mpc" and
 "mpc-oracle" on them batched and prints, per (track, plane, policy), the measured CPU per episode
 (controller, and controller + env) and that times the track's episode count. Batches of
 --per-group episodes: the full run's batches of 20-100 share the per-step overhead further.
@@ -22,18 +23,25 @@ the full benchmark (`benchmarks.tracks`, as `benchmarks.compare` runs them), run
 
 from __future__ import annotations
 
-import argparse
-import math
-import sys
-import time
-import warnings
+import os
 
-import gymnasium as gym
-import numpy as np
+# one BLAS thread: on a loaded 2-core machine OpenBLAS's worker threads spin and multiply the CPU
+# time of the small dense solves (the oracle's per-episode design: 6 ms single-threaded, 190 ms at
+# load average 6); set before numpy is imported, and an explicit setting wins
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import bauv_gym  # noqa: F401  (registration)
-from bauv_gym.evaluation import episode_metrics, run_episodes
-from benchmarks import atomic, cli, tracks
+import argparse  # noqa: E402
+import math  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+import warnings  # noqa: E402
+
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
+
+import bauv_gym  # noqa: F401, E402  (registration)
+from bauv_gym.evaluation import episode_metrics, run_episodes  # noqa: E402
+from benchmarks import atomic, cli, tracks  # noqa: E402
 
 TABLE_CASES = [({"target": None, "fin_scale": s}, 0) for s in tracks.FIXED_SCALES] + [(None, 1), (None, 2)]
 POLICIES = [("servo k=2", "servo", {"k": 2}), ("mpc", "mpc", {}), ("mpc-oracle (upper bound)", "mpc-oracle", {}),
@@ -131,13 +139,14 @@ def tables(duration: float) -> str:
     return "\n".join(lines)
 
 
-def cost(per_group: int) -> str:
+def cost(per_group: int, track_names: tuple[str, ...] = tracks.TRACKS) -> str:
     full = tracks.nominal_cases(47, (6.0, 8.0)) + tracks.held_out_cases(10) + tracks.realistic_cases(100)
     groups: dict[tuple, list[tracks.Case]] = {}
-    for case in full:
-        groups.setdefault((case.track, case.env_id, case.fin_frequency, case.env_kwargs), []).append(case)
+    for case in (c for c in full if c.track in track_names):  # held-out: per condition too (several share one env group and differ in cost)
+        condition = case.name if case.track == "held-out" else ""
+        groups.setdefault((case.track, case.env_id, case.fin_frequency, case.env_kwargs, condition), []).append(case)
     totals: dict[tuple, dict] = {}
-    for (track, env_id, f, env_kwargs), cases in groups.items():
+    for (track, env_id, f, env_kwargs, condition), cases in groups.items():
         sample = cases[:per_group]
         for label, name, design in COST_POLICIES:
             result = run_group(env_id, dict(env_kwargs), name, design, [c.seed for c in sample],
@@ -152,7 +161,7 @@ def cost(per_group: int) -> str:
             row["full_episodes"] += len(cases)
             row["stats"] += result["stats"]
             row["failed"] += sum(m["failed"] for m in result["metrics"])
-            print(f"  {track} {env_id} {f:g} Hz {dict(env_kwargs) or ''} {label}: {per_episode:.2f} s controller CPU per episode "
+            print(f"  {track} {env_id} {f:g} Hz {dict(env_kwargs) or ''} {condition} {label}: {per_episode:.2f} s controller CPU per episode "
                   f"({len(sample)} episodes)", flush=True)
     lines = ["| track | plane | policy | sampled episodes | controller CPU per episode | controller + env CPU per episode "
              "| OSQP steps | QP time CPU median / p99 | failed | full track: episodes, controller CPU |",
@@ -170,12 +179,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cost", action="store_true", help="CPU per episode of mpc and mpc-oracle on every track (a sample)")
     parser.add_argument("--per-group", type=cli.number(1, 100, integer=True), default=2,
                         help="--cost: episodes taken from each (track, env, fin frequency, env kwargs) group, 1-100")
+    parser.add_argument("--tracks", default=",".join(tracks.TRACKS), help=f"--cost: comma-separated subset of {tracks.TRACKS}")
     parser.add_argument("--duration", type=cli.number(1.0, 600.0), default=60.0,
                         help="tables: episode length in s, in [1, 600] (shorter only for a quick look; steady = last 20 s)")
     parser.add_argument("--out", default=None, help="also write the printed report and settings here (JSON)")
     args = parser.parse_args(argv)
+    chosen = tuple(t.strip() for t in args.tracks.split(",") if t.strip())
+    if not chosen or set(chosen) - set(tracks.TRACKS):
+        parser.error(f"--tracks {args.tracks!r} is not valid; give a comma-separated subset of {tracks.TRACKS}")
     started = time.perf_counter()
-    report = cost(args.per_group) if args.cost else tables(args.duration)
+    report = cost(args.per_group, chosen) if args.cost else tables(args.duration)
     wall = time.perf_counter() - started
     print(report)
     print(f"\n{wall:.0f} s wall")

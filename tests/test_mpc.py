@@ -281,3 +281,18 @@ def test_known_load_is_the_exact_hold_of_a_constant_force():
     expected = scipy.linalg.expm(block * T)[:4, 4]
     load = known_load_forcing(plant, T, draw)
     np.testing.assert_allclose(load, np.broadcast_to(expected, load.shape), rtol=1e-9, atol=1e-15)
+
+
+def test_mpc_check_script_tiny_run(osqp):
+    """benchmarks.mpc_check's batch runner on two 1 s episodes: metrics, QP statistics and CPU per episode."""
+    from benchmarks import mpc_check
+
+    result = mpc_check.run_group("BAUVYaw-v0", {}, "mpc-oracle", {}, [0, 1], [{"fin_scale": 1.2}, None], 1.0)
+    assert result["episodes"] == 2 and len(result["metrics"]) == 2 and len(result["stats"]) == 2
+    assert all(s["steps"] == 128 for s in result["stats"])
+    assert 0.0 < result["controller_cpu"] <= result["total_cpu"]
+    share, median, p99 = mpc_check._solve_summary(result["stats"])
+    assert 0.0 <= share <= 1.0 and 0.0 < median <= p99
+    with pytest.raises(SystemExit) as exit_info:
+        mpc_check.main(["--per-group", "0"])
+    assert exit_info.value.code == 2  # a bad value stops before any episode
