@@ -32,7 +32,7 @@ PLANE = {"BAUVDive-v0": "dive", "BAUVYaw-v0": "yaw"}
 FIXED_TARGETS = {"BAUVDive-v0": 2.0, "BAUVYaw-v0": math.radians(25.0)}  # sec. 6.4 depth, sec. 3.3/5.3 heading
 FIXED_SCALES = (0.75, 1.0, 1.25)
 NOMINAL_SEED = 2009  # fixed cases seed + i, draws seed + 100 + i (as before v2)
-HELD_OUT_SEED = 910_000  # condition c, episode i: HELD_OUT_SEED + 1000 c + i
+HELD_OUT_SEED = 900_000  # condition c, episode i: HELD_OUT_SEED + 1000 c + i (12 conditions: below REALISTIC_SEED)
 REALISTIC_SEED = 920_000  # episode i: REALISTIC_SEED + i
 HELD_OUT_FIN_FREQUENCY = 8.0  # Hz, for the conditions that do not name one
 REALISTIC_FIN_FREQUENCIES = (6.0, 8.0)
@@ -166,3 +166,5 @@ def check_seeds(cases: list[Case], models_dir: str = "agents/models", nominal_se
     reserved |= set(range(nominal_seed + 100, nominal_seed + 100 + nominal_draws))
     clash = sorted({c.seed for c in cases if c.track != "nominal"} & reserved)
     assert not clash, f"held-out / realistic seeds {clash[:5]} were used in training, validation or the nominal track"
+    held_out, realistic = ({c.seed for c in cases if c.track == t} for t in ("held-out", "realistic"))
+    assert not held_out & realistic, f"held-out and realistic tracks share seeds {sorted(held_out & realistic)[:5]}"

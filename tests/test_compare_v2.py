@@ -63,6 +63,10 @@ def test_held_out_and_realistic_seeds_avoid_training_validation_and_nominal_seed
         tracks.check_seeds(clash)
     with pytest.raises(AssertionError):
         tracks.check_seeds([tracks.Case("realistic", "BAUVDive-v0", 8.0, "x", 2109)])
+    assert not {c.seed for c in tracks.held_out_cases(10)} & {c.seed for c in tracks.realistic_cases(100)}
+    shared = [tracks.Case("held-out", "BAUVDive-v0", 8.0, "x", 950_000), tracks.Case("realistic", "BAUVDive-v0", 8.0, "x", 950_000)]
+    with pytest.raises(AssertionError, match="share seeds"):
+        tracks.check_seeds(shared)
 
 
 # ----- statistics on known samples ---------------------------------------------------------------
