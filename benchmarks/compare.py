@@ -22,25 +22,31 @@ episode (exit status 2), and a run in which no episode could run writes nothing 
 
 from __future__ import annotations
 
-import argparse
-import csv
-import dataclasses
-import datetime
-import json
-import multiprocessing as mp
 import os
-import subprocess
-import sys
-import time
-from dataclasses import dataclass
 
-import numpy as np
+# one BLAS thread per process (an explicit setting wins): the workers already use both cores, and on a
+# loaded machine OpenBLAS's spinning worker threads multiply the time of the small dense solves
+# (the MPC oracle's per-episode design: 6 ms single-threaded, 190 ms at load average 6; mpc_check)
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from bauv_gym.evaluation import effort_metrics, episode_metrics, run_episode
+import argparse  # noqa: E402
+import csv  # noqa: E402
+import dataclasses  # noqa: E402
+import datetime  # noqa: E402
+import json  # noqa: E402
+import multiprocessing as mp  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from dataclasses import dataclass  # noqa: E402
 
-from . import atomic, cli, tracks
-from .compare_report import DOCS_PATH, FIGURES_DIR, README_PATH, aggregate, markdown, plots_for, readme_section, write_readme_section
-from .tracks import ENV_IDS, TRACKS
+import numpy as np  # noqa: E402
+
+from bauv_gym.evaluation import effort_metrics, episode_metrics, run_episode  # noqa: E402
+
+from . import atomic, cli, tracks  # noqa: E402
+from .compare_report import DOCS_PATH, FIGURES_DIR, README_PATH, aggregate, markdown, plots_for, readme_section, write_readme_section  # noqa: E402
+from .tracks import ENV_IDS, TRACKS  # noqa: E402
 
 MODEL_DIRS = {"BAUVDive-v0": "dive", "BAUVYaw-v0": "yaw"}  # under --models
 
