@@ -10,7 +10,8 @@ and the numbers are the same (tests check).
 
 Threads: the vector kernel runs on numba's thread pool, ``NUMBA_NUM_THREADS`` (default: all
 cores) threads; set it before the first import of numba, e.g. ``NUMBA_NUM_THREADS=1``, or call
-``numba.set_num_threads(k)`` at run time (k <= NUMBA_NUM_THREADS). docs/speed.md has the figures.
+``numba.set_num_threads(k)`` at run time (k <= NUMBA_NUM_THREADS). Importing this module sets
+``OMP_WAIT_POLICY=PASSIVE`` unless it is set (see below). docs/speed.md has the figures.
 """
 
 from __future__ import annotations
@@ -75,7 +76,7 @@ def _square():
 
 
 _LIBRARY: dict[str, Any] = {}
-INLINE = os.environ.get("BAUV_INLINE", "always")
+INLINE = "always"  # numba inlines the library into the kernels (calls with array arguments cost more than the arithmetic)
 
 
 def _library() -> dict[str, Any]:

@@ -19,24 +19,6 @@ DIVE_STATE_NAMES = ("w", "q", "z", "theta")
 YAW_STATE_NAMES = ("v", "r", "psi", "X", "Y")
 
 
-def dive_derivatives(
-    x: np.ndarray, fin_force, fin_moment, c: DiveCoefficients, disturbance_force=0.0, disturbance_moment=0.0, current=0.0
-) -> np.ndarray:
-    """x_dot of eq. 2.3 as a new array (see dive_rates)."""
-    out = np.empty_like(x)
-    dive_rates(out, x, fin_force, fin_moment, c, disturbance_force, disturbance_moment, current)
-    return out
-
-
-def yaw_derivatives(
-    x: np.ndarray, fin_force, fin_moment, c: YawCoefficients, disturbance_force=0.0, disturbance_moment=0.0, current=0.0
-) -> np.ndarray:
-    """x_dot of eq. 2.9, 2.10 as a new array (see yaw_rates)."""
-    out = np.empty_like(x)
-    yaw_rates(out, x, fin_force, fin_moment, c, disturbance_force, disturbance_moment, current)
-    return out
-
-
 def dive_rates(out: np.ndarray, x: np.ndarray, fin_force, fin_moment, c: DiveCoefficients, disturbance_force, disturbance_moment, current) -> None:
     """Eq. 2.3 solved for (w_dot, q_dot, z_dot, theta_dot); u = U constant.
 
@@ -94,3 +76,19 @@ def yaw_rates(out: np.ndarray, x: np.ndarray, fin_force, fin_moment, c: YawCoeff
     out[2] = r
     out[3] = u * cos_p - v * sin_p  # eq. 2.10
     out[4] = u * sin_p + v * cos_p
+
+
+def _returning_new_array(rates, doc: str):
+    """`derivatives(x, f, m, c, disturbance_force=0, disturbance_moment=0, current=0) -> x_dot` over `rates`."""
+
+    def derivatives(x: np.ndarray, fin_force, fin_moment, c, disturbance_force=0.0, disturbance_moment=0.0, current=0.0) -> np.ndarray:
+        out = np.empty_like(x)
+        rates(out, x, fin_force, fin_moment, c, disturbance_force, disturbance_moment, current)
+        return out
+
+    derivatives.__doc__ = doc
+    return derivatives
+
+
+dive_derivatives = _returning_new_array(dive_rates, "x_dot of eq. 2.3 as a new array (see dive_rates).")
+yaw_derivatives = _returning_new_array(yaw_rates, "x_dot of eq. 2.9, 2.10 as a new array (see yaw_rates).")

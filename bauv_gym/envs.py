@@ -416,12 +416,22 @@ class BAUVEnv(gym.Env):
         self._current = 0.0
         self._has_reset = False
 
+    _KERNEL_FIELDS = ("_step_kernel", "_net_fin_load_of_row", "_fill_stage_inputs")
+
     def _use_kernels(self, jit: bool | None = None) -> None:
         """The compiled step kernels (accel; jit=None: numba when available) or, jit=False, the same functions in numpy."""
         plane = self.spec_plane
+        self._kernel_jit = jit
         self._step_kernel = single_step_kernel(plane.derivatives, plane.coefficient_type, self.model, jit)
         self._net_fin_load_of_row = net_fin_load_kernel(jit)
         self._fill_stage_inputs = stage_inputs_kernel(jit)
+
+    def __getstate__(self) -> dict[str, Any]:  # compiled kernels do not pickle; __setstate__ fetches them again
+        return {key: value for key, value in self.__dict__.items() if key not in self._KERNEL_FIELDS}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._use_kernels(self._kernel_jit)
 
     # ----- public read-only views ------------------------------------------------
     @property

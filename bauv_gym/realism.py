@@ -215,25 +215,22 @@ def draw_episode_realism(rng: np.random.Generator, config: RealismConfig, fin_om
     return EpisodeRealism(disturbance, bias, noise)
 
 
-def vehicle_stage_inputs(
-    out: np.ndarray,
-    vehicle: int,
-    command: float,
-    step_index: int,
-    delay_line: np.ndarray,
-    rate_limited: np.ndarray,
-    applied: np.ndarray,
-    offsets: np.ndarray,
-    lag_decay: np.ndarray,
-    control_period: float,
-    rate_limit: float,
-    time_constant: float,
-    max_bias_angle: float,
-    load: np.ndarray,
-    current: float,
-    has_load: bool,
-    has_current: bool,
-) -> None:
+class StageSettings(NamedTuple):
+    """The realism layer's per-step constants, as the stage-input functions take them."""
+
+    offsets: np.ndarray  # (S,) stage times within the step, offsets[-1] = T_c
+    lag_decay: np.ndarray  # (S,) exp(-offsets / tau)
+    control_period: float
+    rate_limit: float
+    time_constant: float
+    max_bias_angle: float
+    ideal: bool  # beta held, no disturbance: the stage inputs are the command (stepping skips the fill)
+    has_load: bool
+    has_current: bool
+
+
+def vehicle_stage_inputs(out: np.ndarray, vehicle: int, command: float, step_index: int, delay_line: np.ndarray, rate_limited: np.ndarray,
+                         applied: np.ndarray, load: np.ndarray, current: float, s: StageSettings) -> None:
     """Fill the stage-input table `out` (S, 4) of one control step of one vehicle (integrate.BIAS_ANGLE ...).
 
     The command leaves the delay line (ring slot k mod d), the applied angle at every RK4 stage time
@@ -244,6 +241,7 @@ def vehicle_stage_inputs(
     (d, N), entry of rate_limited and applied (N,)) is advanced in place to the step's end,
     offsets[-1] = T_c. Scalar code: numba compiles it into the per-vehicle step kernels.
     """
+    offsets, time_constant = s.offsets, s.time_constant
     n_slots, last = delay_line.shape[0], offsets.shape[0] - 1
     end = offsets[last]
     u = command
@@ -253,28 +251,28 @@ def vehicle_stage_inputs(
         delay_line[slot, vehicle] = u
         u = delayed
     rate_start, lag_start = rate_limited[vehicle], applied[vehicle]
-    knee, ramp_rate, knee_angle = lag_knee(u, rate_start, lag_start, rate_limit, time_constant, end)
-    rate_limited[vehicle] = rate_limited_at(end, u, rate_start, rate_limit)
+    knee, ramp_rate, knee_angle = lag_knee(u, rate_start, lag_start, s.rate_limit, time_constant, end)
+    rate_limited[vehicle] = rate_limited_at(end, u, rate_start, s.rate_limit)
     sine = cosine = sin_half = cos_half = 0.0
-    if has_load:  # the wave's sine at the step start and its rotation over half a sub-step
-        start = step_index * control_period
+    if s.has_load:  # the wave's sine at the step start and its rotation over half a sub-step
+        start = step_index * s.control_period
         omega, phase = load[4, vehicle], load[5, vehicle]
         sine, cosine = wave_sine(start, omega, phase), wave_sine(start, omega, phase + 0.5 * math.pi)
         half = offsets[1] - offsets[0]
         sin_half, cos_half = math.sin(omega * half), math.cos(omega * half)
     for j in range(last + 1):
-        angle = lagged_at(offsets[j], lag_decay[j], u, rate_start, lag_start, time_constant, knee, ramp_rate, knee_angle)
+        angle = lagged_at(offsets[j], s.lag_decay[j], u, rate_start, lag_start, time_constant, knee, ramp_rate, knee_angle)
         if j == last:
             applied[vehicle] = angle  # the lag state carried into the next step, before saturation
-        out[j, BIAS_ANGLE] = saturated(angle, max_bias_angle)
+        out[j, BIAS_ANGLE] = saturated(angle, s.max_bias_angle)
         force = moment = 0.0
-        if has_load:
+        if s.has_load:
             force, moment = disturbance_load(sine, load[0, vehicle], load[1, vehicle], load[2, vehicle], load[3, vehicle])
             # wave_sine at the next stage, t + h/2, by angle addition (the stage times are uniform)
             sine, cosine = sine * cos_half + cosine * sin_half, cosine * cos_half - sine * sin_half
         out[j, DISTURBANCE_FORCE] = force
         out[j, DISTURBANCE_MOMENT] = moment
-        out[j, CURRENT] = current if has_current else 0.0
+        out[j, CURRENT] = current if s.has_current else 0.0
 
 
 def fill_stage_inputs(
@@ -296,6 +294,6 @@ def fill_stage_inputs(
     has_current: bool,
 ) -> None:
     """vehicle_stage_inputs for each of N vehicles: `out` (S, 4, N), command, step_index and current (N,)."""
+    s = StageSettings(offsets, lag_decay, control_period, rate_limit, time_constant, max_bias_angle, False, has_load, has_current)
     for i in range(command.shape[0]):
-        vehicle_stage_inputs(out[:, :, i], i, command[i], step_index[i], delay_line, rate_limited, applied, offsets, lag_decay,
-                             control_period, rate_limit, time_constant, max_bias_angle, load, current[i], has_load, has_current)
+        vehicle_stage_inputs(out[:, :, i], i, command[i], step_index[i], delay_line, rate_limited, applied, load, current[i], s)

@@ -10,31 +10,15 @@ vehicle comes before them: fin load tables (P, N, S, 4) and linear tables (P, N,
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 
 from .fins import fin_load, net_fin_load
 from .integrate import BIAS_ANGLE, N_STAGE_INPUTS, N_WORK, rk4_advance
-from .realism import fill_stage_inputs, vehicle_stage_inputs
+from .realism import StageSettings, fill_stage_inputs, vehicle_stage_inputs
 from .task import RewardParams, end_of_step
 
 prange = range  # accel swaps in numba.prange for the compiled vector kernel
 CHUNK = 256  # vehicles per work buffer in vector_step (its allocation is paid once a chunk)
-
-
-class StageSettings(NamedTuple):
-    """The realism layer's per-step constants (realism.vehicle_stage_inputs), as the kernels take them."""
-
-    offsets: np.ndarray  # (S,) stage times within the step, offsets[-1] = T_c
-    lag_decay: np.ndarray  # (S,) exp(-offsets / tau)
-    control_period: float
-    rate_limit: float
-    time_constant: float
-    max_bias_angle: float
-    ideal: bool  # beta held, no disturbance: the stage inputs are the command
-    has_load: bool
-    has_current: bool
 
 
 def end_fin_load(inputs: np.ndarray, loads: np.ndarray, d_cg: float):
@@ -87,9 +71,7 @@ def vector_step(rates, x, command, step_index, loads, column, end_inputs, delay_
                 for j in range(n_stages):
                     inputs[j, BIAS_ANGLE] = command[i]
             else:
-                vehicle_stage_inputs(inputs, i, command[i], step_index[i], delay_line, rate_limited, applied, s.offsets, s.lag_decay,
-                                     s.control_period, s.rate_limit, s.time_constant, s.max_bias_angle, load, current[i],
-                                     s.has_load, s.has_current)
+                vehicle_stage_inputs(inputs, i, command[i], step_index[i], delay_line, rate_limited, applied, load, current[i], s)
             for r in range(n):
                 state[r] = x[r, i]
             k = step_index[i] + 1

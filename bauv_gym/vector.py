@@ -33,8 +33,8 @@ from .disturbances import LOAD_FIELDS, current_step, disturbance_load, load_para
 from .envs import BAUVDiveEnv, BAUVEnv, BAUVYawEnv, Episode, checked_actions, observation_entries
 from .fins import fourier_basis
 from .integrate import BIAS_ANGLE, DISTURBANCE_FORCE, DISTURBANCE_MOMENT, N_STAGE_INPUTS
+from .realism import StageSettings
 from .sensors import NOISE_BLOCK_STEPS, measured_state, noise_block
-from .stepping import StageSettings
 
 RESET_MASK = "reset_mask"
 
@@ -108,6 +108,13 @@ class BAUVVectorEnv(VectorEnv):
         self._stage_settings = StageSettings(t._stage_offsets, t._lag_decay, t.control_period, a.rate_limit, a.time_constant,
                                              a.max_bias_angle, t._ideal_inputs, t._has_load, t._has_current)
         self._step_kernel = vector_step_kernel(plane.derivatives)
+
+    def __getstate__(self) -> dict[str, Any]:  # the step kernel does not pickle; __setstate__ fetches it again
+        return {key: value for key, value in self.__dict__.items() if key != "_step_kernel"}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._step_kernel = vector_step_kernel(self.template.spec_plane.derivatives)
 
     # ----- read-only views ---------------------------------------------------------
     @property

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import pickle
 import subprocess
 import sys
 
@@ -267,3 +268,40 @@ def test_parity_fin_scale_option(randomization, fin_scale):
         _assert_same(step_s[4]["fin_scale"], step_n[4]["fin_scale"], "info fin_scale")
     sync.close()
     native.close()
+
+
+@pytest.mark.skipif(not accel.JIT_ENABLED, reason="numba not installed or disabled: only the numpy path exists")
+def test_threads_give_the_same_numbers():
+    """The prange kernel on every thread == the same kernel on one thread (numba.set_num_threads, as NUMBA_NUM_THREADS=1), bit for bit."""
+    import numba
+
+    n = accel.PARALLEL_MIN_VEHICLES  # large enough for the parallel kernel
+    actions = np.random.default_rng(0).uniform(-0.5, 0.5, size=(20, n, 1))
+    runs = []
+    before = numba.get_num_threads()
+    try:
+        for threads in (numba.config.NUMBA_NUM_THREADS, 1):
+            numba.set_num_threads(threads)
+            env = gym.make_vec("BAUVDive-v0", num_envs=n, realism="realistic")
+            obs, _ = env.reset(seed=1)
+            rows = [obs]
+            for a in actions:
+                obs, reward, terminated, truncated, _ = env.step(a)
+                rows += [obs, reward]
+            runs.append(rows)
+    finally:
+        numba.set_num_threads(before)
+    for a, b in zip(*runs):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_vector_env_pickles_and_continues_identically():
+    env = gym.make_vec("BAUVYaw-v0", num_envs=3, realism="realistic").unwrapped
+    env.reset(seed=3)
+    for _ in range(5):
+        env.step(np.full((3, 1), 0.02))
+    clone = pickle.loads(pickle.dumps(env))
+    for _ in range(5):
+        a, b = env.step(np.full((3, 1), 0.01)), clone.step(np.full((3, 1), 0.01))
+        for x, y in zip(a[:4], b[:4]):
+            np.testing.assert_array_equal(x, y)
