@@ -10,12 +10,14 @@ Measures (all with a fixed action, episodes reset when they end, as a training l
   * single-env steps/s through gym.make: BAUVDive-v0 / BAUVYaw-v0 (nonlinear, linear, the
     nonlinear env on the pure-numpy path, i.e. without numba, and realism="realistic") and Pendulum-v1;
   * native vector env-steps/s at N = 1, 64, 1024, 4096, 16384 (and N = 4096 for yaw, linear, the
-    numpy path and realism="realistic" in both planes), and SyncVectorEnv of Pendulum-v1 at N = 64;
+    numpy path and realism="realistic" in both planes), on 1 thread and on all of numba's threads
+    (NUMBA_NUM_THREADS), the fused step kernel's own rate (the ceiling the env's bookkeeping leaves
+    room for), and SyncVectorEnv of Pendulum-v1 at N = 64;
   * stable-baselines3 PPO frames/s on BAUVDive-v0 and Pendulum-v1 with identical settings;
   * step cost against the number of RK4 sub-steps (single env and vector env).
 Single-env and PPO rates are the best of `--repeats` interleaved rounds, so that load from other
 processes on a shared machine hits both sides of a ratio alike. Prints the ratios against the targets
-of issue 5 and writes everything as JSON (atomically: a temporary file, then os.replace).
+of issues 5, 8 and 13 and writes everything as JSON (atomically: a temporary file, then os.replace).
 """
 
 from __future__ import annotations
@@ -38,11 +40,16 @@ from bauv_gym import accel
 from benchmarks import atomic, cli, docs_section
 
 TARGETS = {
-    "single_nonlinear_vs_pendulum": 0.5,  # BAUVDive-v0 steps/s / Pendulum-v1 steps/s
-    "vector_nonlinear_n4096_env_steps_per_s": 1_000_000.0,
+    "single_nonlinear_vs_pendulum": 1.0,  # BAUVDive-v0 steps/s / Pendulum-v1 steps/s (issue 13)
+    "single_yaw_nonlinear_vs_pendulum": 1.0,
+    "vector_nonlinear_n4096_env_steps_per_s": 3_000_000.0,  # all threads (issue 13)
+    "vector_n4096_vs_pendulum_single": 33.0,  # the same, as a ratio to Pendulum-v1's single-env steps/s in this run
+    "vector_yaw_n4096_env_steps_per_s": 1_500_000.0,
+    "vector_linear_n4096_env_steps_per_s": 20_000_000.0,
+    "vector_n16384_vs_n4096": 1.0,  # env-steps/s per env-step, no loss with size
     "ppo_dive_vs_pendulum": 0.9,  # frames/s ratio
     "single_realistic_vs_pendulum": 0.7,  # BAUVDive-v0 realism="realistic" steps/s / Pendulum-v1 (issue 8)
-    "vector_realistic_vs_default_n4096": 0.7,  # realistic / default vector env-steps/s, dive (issue 8)
+    "vector_realistic_vs_default_n4096": 0.7,  # realistic / default vector env-steps/s, dive (issues 8, 13)
     "vector_yaw_realistic_vs_default_n4096": 0.7,
 }
 
@@ -103,10 +110,20 @@ def _timed_steps(env, action, steps: int) -> tuple[float, int]:
 def _single_env(env_id: str, numpy_path: bool = False, **kwargs):
     env = gym.make(env_id, **kwargs)
     if numpy_path:  # the pure-numpy reference path of the same functions
-        base = env.unwrapped
-        base._rk4_step = accel.control_step_kernel(base.spec_plane.derivatives, base.spec_plane.coefficient_type, jit=False)
-        base._net_fin_load_of_row = accel.net_fin_load_kernel(jit=False)
+        env.unwrapped._use_kernels(jit=False)
     return env
+
+
+class _KernelClock:
+    """Wraps a vector env's step kernel and adds up the time spent inside it (the fused physics alone)."""
+
+    def __init__(self, kernel):
+        self.kernel, self.seconds = kernel, 0.0
+
+    def __call__(self, *args):
+        start = time.perf_counter()
+        self.kernel(*args)
+        self.seconds += time.perf_counter() - start
 
 
 def single_env_rates(args: Args) -> dict[str, Any]:
@@ -143,10 +160,9 @@ def vector_rate(env_id: str, num_envs: int, seconds: float, seed: int, numpy_pat
     start = time.perf_counter()
     env.reset(seed=seed)
     reset_s = time.perf_counter() - start
+    base = env.unwrapped
     if numpy_path:
-        base = env.unwrapped.template
-        base._rk4_step = accel.control_step_kernel(base.spec_plane.derivatives, base.spec_plane.coefficient_type, jit=False)
-        base._net_fin_load_of_row = accel.net_fin_load_kernel(jit=False)
+        base._step_kernel = accel.vector_step_kernel(base.template.spec_plane.derivatives, jit=False)
     action = np.zeros(env.action_space.shape, dtype=np.float32)
     env.step(action)
     start = time.perf_counter()
@@ -156,21 +172,55 @@ def vector_rate(env_id: str, num_envs: int, seconds: float, seed: int, numpy_pat
         probe += 1
     per_step = (time.perf_counter() - start) / probe
     steps = max(3, int(seconds / per_step))
+    clock = base._step_kernel = _KernelClock(base._step_kernel)
     rate, _ = _timed_steps(env, action, steps)
     env.close()
-    return {"env_steps_per_s": rate * num_envs, "steps": steps, "reset_s": reset_s}
+    return {"env_steps_per_s": rate * num_envs, "kernel_env_steps_per_s": steps * num_envs / clock.seconds, "steps": steps, "reset_s": reset_s}
+
+
+def _threads() -> tuple[int, ...]:
+    """1 and all of numba's threads (NUMBA_NUM_THREADS), or (1,) without numba."""
+    if not accel.JIT_ENABLED:
+        return (1,)
+    import numba
+
+    return tuple(sorted({1, numba.config.NUMBA_NUM_THREADS}))
+
+
+def _set_threads(count: int) -> None:
+    if accel.JIT_ENABLED:
+        import numba
+
+        numba.set_num_threads(count)
 
 
 def vector_rates(args: Args) -> dict[str, Any]:
+    """Per thread count (1, then all): "BAUVDive-v0" by N and the N = 4096 variants in "extra"; the top-level
+    "BAUVDive-v0" and "extra" are the all-threads figures."""
     sizes = (1, 64, 1024, 4096, 16384) if not args.quick else (1, 64)
     big = 4096 if not args.quick else 64
-    out: dict[str, Any] = {"BAUVDive-v0": {}, "extra": {}}
-    for n in sizes:
-        out["BAUVDive-v0"][str(n)] = vector_rate("BAUVDive-v0", n, args.vector_seconds, args.seed)
-    out["extra"][f"BAUVYaw-v0 N={big}"] = vector_rate("BAUVYaw-v0", big, args.vector_seconds, args.seed)
-    out["extra"][f"BAUVDive-v0 realistic N={big}"] = vector_rate("BAUVDive-v0", big, args.vector_seconds, args.seed, realism="realistic")
-    out["extra"][f"BAUVYaw-v0 realistic N={big}"] = vector_rate("BAUVYaw-v0", big, args.vector_seconds, args.seed, realism="realistic")
-    out["extra"][f"BAUVDive-v0 linear N={big}"] = vector_rate("BAUVDive-v0", big, args.vector_seconds, args.seed, model="linear")
+    variants = {
+        f"BAUVYaw-v0 N={big}": ("BAUVYaw-v0", {}),
+        f"BAUVDive-v0 realistic N={big}": ("BAUVDive-v0", {"realism": "realistic"}),
+        f"BAUVYaw-v0 realistic N={big}": ("BAUVYaw-v0", {"realism": "realistic"}),
+        f"BAUVDive-v0 linear N={big}": ("BAUVDive-v0", {"model": "linear"}),
+        f"BAUVYaw-v0 linear N={big}": ("BAUVYaw-v0", {"model": "linear"}),
+    }
+    by_threads: dict[str, Any] = {}
+    threads = _threads()
+    try:
+        for count in threads:
+            _set_threads(count)
+            run: dict[str, Any] = {"BAUVDive-v0": {}, "extra": {}}
+            for n in sizes:
+                run["BAUVDive-v0"][str(n)] = vector_rate("BAUVDive-v0", n, args.vector_seconds, args.seed)
+            for name, (env_id, kwargs) in variants.items():
+                run["extra"][name] = vector_rate(env_id, big, args.vector_seconds, args.seed, **kwargs)
+            by_threads[str(count)] = run
+    finally:
+        _set_threads(threads[-1])
+    out: dict[str, Any] = {"BAUVDive-v0": by_threads[str(threads[-1])]["BAUVDive-v0"], "extra": dict(by_threads[str(threads[-1])]["extra"]),
+                           "by_threads": by_threads, "threads": list(threads)}
     out["extra"][f"BAUVDive-v0 numpy path N={big}"] = vector_rate("BAUVDive-v0", big, args.vector_seconds, args.seed, numpy_path=True)
     pendulum = gym.make_vec("Pendulum-v1", num_envs=64, vectorization_mode="sync")
     pendulum.reset(seed=args.seed)
@@ -264,6 +314,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "single_linear_vs_pendulum": rates["BAUVDive-v0 linear"] / rates["Pendulum-v1"],
         "single_numba_vs_numpy_path": rates["BAUVDive-v0"] / rates["BAUVDive-v0 numpy path"] if accel.JIT_ENABLED else None,
         "vector_nonlinear_n4096_env_steps_per_s": vector["BAUVDive-v0"][big]["env_steps_per_s"],
+        "vector_n4096_vs_pendulum_single": vector["BAUVDive-v0"][big]["env_steps_per_s"] / rates["Pendulum-v1"],
+        "vector_yaw_n4096_env_steps_per_s": vector["extra"][f"BAUVYaw-v0 N={big}"]["env_steps_per_s"],
+        "vector_linear_n4096_env_steps_per_s": vector["extra"][f"BAUVDive-v0 linear N={big}"]["env_steps_per_s"],
+        "vector_n16384_vs_n4096": (vector["BAUVDive-v0"][max(vector["BAUVDive-v0"], key=int)]["env_steps_per_s"]
+                                   / vector["BAUVDive-v0"][big]["env_steps_per_s"]),
+        "vector_n4096_vs_fused_kernel": vector["BAUVDive-v0"][big]["env_steps_per_s"] / vector["BAUVDive-v0"][big]["kernel_env_steps_per_s"],
         "vector_n4096_vs_pendulum_sync_n64": vector["BAUVDive-v0"][big]["env_steps_per_s"] / vector["Pendulum-v1 SyncVectorEnv N=64"]["env_steps_per_s"],
         "ppo_dive_vs_pendulum": ppo["frames_per_s"]["BAUVDive-v0"] / ppo["frames_per_s"]["Pendulum-v1"],
         "single_realistic_vs_pendulum": rates["BAUVDive-v0 realistic"] / rates["Pendulum-v1"],
@@ -281,7 +337,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "machine": {"platform": platform.platform(), "python": platform.python_version(), "cpus": os.cpu_count(),
                     "numpy": np.__version__, "gymnasium": gym.__version__, "bauv_gym": bauv_gym.__version__,
                     "numba_jit": accel.JIT_ENABLED,
-                    "thread_env": {k: os.environ.get(k) for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")},
+                    "thread_env": {k: os.environ.get(k) for k in ("NUMBA_NUM_THREADS", "OMP_WAIT_POLICY", "OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")},
                     "load_average_start": load_start, "load_average_end": os.getloadavg()},
         "single_env": single,
         "vector_env": vector,
@@ -309,7 +365,6 @@ def docs_table(p: dict[str, Any], big: str) -> str:
     """The figures table of docs/speed.md and the README, from one run's payload, stamped."""
     rates, vector, ratios = p["single_env"]["steps_per_s"], p["vector_env"], p["ratios"]
     pendulum = rates["Pendulum-v1"]
-    extra = vector["extra"]
     load = p["machine"]["load_average_start"][0], p["machine"]["load_average_end"][0]
 
     def target(name: str) -> str:
@@ -319,23 +374,36 @@ def docs_table(p: dict[str, Any], big: str) -> str:
     def x(name: str) -> str:
         return f"{rates[name]:,.0f} steps/s = {rates[name] / pendulum:.2f}x"
 
+    threads = vector["threads"]
+    runs = [vector["by_threads"][str(count)] for count in threads]
+    per_thread = " / ".join(str(count) for count in threads)
+
+    def v(name: str, key: str = "env_steps_per_s") -> str:  # a variant at N = big, per thread count
+        return " / ".join(f"{(run['BAUVDive-v0'][big] if name == 'dive' else run['extra'][name])[key]:,.0f}" for run in runs)
+
     rows = [
         ("single env `BAUVDive-v0` through `gym.make`, fixed action", f"{x('BAUVDive-v0')} `Pendulum-v1` ({pendulum:,.0f})",
          target("single_nonlinear_vs_pendulum")),
-        ("single env `BAUVYaw-v0`", x("BAUVYaw-v0"), ""),
+        ("single env `BAUVYaw-v0`", x("BAUVYaw-v0"), target("single_yaw_nonlinear_vs_pendulum")),
         ("single env `model=\"linear\"` (dive / yaw)", f"{x('BAUVDive-v0 linear')} / {x('BAUVYaw-v0 linear')}", ""),
         ("single env `BAUVDive-v0` without numba (numpy path)", f"{x('BAUVDive-v0 numpy path')}", ""),
         ("single env `realism=\"realistic\"` (dive / yaw)", f"{x('BAUVDive-v0 realistic')} / {x('BAUVYaw-v0 realistic')}",
          target("single_realistic_vs_pendulum")),
-        (f"vector env `BAUVDive-v0`, N = {big}", f"{vector['BAUVDive-v0'][big]['env_steps_per_s']:,.0f} env-steps/s",
-         target("vector_nonlinear_n4096_env_steps_per_s")),
-        ("vector env `BAUVDive-v0`, N = " + " / ".join(vector["BAUVDive-v0"]),
-         " / ".join(f"{r['env_steps_per_s']:,.0f}" for r in vector["BAUVDive-v0"].values()) + " env-steps/s", ""),
-        (f"vector env `BAUVYaw-v0`, N = {big}", f"{extra[f'BAUVYaw-v0 N={big}']['env_steps_per_s']:,.0f} env-steps/s", ""),
-        (f"vector env `realism=\"realistic\"`, N = {big} (dive / yaw)",
+        (f"vector env `BAUVDive-v0`, N = {big}, {per_thread} threads",
+         f"{v('dive')} env-steps/s = {ratios['vector_n4096_vs_pendulum_single']:.1f}x `Pendulum-v1` single",
+         target("vector_nonlinear_n4096_env_steps_per_s") + "; " + target("vector_n4096_vs_pendulum_single")),
+        ("vector env `BAUVDive-v0`, N = " + " / ".join(vector["BAUVDive-v0"]) + f", {threads[-1]} threads",
+         " / ".join(f"{r['env_steps_per_s']:,.0f}" for r in vector["BAUVDive-v0"].values()) + " env-steps/s",
+         target("vector_n16384_vs_n4096").replace(">=", "largest N / N = " + big + " >=")),
+        (f"vector env `BAUVYaw-v0`, N = {big}, {per_thread} threads", f"{v(f'BAUVYaw-v0 N={big}')} env-steps/s",
+         target("vector_yaw_n4096_env_steps_per_s")),
+        (f"vector env `realism=\"realistic\"`, N = {big} (dive / yaw), {threads[-1]} threads",
          f"{ratios['vector_realistic_vs_default_n4096']:.2f}x / {ratios['vector_yaw_realistic_vs_default_n4096']:.2f}x the default",
          target("vector_realistic_vs_default_n4096")),
-        (f"vector env `model=\"linear\"`, N = {big}", f"{extra[f'BAUVDive-v0 linear N={big}']['env_steps_per_s']:,.0f} env-steps/s", ""),
+        (f"vector env `model=\"linear\"`, N = {big}, dive / yaw, {per_thread} threads",
+         f"{v(f'BAUVDive-v0 linear N={big}')} / {v(f'BAUVYaw-v0 linear N={big}')} env-steps/s", target("vector_linear_n4096_env_steps_per_s")),
+        (f"fused step kernel alone (`stepping.vector_step`), dive N = {big}, {per_thread} threads",
+         f"{v('dive', 'kernel_env_steps_per_s')} env-steps/s; the env reaches {ratios['vector_n4096_vs_fused_kernel']:.2f}x of it", ""),
         ("`SyncVectorEnv` of `Pendulum-v1`, N = 64", f"{vector['Pendulum-v1 SyncVectorEnv N=64']['env_steps_per_s']:,.0f} env-steps/s", ""),
         (f"SB3 PPO, {p['ppo']['timesteps']} steps, identical settings, 1 torch thread",
          f"{ratios['ppo_dive_vs_pendulum']:.2f}x `Pendulum-v1`'s frames/s", target("ppo_dive_vs_pendulum")),
@@ -356,11 +424,19 @@ def _print_report(p: dict[str, Any], big: str) -> None:
     print("single env, steps/s (gym.make, fixed action):")
     for name, rate in p["single_env"]["steps_per_s"].items():
         print(f"  {name:<24} {rate:>12,.0f}   {rate / p['single_env']['steps_per_s']['Pendulum-v1']:.2f}x Pendulum")
-    print("vector env, env-steps/s:")
-    for n, r in p["vector_env"]["BAUVDive-v0"].items():
-        print(f"  BAUVDive-v0 N={n:<6} {r['env_steps_per_s']:>14,.0f}   (reset {r['reset_s']:.2f} s)")
-    for name, r in p["vector_env"]["extra"].items():
-        print(f"  {name:<24} {r['env_steps_per_s']:>12,.0f}")
+    vector = p["vector_env"]
+    threads = vector["threads"]
+    print("vector env, env-steps/s (the fused kernel alone in brackets), threads: " + " / ".join(map(str, threads)))
+    runs = [vector["by_threads"][str(count)] for count in threads]
+    for n in vector["BAUVDive-v0"]:
+        cells = "  ".join(f"{run['BAUVDive-v0'][n]['env_steps_per_s']:>12,.0f} ({run['BAUVDive-v0'][n]['kernel_env_steps_per_s']:>12,.0f})" for run in runs)
+        print(f"  BAUVDive-v0 N={n:<6} {cells}")
+    for name in runs[0]["extra"]:
+        cells = "  ".join(f"{run['extra'][name]['env_steps_per_s']:>12,.0f} ({run['extra'][name]['kernel_env_steps_per_s']:>12,.0f})" for run in runs)
+        print(f"  {name:<24} {cells}")
+    for name, r in vector["extra"].items():
+        if name not in runs[0]["extra"]:
+            print(f"  {name:<24} {r['env_steps_per_s']:>12,.0f}")
     print(f"  Pendulum-v1 SyncVectorEnv N=64 {p['vector_env']['Pendulum-v1 SyncVectorEnv N=64']['env_steps_per_s']:>9,.0f}")
     print("step cost vs RK4 sub-steps:")
     vec_key = next(k for k in p["substeps"] if k.startswith("vector"))
