@@ -170,7 +170,7 @@ def cost(per_group: int, track_names: tuple[str, ...] = tracks.TRACKS) -> str:
         share, median, p99 = _solve_summary(row["stats"])
         lines.append(f"| {track} | {tracks.PLANE[env_id]} | {label} | {row['episodes']} | {row['controller'] / row['episodes']:.2f} s "
                      f"| {row['total'] / row['episodes']:.2f} s | {share * 100:.1f} % | {median:.3f} / {p99:.2f} ms "
-                     f"| {row['failed']} / {row['episodes']} | {row['full_episodes']}, {row['full']:.0f} s |")
+                     f"| {row['failed']:.0f} / {row['episodes']} | {row['full_episodes']}, {row['full']:.0f} s |")
     return "\n".join(lines)
 
 
