@@ -61,6 +61,8 @@ class PolicySpec:
     upper_bound: bool = False  # an oracle: shown next to the others, never ranked
     tuned_row: str | None = None  # baselines.tuned row: the design tuned for the track (TUNED_FOR), on top of `design`
     reference: bool = False  # thesis settings of a controller that has a tuned row: shown, ranked through its tuned row
+    # (track, k): on that track only the first k cases of each env configuration (a documented subset, for cost)
+    subset: tuple[tuple[str, int], ...] = ()
 
     @property
     def ranked(self) -> bool:
@@ -77,9 +79,10 @@ POLICIES = (
     PolicySpec("servo k=0 tuned", "servo", tuned_row="servo k=0"),
     PolicySpec("servo k=2 tuned", "servo", tuned_row="servo k=2"),
     PolicySpec("ppo", "ppo"),
-    # 2-30 s an episode (an OSQP solve a step): only when named, e.g. --policies servo ppo mpc
-    PolicySpec("mpc", "mpc", default=False),
-    PolicySpec("mpc-oracle (true plant; upper bound)", "mpc-oracle", default=False, upper_bound=True),
+    # realistic track: OSQP runs at 64-79 % of the steps (the rate limit binds under sensor noise), 7-13 s
+    # of CPU an episode (python -m benchmarks.mpc_check --cost), so there the MPCs run a subset
+    PolicySpec("mpc", "mpc", subset=(("realistic", 2),)),
+    PolicySpec("mpc-oracle (true plant; upper bound)", "mpc-oracle", upper_bound=True, subset=(("realistic", 2),)),
 )
 POLICY_ORDER = [p.label for p in POLICIES]
 # the tuned rows run the design tuned on the validation split of this track's conditions; held-out
@@ -150,7 +153,7 @@ def run_job(job: tuple[PolicySpec, list[tracks.Case], str, str]) -> list[dict]:
     spec, cases, models_dir, driver = job
     first = cases[0]
     rows = [{"track": c.track, "env_id": c.env_id, "fin_frequency": c.fin_frequency, "case": c.name, "seed": c.seed,
-             "policy": spec.label, "ranked": spec.ranked} for c in cases]
+             "policy": spec.label, "ranked": spec.ranked and c.track not in dict(spec.subset)} for c in cases]
     try:
         env = _make_env(first, observation_mode(spec))
         policy = make_policy(spec, env, first, models_dir)
@@ -199,7 +202,9 @@ def git_commit() -> str:
         return "unknown"
 
 
-JOB_COST = {"adaptive-dive": 3.0, "ppo": 2.0, "mpc": 20.0, "mpc-oracle": 20.0}  # rough relative cost per episode (scheduling only)
+# rough CPU s per episode (scheduling only: the costliest jobs start first; mpc_check --cost for the MPCs)
+JOB_COST = {"adaptive-dive": 0.1, "ppo": 0.05, "mpc": 0.3, "mpc-oracle": 0.3, ("mpc", "realistic"): 10.0,
+            ("mpc-oracle", "realistic"): 8.0}
 DEFAULT_OUT = "results/compare"
 MAX_FIN_FREQUENCY = 20.0  # Hz; the thesis runs 6 and 8 Hz: a CLI sanity bound, not a model limit
 FULL = {"draws": 47, "held_out_per_condition": 10, "realistic_episodes": 100}  # >= 100 episodes per (policy, plane, track)
@@ -241,7 +246,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         help="batched: each group of cases with one env configuration as one native vector env "
                              "(default); single: one gym.make env, episode after episode (the same numbers, slower)")
     parser.add_argument("--policies", type=_policy_name, nargs="+", default=None,
-                        help="policy labels or controller names (default: all but the MPCs)")
+                        help="policy labels or controller names (default: all)")
     parser.add_argument("--models", default="agents/models", help="folder with dive/ and yaw/ PPO models")
     parser.add_argument("--episode-duration", type=cli.number(0, low_open=True), default=None,
                         help="seconds, > 0 (default: the env's 60 s)")
@@ -292,7 +297,11 @@ def run_jobs(jobs: list, workers: int) -> list[dict]:
     """Every job's rows; the largest jobs first, so the two workers finish together."""
     from tqdm import tqdm
 
-    jobs = sorted(jobs, key=lambda j: -len(j[1]) * JOB_COST.get(j[0].controller, 1.0))
+    def cost(job) -> float:
+        spec, cases = job[0], job[1]
+        return len(cases) * JOB_COST.get((spec.controller, cases[0].track), JOB_COST.get(spec.controller, 0.03))
+
+    jobs = sorted(jobs, key=cost, reverse=True)
     episodes = sum(len(j[1]) for j in jobs)
     rows: list[dict] = []
     with tqdm(total=episodes, desc="episodes") as bar:
@@ -318,8 +327,8 @@ def main(argv: list[str] | None = None) -> int:
     named = args.policies
     specs = [p for p in POLICIES if (p.default if named is None else (p.label in named or p.controller in named))]
     cases = build_cases(args)
-    jobs = [(s, group, args.models, args.driver) for group in group_cases(cases) for s in specs
-            if group[0].env_id in s.env_ids]
+    jobs = [(s, group[: dict(s.subset).get(group[0].track)], args.models, args.driver) for group in group_cases(cases)
+            for s in specs if group[0].env_id in s.env_ids]
     start = time.perf_counter()
     rows = run_jobs(jobs, args.workers)
     wall = time.perf_counter() - start
@@ -338,7 +347,9 @@ def main(argv: list[str] | None = None) -> int:
                 "env_kwargs": {} if args.episode_duration is None else {"episode_duration": args.episode_duration},
                 "bootstrap_resamples": args.bootstrap, "models": args.models, "workers": args.workers, "driver": args.driver,
                 "seeds": {t: sorted({c.seed for c in cases if c.track == t}) for t in TRACKS},
-                "policies": [dataclasses.asdict(s) for s in specs], "wall_time_s": wall, "episodes": len(rows)}
+                "policies": [dataclasses.asdict(s) for s in specs], "wall_time_s": wall, "episodes": len(rows),
+                "subsets": [f"{s.label} on the {track} track: the first {k} cases of each plane and fin frequency"
+                            for s in specs for track, k in s.subset if track in {c.track for c in cases}]}
     text = markdown(aggs, rankings, rows, settings)
     with atomic.atomic_folder(args.out) as work:  # tables and figures of one run, swapped in together
         with open(os.path.join(work, "compare.md"), "w") as fh:

@@ -194,6 +194,9 @@ def markdown(aggs: list[dict], ranks: list[dict], rows: list[dict], settings: di
               "CIs: 95 % bootstrap (BCa, scipy.stats.bootstrap, "
               f"{settings['bootstrap_resamples']} resamples); failures: Wilson 95 % interval. Effort is the fin's applied "
               "angle (after the actuator model on the realistic track). Errors in m (dive) and deg (yaw).\n\n")
+    if settings.get("subsets"):
+        buf.write("Rows that ran a subset of a track's cases, for their cost, and are therefore not ranked on it: "
+                  + "; ".join(settings["subsets"]) + ".\n\n")
     for track in TRACKS:
         if not any(a["track"] == track for a in aggs):
             continue
@@ -224,7 +227,10 @@ def solve_time_table(rows: list[dict]) -> str:
     buf.write("## Per-step solve time (ms; control period 7.8 ms at 8 Hz, 10.4 ms at 6 Hz)\n\n"
               "Median of the episodes' medians, and the largest episode 99th percentile; wall clock (includes "
               "preemption by other load on the machine) and this thread's CPU time. OSQP runs only at the steps "
-              "where the unconstrained optimum breaks a constraint (share of steps shown).\n\n"
+              "where the unconstrained optimum breaks a constraint (share of steps shown). In this batched run the "
+              "closed-form part of a step is computed once for the whole batch and shared equally among its episodes; "
+              "one vehicle alone pays all of it: 0.02-0.03 ms median on the thesis env (`python -m benchmarks.mpc_check` "
+              "times the single-env controller; docs/controllers.md).\n\n"
               "| track | plane | policy | episodes | wall median | wall p99 (max) | CPU median | CPU p99 (max) | OSQP share of steps |\n"
               "|---|---|---|---|---|---|---|---|---|\n")
     keys = sorted({(r["track"], r["env_id"], r["policy"]) for r in timed}, key=lambda k: (TRACKS.index(k[0]), ENV_IDS.index(k[1]), k[2]))
@@ -274,6 +280,8 @@ def readme_section(aggs: list[dict], ranks: list[dict], settings: dict) -> str:
         buf.write(f"| {a['track']} | {tracks.PLANE[a['env_id']]} | {a['policy']} | {a['episodes']} "
                   f"| {_ci(m['rms_error_steady'], 'median', e)} {_unit(a['env_id'])} | {_failures(a)} | {_f(m['return']['mean'])} "
                   f"| {_f(m['rms_beta_rate']['mean'] * d)} | {_f(m['beta_p2p_steady']['median'] * d)} |\n")
+    if settings.get("subsets"):
+        buf.write("\nOn a subset of a track (not ranked there): " + "; ".join(settings["subsets"]) + ".\n")
     buf.write("\nIn one line per track and plane (computed from the table; among the ranked rows: the tuned ones stand for "
               "their controller, thesis settings and upper bounds are for reference):\n\n")
     for track in TRACKS:
