@@ -17,6 +17,26 @@ import sys
 from benchmarks import atomic
 
 
+def save_return_curve(steps, mean_return, png: str, title: str, ylabel: str, band=None) -> None:
+    """One run's return against learner steps (with a (low, high) band if given), written atomically."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    ax.plot(steps, mean_return, marker="o")
+    if band is not None:
+        ax.fill_between(steps, band[0], band[1], alpha=0.3)
+    ax.set_xlabel("learner steps")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    atomic.save_figure(fig, png, dpi=100)
+    plt.close(fig)
+
+
 def plot_stages(folder: str) -> str:
     import matplotlib
 

@@ -272,23 +272,12 @@ def _env_factory(env_id: str, args: Args, fin_frequency: float):
 
 
 def plot_curve(evaluations_npz: str, png: str, title: str) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from .curves import save_return_curve
 
     data = np.load(evaluations_npz)
     steps, results = data["timesteps"], data["results"]
-    fig, ax = plt.subplots(figsize=(6, 3.5))
-    ax.plot(steps, results.mean(axis=1), marker="o")
-    ax.fill_between(steps, results.min(axis=1), results.max(axis=1), alpha=0.3)
-    ax.set_xlabel("learner steps")
-    ax.set_ylabel("evaluation return (learner reward)")
-    ax.set_title(title)
-    ax.grid(True, alpha=0.3)
-    fig.tight_layout()
-    atomic.save_figure(fig, png, dpi=100)
-    plt.close(fig)
+    save_return_curve(steps, results.mean(axis=1), png, title, "evaluation return (learner reward)",
+                      band=(results.min(axis=1), results.max(axis=1)))
 
 
 def save_checkpoint(model, folder: str) -> Checkpoint:

@@ -159,20 +159,10 @@ def run_trial(spec: TrialSpec, folder: str) -> dict[str, Any]:
 
 
 def _plot_curve(points: list[dict], png: str, title: str) -> None:
-    import matplotlib
+    from .curves import save_return_curve
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 3.5))
-    ax.plot([p["timesteps"] for p in points], [p["mean_return"] for p in points], marker="o")
-    ax.set_xlabel("learner steps")
-    ax.set_ylabel("training episode return (learner reward)")
-    ax.set_title(title)
-    ax.grid(True, alpha=0.3)
-    fig.tight_layout()
-    atomic.save_figure(fig, png, dpi=100)
-    plt.close(fig)
+    save_return_curve([p["timesteps"] for p in points], [p["mean_return"] for p in points], png, title,
+                      "training episode return (learner reward)")
 
 
 def load_trial(folder: str) -> dict[str, Any]:

@@ -637,11 +637,7 @@ class MPCBatch(BatchPolicy):
         self._episodes = _Episodes(designs, c.delay_steps)
 
     def act(self, observations) -> np.ndarray:
-        obs = np.asarray(observations, dtype=float)
-        expected = (self.n, *self.controller.designed_for.observation_shape)
-        if obs.shape != expected:
-            raise ValueError(f"controller {self.controller.name!r} batch of {self.n}: observations must have shape "
-                             f"{expected}; got {obs.shape}")
+        obs = self.checked_observations(observations)
         if self._episodes is None:
             self.reset()
         return self.controller._step(self._episodes, obs).astype(np.float32)
