@@ -268,7 +268,7 @@ def verdict(aggs: list[dict], track: str, env_id: str) -> str:
 def readme_section(aggs: list[dict], ranks: list[dict], settings: dict) -> str:
     buf = io.StringIO()
     buf.write(f"{stamp(settings)} (`make benchmark`). Every policy runs the same cases, seeds and draws within a "
-              "track; per (policy, plane, track) the episodes shown. Median steady RMS error (last 20 s, completed "
+              "track (the subsets named below aside); per (policy, plane, track) the episodes shown. Median steady RMS error (last 20 s, completed "
               "episodes) and failure rate, each with its 95 % CI (bootstrap; Wilson), RMS bias-angle rate and the "
               "bias-angle swing within a fin period. Full tables, every metric and the rankings: "
               "[docs/compare.md](docs/compare.md).\n\n")
