@@ -12,7 +12,7 @@ import os
 
 import numpy as np
 
-from baselines.base import BatchPolicy, Controller
+from baselines.base import BatchPolicy, Controller, checked_batch_size
 
 from .features import AgentFeatures
 
@@ -110,7 +110,7 @@ class PPOBatch(BatchPolicy):
 
     def __init__(self, controller: PPOPolicy, n: int):
         super().__init__(controller, 1)  # one member, stepped on the whole batch
-        self.n = int(n)
+        self.n = checked_batch_size(n)
 
     def reset(self, env=None) -> None:
         if env is not None:

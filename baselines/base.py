@@ -157,13 +157,18 @@ class Controller(ABC):
         return (actions if batched else actions[0]), None
 
 
+def checked_batch_size(n) -> int:
+    """The number of episodes of a batch, or ValueError naming the bad value and the valid range."""
+    if int(n) != n or n < 1:
+        raise ValueError(f"n={n!r} is not valid; a batch has an integer number of episodes >= 1")
+    return int(n)
+
+
 class BatchPolicy:
     """`n` independent episodes of one controller design (`Controller.batch`)."""
 
     def __init__(self, controller: Controller, n: int):
-        if int(n) != n or n < 1:
-            raise ValueError(f"n={n!r} is not valid; a batch has an integer number of episodes >= 1")
-        self.controller, self.n = controller, int(n)
+        self.controller, self.n = controller, checked_batch_size(n)
         self.observes = controller.observes
         if controller.vectorised:
             self._members = [copy.copy(controller)]

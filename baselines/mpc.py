@@ -64,7 +64,7 @@ from ._periodic_lq import (
     periodic_riccati,
     rate_augmented,
 )
-from .base import BatchPolicy, Controller
+from .base import BatchPolicy, Controller, checked_batch_size
 
 DESIGN_ARGUMENTS = {
     "horizon_periods": "prediction horizon in fin periods (N = periods x steps per period), integer >= 1",
@@ -614,9 +614,7 @@ class MPCBatch(BatchPolicy):
     per episode, with its own solvers and warm start, only where the unconstrained optimum is infeasible."""
 
     def __init__(self, controller: "ModelPredictiveController", n: int):
-        if int(n) != n or n < 1:
-            raise ValueError(f"n={n!r} is not valid; a batch has an integer number of episodes >= 1")
-        self.controller, self.n = controller, int(n)
+        self.controller, self.n = controller, checked_batch_size(n)
         self.observes = controller.observes
         self._episodes: _Episodes | None = None
 

@@ -134,9 +134,9 @@ def run_episodes(vector_env, policy, seeds: list[int], options: list[dict | None
 
 def _reset_each(vector_env, seeds: list[int], options: list[dict | None]):
     """Reset vehicle i with seeds[i] and options[i]: one reset per distinct options (a masked reset each)."""
-    groups: dict[bytes, list[int]] = {}
+    groups: dict[str, list[int]] = {}
     for i, opts in enumerate(options):
-        key = repr(sorted((k, np.asarray(v).tolist()) for k, v in (opts or {}).items())).encode()
+        key = repr(sorted((k, np.asarray(v).tolist()) for k, v in (opts or {}).items()))
         groups.setdefault(key, []).append(i)
     n = len(seeds)
     for indices in groups.values():

@@ -92,6 +92,10 @@ def test_batch_policy_checks_its_input():
         batch.act(np.zeros((2, 9)))
     with pytest.raises(ValueError, match="n=0"):
         make_controller("servo", env, k=0).batch(0)
+    from agents.policy import PPOPolicy
+
+    with pytest.raises(ValueError, match="n=0"):
+        PPOPolicy(env, model_path=MODELS["BAUVDive-v0"]).batch(0)  # its own batch class, the same check
     with pytest.raises(ValueError, match="3 seeds and 3 options for a vector env of num_envs=2"):
         run_episodes(gym.make_vec("BAUVDive-v0", num_envs=2, observation="state"), make_controller("servo", env, k=0),
                      [1, 2, 3], [None] * 3)
