@@ -67,39 +67,27 @@ class PlaneSpec:
     default_substeps: int  # RK4 sub-steps per default control step: 10 s open loop within 1e-6 of solve_ivp
 
 
-DIVE = PlaneSpec(
-    name="dive",
-    plant_type=DivePlant,
-    derivatives=dive_derivatives,
-    coefficients=dive_coefficients,
-    coefficient_type=DiveCoefficients,
-    state_names=DIVE_STATE_NAMES,
-    output_index=2,
-    output_unit="m",
-    envelope=(5.0, 5.0, 100.0, math.radians(80.0)),
-    target_range=(-3.0, 3.0),
-    error_scale=0.5,
-    default_fin_set="sec3.3",
-    default_d_cg={"sec3.3": D_CG_BY_CHAPTER[4], "sec6.4": D_CG_BY_CHAPTER[6]},
-    default_substeps=4,
-)
-
-YAW = PlaneSpec(
-    name="yaw",
-    plant_type=YawPlant,
-    derivatives=yaw_derivatives,
-    coefficients=yaw_coefficients,
-    coefficient_type=YawCoefficients,
-    state_names=YAW_STATE_NAMES,
-    output_index=2,
-    output_unit="rad",
-    envelope=(5.0, 5.0, 2.0 * math.pi, 1000.0, 1000.0),
-    target_range=(-math.radians(45.0), math.radians(45.0)),
-    error_scale=0.05,
-    default_fin_set="sec3.3",
-    default_d_cg={"sec3.3": D_CG_BY_CHAPTER[3], "sec6.4": D_CG_BY_CHAPTER[3]},
-    default_substeps=8,
-)
+# The two planes side by side, one PlaneSpec field a row: (dive, yaw).
+_PLANE_TABLE: dict[str, tuple[Any, Any]] = {
+    "name": ("dive", "yaw"),
+    "plant_type": (DivePlant, YawPlant),
+    "derivatives": (dive_derivatives, yaw_derivatives),
+    "coefficients": (dive_coefficients, yaw_coefficients),
+    "coefficient_type": (DiveCoefficients, YawCoefficients),
+    "state_names": (DIVE_STATE_NAMES, YAW_STATE_NAMES),
+    "output_index": (2, 2),  # z (eq 2.3), psi (eq 2.9)
+    "output_unit": ("m", "rad"),
+    "envelope": ((5.0, 5.0, 100.0, math.radians(80.0)), (5.0, 5.0, 2.0 * math.pi, 1000.0, 1000.0)),
+    "target_range": ((-3.0, 3.0), (-math.radians(45.0), math.radians(45.0))),
+    "error_scale": (0.5, 0.05),
+    "default_fin_set": ("sec3.3", "sec3.3"),
+    "default_d_cg": (
+        {"sec3.3": D_CG_BY_CHAPTER[4], "sec6.4": D_CG_BY_CHAPTER[6]},
+        {"sec3.3": D_CG_BY_CHAPTER[3], "sec6.4": D_CG_BY_CHAPTER[3]},
+    ),
+    "default_substeps": (4, 8),
+}
+DIVE, YAW = (PlaneSpec(**{field: pair[column] for field, pair in _PLANE_TABLE.items()}) for column in (0, 1))
 
 
 def _positive(name: str, value: float) -> float:
