@@ -1,8 +1,12 @@
-"""Issue 10 acceptance: stock SB3 PPO (default hyperparameters) on an RL id, then the fraction of
+"""Issue 10 acceptance: a stock SB3 algorithm (default hyperparameters; PPO unless --algo) on an RL id, then the fraction of
 nominal episodes (fin scale 1) that reach the set point and stay within 5 % (floor 0.02 m /
 0.25 deg) from at most 10 s before the end of the episode.
 
     python -m agents.acceptance --env-id BAUVDiveRL-v0 --total-timesteps 300000 --n-envs 4 --episodes 20
+    python -m agents.acceptance --algo sac --env-id BAUVDiveRL-v0 --total-timesteps 200000 --n-envs 1 --episodes 20
+
+The model is `algorithm_class(algo)("MlpPolicy", venv, seed=seed)`: nothing but SB3's defaults
+(for SAC, one gradient step per `venv.step`, so --n-envs 1 is SB3's stock setting).
 
 Training runs on the native SB3 VecEnv (bauv_gym.sb3.make_vec_env); evaluation on single
 `gym.make(env_id, fin_uncertainty=0)` envs with seeds from --eval-seed, deterministic actions,
@@ -19,7 +23,7 @@ import time
 import gymnasium as gym
 import numpy as np
 
-from benchmarks import cli
+from benchmarks import atomic, cli
 
 SETTLE_FLOOR = {"dive": 0.02, "yaw": math.radians(0.25)}
 
@@ -69,6 +73,8 @@ def evaluate(model, env_id: str, episodes: int, seed: int, **env_kwargs) -> list
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--algo", choices=("ppo", "a2c", "sac", "td3", "ddpg"), default="ppo",
+                        help="stable-baselines3 algorithm, with its default hyperparameters")
     parser.add_argument("--env-id", default="BAUVDiveRL-v0")
     parser.add_argument("--total-timesteps", type=cli.number(1, integer=True), default=300_000)
     parser.add_argument("--n-envs", type=cli.number(1, integer=True), default=4)
@@ -77,20 +83,25 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--eval-seed", type=cli.number(0, 2**31 - 1, integer=True), default=500)
     parser.add_argument("--load", default="", help="evaluate this saved model instead of training one")
     parser.add_argument("--out", default="", help="folder for model.zip and acceptance.json (optional)")
+    parser.add_argument("--force", action="store_true", help="replace what a non-empty --out holds")
     args = parser.parse_args(argv)
 
+    if args.out:
+        cli.check_out_folder(parser, args.out, args.force, in_place=True)
     import torch
-    from stable_baselines3 import PPO
 
     import bauv_gym  # noqa: F401
     from bauv_gym.sb3 import make_vec_env
 
+    from .sb3_policy import algorithm_class
+
     torch.set_num_threads(1)
+    algorithm = algorithm_class(args.algo)
     if args.load:
-        model, wall = PPO.load(args.load, device="cpu"), math.nan
+        model, wall = algorithm.load(args.load, device="cpu"), math.nan
     else:
         venv = make_vec_env(args.env_id, n_envs=args.n_envs, seed=args.seed)
-        model = PPO("MlpPolicy", venv, seed=args.seed, device="cpu", verbose=0)  # stock hyperparameters
+        model = algorithm("MlpPolicy", venv, seed=args.seed, device="cpu", verbose=0)  # stock hyperparameters
         start = time.perf_counter()
         model.learn(total_timesteps=args.total_timesteps)
         wall = time.perf_counter() - start
@@ -98,17 +109,17 @@ def main(argv: list[str] | None = None) -> int:
     reached = np.mean([r["reached_5pct"] for r in rows])
     failed = np.mean([r["terminated"] for r in rows])
     rms = np.nanmedian([r["rms_offset_last_20s"] for r in rows]) if failed < 1 else math.nan
-    print(f"{args.env_id}: PPO defaults, {model.num_timesteps} steps in {wall:.0f} s; nominal episodes: "
+    print(f"{args.env_id}: {args.algo.upper()} defaults, {model.num_timesteps} steps in {wall:.0f} s; nominal episodes: "
           f"reached 5 % {reached:.0%}, failed {failed:.0%}, median RMS of output - set point over the last 20 s {rms:.4g}")
     if args.out:
         import os
 
-        os.makedirs(args.out, exist_ok=True)
         if not args.load:
-            model.save(os.path.join(args.out, "model.zip"))
-        with open(os.path.join(args.out, "acceptance.json"), "w") as fh:
-            json.dump({"args": vars(args), "wall_s": wall, "timesteps": int(model.num_timesteps),
-                       "reached_5pct": float(reached), "failed": float(failed), "episodes": rows}, fh, indent=1)
+            with atomic.atomic_path(os.path.join(args.out, "model.zip")) as tmp:
+                model.save(tmp)
+        atomic.write_json(os.path.join(args.out, "acceptance.json"),
+                          {"args": vars(args), "wall_s": wall, "timesteps": int(model.num_timesteps),
+                           "reached_5pct": float(reached), "failed": float(failed), "episodes": rows}, indent=1)
     return 0
 
 

@@ -1,0 +1,35 @@
+"""agents.acceptance: stock SB3 on an RL id, then the nominal reached/failed fractions (tiny budget)."""
+
+import json
+
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from agents import acceptance
+
+
+def test_stock_sac_tiny_run_writes_its_record(tmp_path, capsys):
+    out = tmp_path / "sac"
+    rc = acceptance.main(["--algo", "sac", "--env-id", "BAUVYawRL-v0", "--total-timesteps", "200", "--n-envs", "1",
+                          "--episodes", "1", "--out", str(out)])
+    assert rc == 0
+    record = json.loads((out / "acceptance.json").read_text())
+    assert record["args"]["algo"] == "sac" and record["timesteps"] == 200
+    assert (out / "model.zip").stat().st_size > 0
+    (episode,) = record["episodes"]
+    assert episode["seed"] == 500 and record["failed"] == float(episode["terminated"])
+    assert "SAC defaults, 200 steps" in capsys.readouterr().out
+    # the saved model loads back under the same algorithm and gives the same verdict
+    assert acceptance.main(["--algo", "sac", "--env-id", "BAUVYawRL-v0", "--load", str(out / "model.zip"),
+                            "--episodes", "1", "--out", str(out), "--force"]) == 0
+    again = json.loads((out / "acceptance.json").read_text())
+    assert again["episodes"][0]["env_return"] == pytest.approx(episode["env_return"], rel=1e-12)
+
+
+def test_non_empty_out_needs_force(tmp_path):
+    (tmp_path / "old.txt").write_text("a previous run")
+    with pytest.raises(SystemExit) as exit_info:
+        acceptance.main(["--algo", "sac", "--total-timesteps", "10", "--episodes", "1", "--out", str(tmp_path)])
+    assert exit_info.value.code == 2
+    assert (tmp_path / "old.txt").read_text() == "a previous run"
