@@ -8,66 +8,39 @@ nominal episodes (fin scale 1) that reach the set point and stay within 5 % (flo
 The model is `algorithm_class(algo)("MlpPolicy", venv, seed=seed)`: nothing but SB3's defaults
 (for SAC, one gradient step per `venv.step`, so --n-envs 1 is SB3's stock setting).
 
-Training runs on the native SB3 VecEnv (bauv_gym.sb3.make_vec_env); evaluation on single
-`gym.make(env_id, fin_uncertainty=0)` envs with seeds from --eval-seed, deterministic actions,
-every control step recorded.
+Training runs on the native SB3 VecEnv (bauv_gym.sb3.make_vec_env); evaluation on the raw env of
+`gym.make(env_id, fin_uncertainty=0)` with seeds from --eval-seed, deterministic actions, through
+the benchmark's evaluator (`bauv_gym.evaluation.run_episode` / `episode_metrics`: "reached 5 %",
+"failed", steady RMS over the last 20 s), the RL view replayed by `agents.sb3_policy.SB3Policy`.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
+import os
+import shutil
+import tempfile
 import time
 
-import gymnasium as gym
 import numpy as np
 
 from benchmarks import atomic, cli
 
-SETTLE_FLOOR = {"dive": 0.02, "yaw": math.radians(0.25)}
+def evaluate(model_path: str, env_id: str, episodes: int, seed: int, **env_kwargs) -> list[dict]:
+    """The benchmark's metrics (bauv_gym.evaluation) of `episodes` episodes of the saved model on the
+    raw env under `env_id`, seeds seed, seed + 1, ...; the RL view replayed by agents.sb3_policy."""
+    from bauv_gym.evaluation import episode_metrics, run_episode
 
+    from .sb3_policy import SB3Policy, TrainedEnv, make_eval_env
 
-class _ErrorLog(gym.Wrapper):
-    """Records (time, output - set point) of every control step of the raw env (as bauv_gym.evaluation's settling time)."""
-
-    def reset(self, **kwargs):
-        obs, info = self.env.reset(**kwargs)
-        self.log = [(info["time"], info["true_output"] - info["target"])]
-        return obs, info
-
-    def step(self, action):
-        obs, reward, terminated, truncated, info = self.env.step(action)
-        self.log.append((info["time"], info["true_output"] - info["target"]))
-        return obs, reward, terminated, truncated, info
-
-
-def evaluate(model, env_id: str, episodes: int, seed: int, **env_kwargs) -> list[dict]:
-    from bauv_gym.wrappers import RLWrapper
-
+    env, config = make_eval_env(TrainedEnv(env_id), **env_kwargs)
+    policy = SB3Policy(env, model_path=model_path, config=config)
     rows = []
     for i in range(episodes):
-        made = gym.make(env_id, **env_kwargs)  # RLWrapper over the raw env: log between the two
-        raw = made.unwrapped
-        log = _ErrorLog(raw)
-        env = RLWrapper(log, made.get_wrapper_attr("config"))
-        obs, _ = env.reset(seed=seed + i)
-        total, terminated = 0.0, False
-        while True:
-            action, _ = model.predict(obs, deterministic=True)
-            obs, _, terminated, truncated, info = env.step(action)
-            total += info["env_reward"]
-            if terminated or truncated:
-                break
-        t, e = np.array(log.log).T
-        band = max(0.05 * abs(raw.target), SETTLE_FLOOR[raw.spec_plane.name])
-        outside = np.flatnonzero(np.abs(e) > band)
-        settle = 0.0 if outside.size == 0 else (t[outside[-1] + 1] if outside[-1] + 1 < t.size else math.inf)
-        complete = not terminated
-        rows.append({"seed": seed + i, "target": raw.target, "env_return": total, "terminated": bool(terminated),
-                     "settling_time_5pct": float(settle),
-                     "reached_5pct": bool(complete and settle <= raw.episode_duration - 10.0),
-                     "rms_offset_last_20s": float(np.sqrt(np.mean(e[t >= raw.episode_duration - 20.0] ** 2))) if complete else math.nan})
+        traj = run_episode(env, policy, seed=seed + i)
+        metrics = episode_metrics(traj, env.spec_plane.name, env.control_period, env.episode_duration)
+        rows.append({"seed": seed + i, "target": traj.target, **metrics})
     return rows
 
 
@@ -97,26 +70,27 @@ def main(argv: list[str] | None = None) -> int:
 
     torch.set_num_threads(1)
     algorithm = algorithm_class(args.algo)
-    if args.load:
-        model, wall = algorithm.load(args.load, device="cpu"), math.nan
-    else:
-        venv = make_vec_env(args.env_id, n_envs=args.n_envs, seed=args.seed)
-        model = algorithm("MlpPolicy", venv, seed=args.seed, device="cpu", verbose=0)  # stock hyperparameters
-        start = time.perf_counter()
-        model.learn(total_timesteps=args.total_timesteps)
-        wall = time.perf_counter() - start
-    rows = evaluate(model, args.env_id, args.episodes, args.eval_seed, fin_uncertainty=0.0)
+    with tempfile.TemporaryDirectory() as scratch:
+        model_path = args.load or os.path.join(scratch, "model.zip")
+        if args.load:
+            model, wall = algorithm.load(args.load, device="cpu"), math.nan
+        else:
+            venv = make_vec_env(args.env_id, n_envs=args.n_envs, seed=args.seed)
+            model = algorithm("MlpPolicy", venv, seed=args.seed, device="cpu", verbose=0)  # stock hyperparameters
+            start = time.perf_counter()
+            model.learn(total_timesteps=args.total_timesteps)
+            wall = time.perf_counter() - start
+            model.save(model_path)
+        rows = evaluate(model_path, args.env_id, args.episodes, args.eval_seed, fin_uncertainty=0.0)
+        if args.out and not args.load:
+            with atomic.atomic_path(os.path.join(args.out, "model.zip")) as tmp:
+                shutil.copyfile(model_path, tmp)
     reached = np.mean([r["reached_5pct"] for r in rows])
-    failed = np.mean([r["terminated"] for r in rows])
-    rms = np.nanmedian([r["rms_offset_last_20s"] for r in rows]) if failed < 1 else math.nan
+    failed = np.mean([r["failed"] for r in rows])
+    rms = np.nanmedian([r["rms_error_steady"] for r in rows]) if failed < 1 else math.nan
     print(f"{args.env_id}: {args.algo.upper()} defaults, {model.num_timesteps} steps in {wall:.0f} s; nominal episodes: "
           f"reached 5 % {reached:.0%}, failed {failed:.0%}, median RMS of output - set point over the last 20 s {rms:.4g}")
     if args.out:
-        import os
-
-        if not args.load:
-            with atomic.atomic_path(os.path.join(args.out, "model.zip")) as tmp:
-                model.save(tmp)
         atomic.write_json(os.path.join(args.out, "acceptance.json"),
                           {"args": vars(args), "wall_s": wall, "timesteps": int(model.num_timesteps),
                            "reached_5pct": float(reached), "failed": float(failed), "episodes": rows}, indent=1)

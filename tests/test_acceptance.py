@@ -18,13 +18,13 @@ def test_stock_sac_tiny_run_writes_its_record(tmp_path, capsys):
     assert record["args"]["algo"] == "sac" and record["timesteps"] == 200
     assert (out / "model.zip").stat().st_size > 0
     (episode,) = record["episodes"]
-    assert episode["seed"] == 500 and record["failed"] == float(episode["terminated"])
+    assert episode["seed"] == 500 and record["failed"] == episode["failed"]
     assert "SAC defaults, 200 steps" in capsys.readouterr().out
     # the saved model loads back under the same algorithm and gives the same verdict
     assert acceptance.main(["--algo", "sac", "--env-id", "BAUVYawRL-v0", "--load", str(out / "model.zip"),
                             "--episodes", "1", "--out", str(out), "--force"]) == 0
     again = json.loads((out / "acceptance.json").read_text())
-    assert again["episodes"][0]["env_return"] == pytest.approx(episode["env_return"], rel=1e-12)
+    assert again["episodes"][0]["return"] == pytest.approx(episode["return"], rel=1e-12)
 
 
 def test_non_empty_out_needs_force(tmp_path):
