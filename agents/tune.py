@@ -109,11 +109,7 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.Namespace, list[
                         help="0: nominal evaluation episodes (fin scale 1)")
     parser.add_argument("--out", default="runs/tune")
     parser.add_argument("--force", action="store_true", help="write into a non-empty --out")
-    parser.add_argument("--address", default=None, help="a Ray cluster (e.g. auto, ray://host:10001); default: a local instance")
-    parser.add_argument("--num-cpus", type=cli.number(1, integer=True), default=None,
-                        help="CPUs of the local instance (default: all); ignored with --address")
-    parser.add_argument("--object-store-mb", type=cli.number(80, integer=True), default=200,
-                        help="object store of the local instance, MB (trials pass only small dicts)")
+    cli.add_ray_arguments(parser)
     parser.add_argument("--cpus-per-trial", type=cli.number(0, low_open=True), default=1.0)
     args = parser.parse_args(argv)
     names = [name for name, _ in args.grid]
@@ -140,13 +136,7 @@ def run(args: argparse.Namespace, specs: list[TrialSpec]) -> list[dict[str, Any]
 
     out = os.path.abspath(args.out)
     os.makedirs(out, exist_ok=True)
-    repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    runtime_env = {"env_vars": {"PYTHONPATH": repo, "OMP_NUM_THREADS": "1"}}
-    if args.address:
-        ray.init(address=args.address, runtime_env=runtime_env)
-    else:
-        ray.init(num_cpus=args.num_cpus, object_store_memory=args.object_store_mb * 1024 * 1024,
-                 include_dashboard=False, runtime_env=runtime_env, configure_logging=False)
+    cli.start_ray(args)  # local instance, or the cluster at --address (shared with benchmarks.tune_classical)
     try:
         configs = [{"spec": dataclasses.asdict(s), "folder": trial_folder(out, s)} for s in specs]
         tuner = tune.Tuner(

@@ -159,13 +159,15 @@ def diophantine_by_convolution(arx: ArxModel, f_star: np.ndarray) -> Stabilizer:
     return Stabilizer(c=x[:3], d=x[3:], condition=float(np.linalg.cond(M)))
 
 
-def default_f_star_roots(nominal: ArxModel) -> tuple[float | complex, ...]:
-    """Our F*: the nominal plant's stable sampled poles (|z| < 0.99) kept, FAST_F_STAR_ROOTS, the rest slow."""
+def default_f_star_roots(nominal: ArxModel, slow_root: float = SLOW_F_STAR_ROOT,
+                         fast_root: float = FAST_F_STAR_ROOTS[0]) -> tuple[float | complex, ...]:
+    """Our F*: the nominal plant's stable sampled poles (|z| < 0.99) kept, len(FAST_F_STAR_ROOTS) roots
+    at `fast_root`, the rest at `slow_root` (the defaults: SLOW_F_STAR_ROOT, FAST_F_STAR_ROOTS)."""
     poles = np.roots(np.concatenate([[1.0], nominal.a[::-1]]))
     kept = [float(p.real) if abs(p.imag) < 1e-9 else complex(p) for p in poles if abs(p) < 0.99]
     kept.sort(key=lambda p: (abs(p), np.imag(p)))
     n_slow = 2 * ORDER - len(kept) - len(FAST_F_STAR_ROOTS)  # >= 1: at most 4 plant poles are kept
-    return tuple(kept) + (SLOW_F_STAR_ROOT,) * n_slow + FAST_F_STAR_ROOTS
+    return tuple(kept) + (slow_root,) * n_slow + (fast_root,) * len(FAST_F_STAR_ROOTS)
 
 
 # ----- identifier (eq. 6.14-6.20) ---------------------------------------------------------
@@ -234,6 +236,8 @@ class AdaptiveDiveDesign:
     initial_estimate_factor: float = 1.2  # theta_p(0) = factor theta_p* (sec. 6.4: 1.2); > 0
     initial_estimate_scope: str = "fin"  # "theta": all of theta_p* (thesis); "fin": only b, d*
     f_star_roots: tuple[float, ...] | None = None  # 8 roots, |z| < 1; None: default_f_star_roots
+    slow_root: float = SLOW_F_STAR_ROOT  # default_f_star_roots' slow roots, (-1, 1); only without f_star_roots
+    fast_root: float = FAST_F_STAR_ROOTS[0]  # its three fast roots, (-1, 1); only without f_star_roots
     input_unit: float = 1.0  # rad per regressor unit of beta (the thesis: 1, beta in rad); > 0
     adapt: bool = True  # False: fixed certainty-equivalence design on theta_p(0)
 
@@ -250,10 +254,15 @@ class AdaptiveDiveDesign:
         number("k0", 0.0, math.inf)
         number("initial_estimate_factor", 0.0, math.inf)
         number("input_unit", 0.0, math.inf)
+        number("slow_root", -1.0, 1.0)
+        number("fast_root", -1.0, 1.0)
         if self.initial_estimate_scope not in INITIAL_ESTIMATE_SCOPES:
             raise ValueError(
                 f"initial_estimate_scope={self.initial_estimate_scope!r} is not valid; choose one of {INITIAL_ESTIMATE_SCOPES}"
             )
+        if self.f_star_roots is not None and (self.slow_root, self.fast_root) != (SLOW_F_STAR_ROOT, FAST_F_STAR_ROOTS[0]):
+            raise ValueError(f"slow_root={self.slow_root!r} / fast_root={self.fast_root!r} are not valid with f_star_roots; "
+                             "they place default_f_star_roots' roots, so give one or the other")
         if self.f_star_roots is not None:
             roots = np.asarray(self.f_star_roots)
             if roots.shape != (2 * ORDER,) or not np.all(np.isfinite(roots)) or np.any(np.abs(roots) >= 1.0):
@@ -325,7 +334,7 @@ class AdaptiveDiveController(Controller):
         else:
             theta0[[0, 1, 2, 3, 8]] *= s.initial_estimate_factor
         self.theta0 = theta0
-        roots = s.f_star_roots if s.f_star_roots is not None else default_f_star_roots(self.nominal_arx)
+        roots = s.f_star_roots if s.f_star_roots is not None else default_f_star_roots(self.nominal_arx, s.slow_root, s.fast_root)
         self.f_star_roots = tuple(roots)
         self.f_star = np.real(np.poly(roots))
         self.A_mu = companion(self.mu)

@@ -101,3 +101,26 @@ def check_out_file(parser: argparse.ArgumentParser, path: str, force: bool, defa
     _probe_folder(parser, flag, path, os.path.dirname(target))
     if os.path.exists(target) and not force and not _replaceable(path, default):
         parser.error(f"{flag} {path!r} exists; pass --force to replace it")
+
+
+def add_ray_arguments(parser: argparse.ArgumentParser, object_store_mb: int = 200) -> None:
+    """--address, --num-cpus and --object-store-mb of a script that runs on Ray (`start_ray`)."""
+    parser.add_argument("--address", default=None, help="a Ray cluster (e.g. auto, ray://host:10001); default: a local instance")
+    parser.add_argument("--num-cpus", type=number(1, integer=True), default=None,
+                        help="CPUs of the local instance (default: all); ignored with --address")
+    parser.add_argument("--object-store-mb", type=number(80, integer=True), default=object_store_mb,
+                        help="object store of the local instance, MB (trials pass only small dicts)")
+
+
+def start_ray(args: argparse.Namespace, env_vars: dict[str, str] | None = None) -> None:
+    """ray.init for `add_ray_arguments`' options: the cluster at --address, else a local instance of
+    --num-cpus CPUs. Its workers import this checkout (PYTHONPATH) with one OpenMP thread, plus `env_vars`."""
+    import ray
+
+    repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    runtime_env = {"env_vars": {"PYTHONPATH": repo, "OMP_NUM_THREADS": "1", **(env_vars or {})}}
+    if args.address:
+        ray.init(address=args.address, runtime_env=runtime_env)
+    else:
+        ray.init(num_cpus=args.num_cpus, object_store_memory=args.object_store_mb * 1024 * 1024,
+                 include_dashboard=False, runtime_env=runtime_env, configure_logging=False)

@@ -63,17 +63,17 @@ _VECTOR_ENVS: dict = {}
 _ENVS: dict = {}
 
 
-def _single_env(env_id: str, fin_frequency: float, kwargs: dict):
-    key = (env_id, fin_frequency, repr(sorted(kwargs.items())))
+def _single_env(env_id: str, fin_frequency: float, kwargs: dict, observation: str = "state"):
+    key = (env_id, fin_frequency, repr(sorted(kwargs.items())), observation)
     if key not in _ENVS:
-        _ENVS[key] = gym.make(env_id, fin_frequency=fin_frequency, observation="state", **kwargs)
+        _ENVS[key] = gym.make(env_id, fin_frequency=fin_frequency, observation=observation, **kwargs)
     return _ENVS[key]
 
 
-def _vector_env(env_id: str, fin_frequency: float, kwargs: dict, n: int):
-    key = (env_id, fin_frequency, repr(sorted(kwargs.items())), n)
+def _vector_env(env_id: str, fin_frequency: float, kwargs: dict, n: int, observation: str = "state"):
+    key = (env_id, fin_frequency, repr(sorted(kwargs.items())), n, observation)
     if key not in _VECTOR_ENVS:
-        _VECTOR_ENVS[key] = gym.make_vec(env_id, num_envs=n, fin_frequency=fin_frequency, observation="state", **kwargs)
+        _VECTOR_ENVS[key] = gym.make_vec(env_id, num_envs=n, fin_frequency=fin_frequency, observation=observation, **kwargs)
     return _VECTOR_ENVS[key]
 
 
@@ -93,16 +93,18 @@ class _Designs:
         return np.concatenate([member.act(observations[i * s:(i + 1) * s]) for i, member in enumerate(self.members)])
 
 
-def evaluate_many(makers: list, env_id: str, seeds: list[int], base: int, env_kwargs: dict) -> list[list[dict] | None]:
+def evaluate_many(makers: list, env_id: str, seeds: list[int], base: int, env_kwargs: dict,
+                  observation: str = "state") -> list[list[dict] | None]:
     """Per-episode metrics on `seeds` of each policy `maker(env)` builds (designed per fin frequency),
-    all run at once on one vector env per fin frequency; None for a maker that raises ValueError
-    (an invalid or unstable design). Each episode runs exactly as it would alone."""
+    all run at once on one vector env per fin frequency (`observation`: the env's observation mode,
+    the controllers' own); None for a maker that raises ValueError (an invalid or unstable design).
+    Each episode runs exactly as it would alone."""
     results: list[list[dict] | None] = [[] for _ in makers]
     for j, f in enumerate(FIN_FREQUENCIES):
         group = [s for s in seeds if (s - base) % len(FIN_FREQUENCIES) == j]
         if not group:
             continue
-        env = _single_env(env_id, f, env_kwargs)
+        env = _single_env(env_id, f, env_kwargs, observation)
         built = {}
         for i, maker in enumerate(makers):
             if results[i] is None:
@@ -114,7 +116,7 @@ def evaluate_many(makers: list, env_id: str, seeds: list[int], base: int, env_kw
         if not built:
             continue
         template = env.unwrapped
-        trajectories = run_episodes(_vector_env(env_id, f, env_kwargs, len(built) * len(group)),
+        trajectories = run_episodes(_vector_env(env_id, f, env_kwargs, len(built) * len(group), observation),
                                     _Designs(list(built.values()), len(group)), group * len(built))
         for position, i in enumerate(built):
             for traj in trajectories[position * len(group):(position + 1) * len(group)]:
@@ -123,9 +125,10 @@ def evaluate_many(makers: list, env_id: str, seeds: list[int], base: int, env_kw
     return results
 
 
-def evaluate(make_policy, env_id: str, seeds: list[int], base: int, env_kwargs: dict) -> list[dict] | None:
+def evaluate(make_policy, env_id: str, seeds: list[int], base: int, env_kwargs: dict,
+             observation: str = "state") -> list[dict] | None:
     """`evaluate_many` of one policy."""
-    return evaluate_many([make_policy], env_id, seeds, base, env_kwargs)[0]
+    return evaluate_many([make_policy], env_id, seeds, base, env_kwargs, observation)[0]
 
 
 def score(rows: list[dict]) -> Score:

@@ -1,13 +1,16 @@
-"""Budgeted tuning of the classical controllers on the validation split (issue 15).
+"""Budgeted tuning of the classical controllers on the validation split (issue 15), on Ray Tune.
 
-    python -m benchmarks.tune_classical --out results/tune_classical.json --write-module   # baselines/tuned.py
+    python -m benchmarks.tune_classical --num-cpus 2 --out results/tune_classical.json --write-module   # baselines/tuned.py
     python -m benchmarks.tune_classical --out results/tune_classical.json --render         # tuned.py from that JSON
     python -m benchmarks.tune_classical --rows "servo k=0" --planes dive --tracks nominal --candidates 4 4 --out /tmp/t.json
+    python -m benchmarks.tune_classical ... --address auto      # an existing Ray cluster; --workers 0: no Ray at all
 
 Rows: "servo k=0" and "servo k=2" (k fixed, the benchmark's two servo rows) over r, q_plant,
-q_internal (log-uniform), anti_windup and its gain; "adaptive-yaw" over lam, mu, k_hat0, gamma.
+q_internal (log-uniform), anti_windup and its gain; "adaptive-yaw" over lam, mu, k_hat0, gamma;
+"adaptive-dive" over gamma_scale, k0 (log-uniform) and the F* roots of `default_f_star_roots`
+(`slow_root`, `fast_root`: log-uniform in 1 - z; the nominal plant's stable poles stay).
 Each (row, plane, track) gets the same budget, spent in three stages with common random numbers
-(every candidate sees the same seeds; a stage's candidates run side by side on one vector env):
+(every candidate sees the same seeds; a stage's candidates run side by side on vector envs):
 
 1. screening: the package default (the benchmark's "thesis settings" row) and `random` log-uniform
    draws over the box below, each on `--screen` validation episodes;
@@ -21,6 +24,14 @@ The score is the benchmark's own return (the env reward summed over the episode)
 track's conditions (`realism="thesis"`) or on `realism="realistic"`. Designs that the controller
 refuses (no stabilising LQR gain) cost no episode and score -inf. Validation seeds: benchmarks/splits.py
 (`check_disjoint` is asserted before any episode). Episodes spent are counted and written.
+
+Engine: one Ray Tune run (benchmarks/tune_ray.py) on a local instance of --num-cpus CPUs (default
+--workers) or the cluster at --address, the Ray start shared with the agents' sweeps
+(`benchmarks.cli.start_ray`, agents/tune.py). Each stage's candidates are cut into --workers
+slices, one Ray Tune trial each; the searches run in the order above on one random stream (--seed),
+so the candidates, scores and winners are those of `--workers 0` (everything in this process, no
+Ray needed) whatever the slicing or the trials' order (tests/test_tune_classical.py).
+Full run (the defaults: 12 searches x 636 episodes; <<FULLRUN>>).
 """
 
 from __future__ import annotations
@@ -37,7 +48,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from baselines import make_controller
+from baselines import controller_class, make_controller
 
 from . import cli, splits
 
@@ -45,13 +56,18 @@ ROWS = {  # row: (controller, the design it keeps fixed)
     "servo k=0": ("servo", {"k": 0}),
     "servo k=2": ("servo", {"k": 2}),
     "adaptive-yaw": ("adaptive-yaw", {}),
+    "adaptive-dive": ("adaptive-dive", {}),
 }
-ROW_PLANES = {"servo k=0": ("dive", "yaw"), "servo k=2": ("dive", "yaw"), "adaptive-yaw": ("yaw",)}
+ROW_PLANES = {"servo k=0": ("dive", "yaw"), "servo k=2": ("dive", "yaw"), "adaptive-yaw": ("yaw",),
+              "adaptive-dive": ("dive",)}
 # log-uniform search boxes (low, high)
 SPACES = {
     "servo": {"r": (1e-6, 1e2), "q_plant": (1e-3, 1e3), "q_internal": (1e-2, 1e6)},
     "adaptive-yaw": {"lam": (1e-3, 1.0), "mu": (1.0, 200.0), "k_hat0": (0.3, 50.0), "gamma": (0.1, 100.0)},
+    "adaptive-dive": {"gamma_scale": (1e-4, 1.9), "k0": (1e-2, 1e2), "slow_root": (0.7, 0.995), "fast_root": (0.05, 0.95)},
 }
+# F* roots: log-uniform in the distance 1 - z from the unit circle (a root's speed), not in z
+GAP_NAMES = {"slow_root", "fast_root"}
 ANTI_WINDUP_GAIN = (0.03, 1.0)
 MODULE_PATH = "baselines/tuned.py"
 
@@ -71,6 +87,10 @@ class Args:
     out: str
     write_module: bool
     render: bool
+    workers: int  # Ray Tune trials at once (a stage's slices); 0: no Ray, in this process
+    address: str | None
+    num_cpus: int | None
+    object_store_mb: int
 
 
 def parse_args(argv: list[str] | None = None) -> Args:
@@ -91,9 +111,14 @@ def parse_args(argv: list[str] | None = None) -> Args:
     parser.add_argument("--write-module", action="store_true", help=f"also write the winners into {MODULE_PATH}")
     parser.add_argument("--render", action="store_true",
                         help=f"run nothing: write {MODULE_PATH} from the results already in --out")
+    parser.add_argument("--workers", type=cli.number(0, 1000, integer=True), default=2,
+                        help="Ray Tune trials at once, each a slice of a stage's candidates on one CPU (local "
+                             "instance: --num-cpus defaults to this); 0: no Ray, everything in this process")
+    cli.add_ray_arguments(parser)
     ns = parser.parse_args(argv)
     return Args(ns.rows, ns.planes, ns.tracks, ns.screen, ns.confirm, list(ns.candidates), ns.finalists, ns.sigma,
-                ns.seed, ns.episode_duration, ns.out, ns.write_module, ns.render)
+                ns.seed, ns.episode_duration, ns.out, ns.write_module, ns.render, ns.workers, ns.address, ns.num_cpus,
+                ns.object_store_mb)
 
 
 def _log_uniform(rng: np.random.Generator, low: float, high: float) -> float:
@@ -101,7 +126,8 @@ def _log_uniform(rng: np.random.Generator, low: float, high: float) -> float:
 
 
 def random_design(rng: np.random.Generator, controller: str) -> dict:
-    design = {name: _log_uniform(rng, *box) for name, box in SPACES[controller].items()}
+    design = {name: 1.0 - _log_uniform(rng, 1.0 - high, 1.0 - low) if name in GAP_NAMES else _log_uniform(rng, low, high)
+              for name, (low, high) in SPACES[controller].items()}
     if controller == "servo" and rng.random() < 0.5:
         design.update(anti_windup=True, anti_windup_gain=_log_uniform(rng, *ANTI_WINDUP_GAIN))
     return design
@@ -112,7 +138,10 @@ def perturbed(rng: np.random.Generator, controller: str, design: dict, sigma: fl
     new = {}
     for name, (low, high) in SPACES[controller].items():
         value = design.get(name, default[name])
-        new[name] = float(np.clip(value * 10.0 ** (sigma * rng.standard_normal()), low, high))
+        if name in GAP_NAMES:
+            new[name] = 1.0 - float(np.clip((1.0 - value) * 10.0 ** (sigma * rng.standard_normal()), 1.0 - high, 1.0 - low))
+        else:
+            new[name] = float(np.clip(value * 10.0 ** (sigma * rng.standard_normal()), low, high))
     if controller == "servo":
         anti_windup = design.get("anti_windup", False) != (rng.random() < 0.2)
         if anti_windup:
@@ -122,56 +151,68 @@ def perturbed(rng: np.random.Generator, controller: str, design: dict, sigma: fl
 
 
 class Tuner:
-    """One (row, plane, track): every candidate's rows of metrics on shared seeds, and episodes spent."""
+    """One (row, plane, track): its env, its controller's package default, and batched evaluations."""
 
     def __init__(self, row: str, plane: str, track: str, episode_duration: float = 60.0):
         self.row, self.plane, self.track = row, plane, track
         self.controller, self.fixed = ROWS[row]
         self.env_id = splits.PLANES[plane]
         self.env_kwargs = {**splits.TRACK_KWARGS[track], "episode_duration": episode_duration}
-        self.episodes = 0
+        self.observation = controller_class(self.controller).observation_mode
 
     def default_numbers(self) -> dict:
         """The package default's values of the searched names (as the controller resolves them)."""
-        env = splits._single_env(self.env_id, splits.FIN_FREQUENCIES[-1], self.env_kwargs)
+        env = splits._single_env(self.env_id, splits.FIN_FREQUENCIES[-1], self.env_kwargs, self.observation)
         built = make_controller(self.controller, env, **self.fixed)
-        return {name: getattr(built, name) for name in SPACES[self.controller]}
+        owner = getattr(built, "settings", built)  # adaptive-dive keeps its design in a dataclass
+        return {name: getattr(owner, name) for name in SPACES[self.controller]}
 
     def rows_of(self, designs: list[dict], seeds: list[int]) -> list[list[dict] | None]:
         """Per-episode metrics of each design on `seeds` (None: refused), all in one batched run."""
         makers = [lambda env, d={**self.fixed, **design}: make_controller(self.controller, env, **d) for design in designs]
-        results = splits.evaluate_many(makers, self.env_id, seeds, splits.VALIDATION_SEED, self.env_kwargs)
-        self.episodes += sum(len(rows) for rows in results if rows)
-        return results
+        return splits.evaluate_many(makers, self.env_id, seeds, splits.VALIDATION_SEED, self.env_kwargs, self.observation)
 
 
 LOCAL_GENERATIONS = 2  # the local candidates are drawn in this many batches, each around the best so far
 
 
-def tune(tuner: Tuner, args: Args, rng: np.random.Generator) -> dict:
+def search(tuner: Tuner, args: Args, rng: np.random.Generator):
+    """The staged search of one (row, plane, track) as a generator: it yields each stage's request
+    `(designs, seeds)`, is sent back each design's per-episode rows (None: refused), and returns the
+    result record. Who evaluates (`run_local`, or Ray Tune trials: benchmarks/tune_ray.py) cannot
+    change a candidate: they come from `rng` and the scores alone."""
     screen_seeds = splits.split_seeds(splits.VALIDATION_SEED, 0, args.screen)
     confirm_seeds = splits.split_seeds(splits.VALIDATION_SEED, args.screen, args.confirm)
     candidates: list[dict] = []  # {"design", "rows", "screen": Score | None}
+    episodes = 0
 
-    def add(designs: list[dict]) -> None:
-        for design, rows in zip(designs, tuner.rows_of(designs, screen_seeds)):
-            candidates.append({"design": design, "rows": rows, "screen": splits.score(rows) if rows else None})
+    def spent(results: list) -> int:
+        return sum(len(rows) for rows in results if rows)
 
     def value(c: dict) -> float:
         return c["screen"].mean_return if c["screen"] else -math.inf
 
     default = tuner.default_numbers()
     # the package default (the benchmark's thesis-settings row) and the random draws
-    add([{}] + [random_design(rng, tuner.controller) for _ in range(args.candidates[0])])
-    for g in range(LOCAL_GENERATIONS):
+    batches = [[{}] + [random_design(rng, tuner.controller) for _ in range(args.candidates[0])]]
+    for g in range(LOCAL_GENERATIONS + 1):
+        for designs in batches:
+            results = yield designs, screen_seeds
+            episodes += spent(results)
+            candidates += [{"design": d, "rows": rows, "screen": splits.score(rows) if rows else None}
+                           for d, rows in zip(designs, results)]
+        if g == LOCAL_GENERATIONS:
+            break
         count = args.candidates[1] // LOCAL_GENERATIONS + (g < args.candidates[1] % LOCAL_GENERATIONS)
         best = sorted(candidates, key=value, reverse=True)[:3]
         parents = [best[int(rng.integers(len(best)))]["design"] for _ in range(count)]
-        if parents:
-            add([perturbed(rng, tuner.controller, parent, args.sigma, default) for parent in parents])
+        batches = [[perturbed(rng, tuner.controller, parent, args.sigma, default) for parent in parents]] if parents else []
     ranked = sorted(candidates[1:], key=value, reverse=True)
     finalists = [candidates[0]] + [c for c in ranked[: args.finalists] if c["screen"]]
-    more = tuner.rows_of([c["design"] for c in finalists], confirm_seeds) if args.confirm else [[] for _ in finalists]
+    more = [[] for _ in finalists]
+    if args.confirm:
+        more = yield [c["design"] for c in finalists], confirm_seeds
+        episodes += spent(more)
     for c, rows in zip(finalists, more):
         c["validation"] = splits.score(c["rows"] + (rows or [])) if c["rows"] else None
     winner = max((c for c in finalists if c["validation"]), key=lambda c: c["validation"].mean_return)
@@ -180,12 +221,22 @@ def tune(tuner: Tuner, args: Args, rng: np.random.Generator) -> dict:
         "design": {**tuner.fixed, **winner["design"]},
         "validation": winner["validation"]._asdict(),
         "default_validation": candidates[0]["validation"]._asdict(),
-        "episodes": tuner.episodes,
+        "episodes": episodes,
         "candidates": [{"design": c["design"], "screen": c["screen"]._asdict() if c["screen"] else None,
                         "validation": c["validation"]._asdict() if c.get("validation") else None} for c in candidates],
         "screen_seeds": [screen_seeds[0], screen_seeds[-1]],
         "confirm_seeds": [confirm_seeds[0], confirm_seeds[-1]] if confirm_seeds else [],
     }
+
+
+def run_local(steps, evaluate) -> dict:
+    """Drive one `search` generator to its result in this process, `evaluate(designs, seeds)` answering."""
+    try:
+        request = next(steps)
+        while True:
+            request = steps.send(evaluate(*request))
+    except StopIteration as done:
+        return done.value
 
 
 def module_text(results: list[dict], command: str, stamp: str) -> str:
@@ -198,6 +249,7 @@ def module_text(results: list[dict], command: str, stamp: str) -> str:
         f"'reached_5pct': {r['validation']['reached']:.3g}, 'failed': {r['validation']['failed']:.3g}, "
         f"'episodes': {r['validation']['episodes']}, 'default_return': {r['default_validation']['mean_return']:.4g}, "
         f"'spent': {r['episodes']}}}," for r in results)
+    row_controller = {r["row"]: r["controller"] for r in results}
     return f'''"""Classical designs tuned on the validation split (issue 15), written by benchmarks.tune_classical:
 
     {command}
@@ -210,7 +262,7 @@ package default's mean return on the same episodes, and the episodes the search 
 The defaults of every controller stay the thesis-faithful ones; these are opt-in rows.
 """
 
-ROW_CONTROLLER = {{"servo k=0": "servo", "servo k=2": "servo", "adaptive-yaw": "adaptive-yaw"}}
+ROW_CONTROLLER = {row_controller!r}
 
 TUNED = {{
 {tuned}
@@ -246,20 +298,28 @@ def main(argv: list[str] | None = None) -> int:
     splits.check_disjoint()
     rng = np.random.default_rng(args.seed)
     command = "python -m benchmarks.tune_classical " + " ".join(sys.argv[1:] if argv is None else argv)
+    keys = [(row, plane, track) for row in args.rows for plane in args.planes if plane in ROW_PLANES[row]
+            for track in args.tracks]
+    # one random stream for all searches, taken in this order: the candidates depend on --seed and the scores only
+    tuners = [Tuner(*key, args.episode_duration) for key in keys]
     results, started = [], time.time()
-    for row in args.rows:
-        for plane in args.planes:
-            if plane not in ROW_PLANES[row]:
-                continue
-            for track in args.tracks:
-                t0 = time.time()
-                result = tune(Tuner(row, plane, track, args.episode_duration), args, rng)
-                result["wall_s"] = round(time.time() - t0, 1)
-                results.append(result)
-                v, d = result["validation"], result["default_validation"]
-                print(f"{row:13s} {plane:4s} {track:9s} return {v['mean_return']:10.3f} (default {d['mean_return']:10.3f}) "
-                      f"reached {v['reached']:.2f} failed {v['failed']:.2f} on {v['episodes']} ep; spent {result['episodes']} ep, "
-                      f"{result['wall_s']} s; {result['design']}", flush=True)
+
+    def done(key: tuple, result: dict, wall_s: float) -> None:
+        result["wall_s"] = round(wall_s, 1)
+        results.append(result)
+        v, d = result["validation"], result["default_validation"]
+        print(f"{key[0]:13s} {key[1]:4s} {key[2]:9s} return {v['mean_return']:10.3f} (default {d['mean_return']:10.3f}) "
+              f"reached {v['reached']:.2f} failed {v['failed']:.2f} on {v['episodes']} ep; spent {result['episodes']} ep, "
+              f"{result['wall_s']} s; {result['design']}", flush=True)
+
+    if args.workers == 0:
+        for key, tuner in zip(keys, tuners):
+            t0 = time.time()
+            done(key, run_local(search(tuner, args, rng), tuner.rows_of), time.time() - t0)
+    else:
+        from . import tune_ray
+
+        tune_ray.run(((key, search(tuner, args, rng)) for key, tuner in zip(keys, tuners)), args, done)
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     stamp = f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC, git {commit}, {time.time() - started:.0f} s"
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)

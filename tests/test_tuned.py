@@ -5,7 +5,7 @@ import gymnasium as gym
 import pytest
 
 import bauv_gym  # noqa: F401
-from baselines import make_controller
+from baselines import controller_class, make_controller
 from baselines.tuned import ROW_CONTROLLER, TUNED, VALIDATION, tuned_design
 from benchmarks import splits
 
@@ -14,7 +14,8 @@ from benchmarks import splits
 def test_tuned_design_builds_on_its_track(key):
     row, plane, track = key
     for f in splits.FIN_FREQUENCIES:
-        env = gym.make(splits.PLANES[plane], fin_frequency=f, observation="state", **splits.TRACK_KWARGS[track])
+        observation = controller_class(ROW_CONTROLLER[row]).observation_mode
+        env = gym.make(splits.PLANES[plane], fin_frequency=f, observation=observation, **splits.TRACK_KWARGS[track])
         controller = make_controller(ROW_CONTROLLER[row], env, **tuned_design(row, plane, track))
         if row.startswith("servo"):
             assert controller.k == int(row[-1])

@@ -1,0 +1,78 @@
+"""benchmarks.tune_classical on Ray Tune (a 2-design search on a local instance == the in-process
+search), its search boxes, the adaptive-dive F* design options, and benchmarks.tuned_checks."""
+
+import json
+
+import numpy as np
+import pytest
+
+from baselines import make_controller
+from baselines.adaptive_dive import FAST_F_STAR_ROOTS, SLOW_F_STAR_ROOT, default_f_star_roots
+from benchmarks import splits, tune_classical, tuned_checks
+
+# the default and 1 random design on 2 screening episodes, 1 local step, the best and the default on 2 more
+TINY = ["--rows", "servo k=0", "--planes", "yaw", "--tracks", "nominal", "--screen", "2", "--confirm", "2",
+        "--candidates", "1", "1", "--finalists", "1", "--episode-duration", "4"]
+
+
+def test_ray_tune_search_is_the_in_process_search(tmp_path):
+    pytest.importorskip("ray")
+    records = {}
+    for workers in ("0", "2"):  # 0: no Ray; 2: each stage cut into 2 Ray Tune trials on a 2-CPU local instance
+        out = tmp_path / f"w{workers}.json"
+        assert tune_classical.main([*TINY, "--workers", workers, "--object-store-mb", "80", "--out", str(out)]) == 0
+        records[workers] = json.loads(out.read_text())["results"][0]
+    local, ray = records["0"], records["2"]
+    assert len(local["candidates"]) == 3 and local["episodes"] == ray["episodes"] > 0
+    for name in ("candidates", "design", "validation", "default_validation", "screen_seeds", "confirm_seeds"):
+        assert ray[name] == local[name], name  # same designs, same scores to the last bit
+    assert len({json.dumps(c["design"], sort_keys=True) for c in local["candidates"]}) == 3
+
+
+def test_random_and_perturbed_designs_stay_in_their_boxes():
+    rng = np.random.default_rng(1)
+    for controller, space in tune_classical.SPACES.items():
+        default = {name: (low * high) ** 0.5 for name, (low, high) in space.items()}
+        designs = [tune_classical.random_design(rng, controller) for _ in range(200)]
+        designs += [tune_classical.perturbed(rng, controller, d, 2.0, default) for d in designs]
+        for name, (low, high) in space.items():
+            values = np.array([d[name] for d in designs])
+            assert low <= values.min() < values.max() <= high, (controller, name)
+    # roots: log-uniform in 1 - z, so the slow root's draws crowd toward the unit circle
+    slow = np.array([tune_classical.random_design(rng, "adaptive-dive")["slow_root"] for _ in range(400)])
+    assert np.median(slow) > 0.5 * (0.7 + 0.995)
+
+
+def test_adaptive_dive_f_star_options_default_to_the_shipped_roots():
+    env = splits._single_env("BAUVDive-v0", 8.0, {}, "output")
+    default = make_controller("adaptive-dive", env)
+    assert default.f_star_roots == default_f_star_roots(default.nominal_arx)
+    assert default.f_star_roots == default_f_star_roots(default.nominal_arx, SLOW_F_STAR_ROOT, FAST_F_STAR_ROOTS[0])
+    moved = make_controller("adaptive-dive", env, slow_root=0.9, fast_root=0.3)
+    kept = len(default.f_star_roots) - default.f_star_roots.count(SLOW_F_STAR_ROOT) - len(FAST_F_STAR_ROOTS)
+    assert moved.f_star_roots[:kept] == default.f_star_roots[:kept]  # the plant's stable poles stay
+    assert moved.f_star_roots[kept:] == (0.9,) * (len(default.f_star_roots) - kept - 3) + (0.3,) * 3
+    assert not np.allclose(moved.f_star, default.f_star)
+    for bad, match in (({"slow_root": 1.0}, "slow_root=1.0 is not valid"),
+                       ({"fast_root": -1.5}, "fast_root=-1.5 is not valid"),
+                       ({"slow_root": 0.9, "f_star_roots": (0.5,) * 8}, "give one or the other")):
+        with pytest.raises(ValueError, match=match):
+            make_controller("adaptive-dive", env, **bad)
+
+
+def test_anti_windup_check_k2_fails_from_the_start_offset_and_k0_does_not(capsys):
+    # the thesis k = 2 servo leaves the envelope within 0.15 s of a +-0.5 m start depth; k = 0 never does
+    scores = tuned_checks.anti_windup(episodes=2, episode_duration=3.0)
+    assert scores["servo {'k': 2}"].failed == 1.0
+    assert scores["servo {'k': 0}"].failed == 0.0 and scores["servo {'k': 0, 'anti_windup': True}"].failed == 0.0
+    assert scores["servo {'k': 2}"].mean_return < scores["servo {'k': 0}"].mean_return
+    assert capsys.readouterr().out.count("failed") == len(tuned_checks.AW_DESIGNS)
+
+
+def test_preview_runs_every_realistic_tuned_row_on_the_realistic_track(capsys):
+    from baselines.tuned import TUNED
+
+    scores = tuned_checks.preview(per_plane=2, episode_duration=3.0)
+    assert set(scores) == {(plane, row) for (row, plane, track) in TUNED if track == "realistic"}
+    assert all(s.episodes == 2 for s in scores.values())  # the first 2 cases a plane (6 and 8 Hz)
+    assert capsys.readouterr().out.count("tuned (realistic)") == len(scores)
