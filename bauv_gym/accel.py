@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import inspect
 import os
 import types
 from typing import Any, Callable, NamedTuple
@@ -34,6 +35,7 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 try:  # optional extra "fast"
     import numba
+    import numba.extending
 except ImportError:  # pragma: no cover - exercised by tests/test_vector.py in a subprocess
     numba = None
 
@@ -75,6 +77,42 @@ def _square():
     return numba.njit(lambda x: libm_pow(x, 2.0))
 
 
+def _unrolled(func, component, indexed: tuple[str, ...]):
+    """`func` (integrate.add_scaled / rk4_update: `component` of each component, as a tuple) for numba, which cannot
+    build a tuple in a loop: an overload that writes the n calls out for the length n of the last indexed argument."""
+    params = list(inspect.signature(func).parameters)
+    arguments = ", ".join(params)
+
+    def implementation(*arg_types):
+        n = arg_types[params.index(indexed[-1])].count
+        calls = ", ".join("component(" + ", ".join(f"{p}[{i}]" if p in indexed else p for p in params) + ")" for i in range(n))
+        namespace: dict[str, Any] = {"component": component}
+        exec(f"def impl({arguments}):\n    return ({calls},)\n", namespace)  # noqa: S102 - fixed template
+        return namespace["impl"]
+
+    namespace: dict[str, Any] = {"implementation": implementation}
+    exec(f"def typer({arguments}):\n    return implementation({arguments})\n", namespace)  # noqa: S102 - the signature numba checks
+    numba.extending.overload(func, inline="always")(namespace["typer"])
+    return func
+
+
+def _inlined_call(func):
+    """`func(f, *args) = f(*args)` (integrate.slope) for numba: an overload that calls the dispatcher `f` as a constant,
+    so that it is inlined (a dispatcher passed as an argument is called, not inlined)."""
+    params = list(inspect.signature(func).parameters)
+    arguments = ", ".join(params)
+
+    def implementation(function_type, *arg_types):
+        namespace: dict[str, Any] = {"target": function_type.dispatcher}
+        exec(f"def impl({arguments}):\n    return target({', '.join(params[1:])})\n", namespace)  # noqa: S102 - fixed template
+        return namespace["impl"]
+
+    namespace: dict[str, Any] = {"implementation": implementation}
+    exec(f"def typer({arguments}):\n    return implementation({arguments})\n", namespace)  # noqa: S102 - the signature numba checks
+    numba.extending.overload(func, inline="always")(namespace["typer"])
+    return func
+
+
 _LIBRARY: dict[str, Any] = {}
 INLINE = "always"  # numba inlines the library into the kernels (calls with array arguments cost more than the arithmetic)
 
@@ -97,10 +135,13 @@ def _library() -> dict[str, Any]:
         ):
             for name in names:
                 lib[name] = numba.njit(getattr(module, name), inline=INLINE)
-        lib["add_scaled"] = numba.njit(integrate.add_scaled_by_component, inline=INLINE)
-        lib["rk4_update"] = numba.njit(integrate.rk4_update_by_component, inline=INLINE)
+        for name in ("stage_state", "rk4_combination", "store"):
+            lib[name] = numba.njit(getattr(integrate, name), inline=INLINE)
+        lib["slope"] = _inlined_call(integrate.slope)
+        lib["add_scaled"] = _unrolled(integrate.add_scaled, lib["stage_state"], ("x", "y"))
+        lib["rk4_update"] = _unrolled(integrate.rk4_update, lib["rk4_combination"], ("x", "k1", "k2", "k3", "k4"))
         for module, name in (
-            (dynamics, "dive_rates"), (dynamics, "yaw_rates"), (integrate, "rk4_advance"),
+            (dynamics, "dive_rates"), (dynamics, "yaw_rates"), (integrate, "rk4_substep"), (integrate, "rk4_advance"),
             (task, "outside_envelope"), (task, "all_finite"), (task, "finite_last_state"), (task, "step_reward"), (task, "end_of_step"),
             (realism, "vehicle_stage_inputs"), (realism, "fill_stage_inputs"),
             (stepping, "end_fin_load"), (stepping, "nonlinear_step"), (stepping, "linear_step"),
@@ -138,7 +179,7 @@ def control_step_kernel(derivatives, coefficient_type: type[NamedTuple], jit: bo
             @numba.njit
             def step(x, stage_inputs, stage_loads, h, coefficient_array):
                 out = x.copy()
-                rk4(rates, out, np.empty((integrate.N_WORK,) + x.shape), stage_inputs, stage_loads, h, unpack(coefficient_array))
+                rk4(rates, out, stage_inputs, stage_loads, h, unpack(coefficient_array))
                 return out
 
         else:
@@ -147,7 +188,7 @@ def control_step_kernel(derivatives, coefficient_type: type[NamedTuple], jit: bo
             def step(x, stage_inputs, stage_loads, h, coefficient_array):
                 out = np.array(x, dtype=float)
                 with np.errstate(over="ignore", invalid="ignore"):  # as compiled code: a vehicle past its envelope may overflow
-                    integrate.rk4_advance(rates, out, np.empty((integrate.N_WORK,) + out.shape), stage_inputs, stage_loads, h,
+                    integrate.rk4_advance(rates, out, stage_inputs, stage_loads, h,
                                           coefficient_type(*coefficient_array.tolist()))
                 return out
 
@@ -158,7 +199,7 @@ def control_step_kernel(derivatives, coefficient_type: type[NamedTuple], jit: bo
 def single_step_kernel(derivatives, coefficient_type: type[NamedTuple], model: str, jit: bool | None = None) -> Callable:
     """One vehicle's whole control step after its stage inputs (stepping.nonlinear_step / linear_step), one call.
 
-    nonlinear: `step(x, work, inputs, loads, coefficient_array, envelope, settings, output_index, reference, time, bias_angle)`;
+    nonlinear: `step(x, inputs, loads, coefficient_array, envelope, settings, output_index, reference, time, bias_angle)`;
     linear: `step(x, work, A_d, B_d, D_d, inputs, loads, envelope, settings, output_index, reference, time, bias_angle)`;
     settings = [h, d_cg, error_scale, max_bias_angle, control_period, episode_duration] (few arguments: numba's
     dispatch costs about 70 ns an argument, the physics of a step about 1 us). Returns (reward, terminated, f_p, m_p);
@@ -183,9 +224,9 @@ def single_step_kernel(derivatives, coefficient_type: type[NamedTuple], model: s
 
     if model == "nonlinear":
 
-        def step(x, work, inputs, loads, coefficient_array, envelope, settings, output_index, reference, time, bias_angle):
+        def step(x, inputs, loads, coefficient_array, envelope, settings, output_index, reference, time, bias_angle):
             p = reward_params(settings[2], settings[3], settings[4], settings[5])
-            return nonlinear_step(rates, x, work, inputs, loads, settings[0], unpack(coefficient_array), envelope, output_index,
+            return nonlinear_step(rates, x, inputs, loads, settings[0], unpack(coefficient_array), envelope, output_index,
                                   reference, time, bias_angle, p, settings[1])
 
     else:

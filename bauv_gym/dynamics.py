@@ -1,9 +1,10 @@
 """Nonlinear equations of motion: pure functions of (state, fin load, coefficients).
 
 States carry their components on axis 0, so one function serves one vehicle
-(shape (n,)) or N vehicles (shape (n, N)). `dive_rates` / `yaw_rates` write the
-derivatives into a caller's buffer, so that compiled code calls them per vehicle
-without allocating (bauv_gym.accel); `*_derivatives` return a new array:
+(shape (n,), or a tuple of n numbers) or N vehicles (shape (n, N), or a tuple of n
+rows). `dive_rates` / `yaw_rates` return the derivatives as a tuple of components,
+so that compiled code keeps them in registers (numba inlines them per vehicle, no
+buffer, bauv_gym.accel); `*_derivatives` return a new array:
   dive (eq. 2.3):       x = (w, q, z, theta)       [m/s, rad/s, m, rad]
   yaw  (eq. 2.9, 2.10): x = (v, r, psi, X, Y)      [m/s, rad/s, rad, m, m]
 """
@@ -19,8 +20,8 @@ DIVE_STATE_NAMES = ("w", "q", "z", "theta")
 YAW_STATE_NAMES = ("v", "r", "psi", "X", "Y")
 
 
-def dive_rates(out: np.ndarray, x: np.ndarray, fin_force, fin_moment, c: DiveCoefficients, disturbance_force, disturbance_moment, current) -> None:
-    """Eq. 2.3 solved for (w_dot, q_dot, z_dot, theta_dot); u = U constant.
+def dive_rates(x, fin_force, fin_moment, c: DiveCoefficients, disturbance_force, disturbance_moment, current) -> tuple:
+    """Eq. 2.3 solved for (w_dot, q_dot, z_dot, theta_dot), returned as a tuple; u = U constant.
 
     Heave: m(w_dot - U q - z_G q^2 - x_G q_dot) = Z_qdot q_dot + Z_wdot w_dot + Z_q U q + Z_w U w + f_p
     Pitch: I_y q_dot + m z_G w q - m x_G (w_dot - U q)
@@ -48,14 +49,12 @@ def dive_rates(out: np.ndarray, x: np.ndarray, fin_force, fin_moment, c: DiveCoe
         + m_p
         + disturbance_moment
     )
-    out[0] = c.inv11 * heave + c.inv12 * pitch
-    out[1] = c.inv21 * heave + c.inv22 * pitch
-    out[2] = -u * sin_t + w * cos_t  # eq. 2.3, depth kinematics
-    out[3] = q
+    # eq. 2.3 solved for the accelerations; then the depth kinematics and theta_dot = q
+    return c.inv11 * heave + c.inv12 * pitch, c.inv21 * heave + c.inv22 * pitch, -u * sin_t + w * cos_t, q
 
 
-def yaw_rates(out: np.ndarray, x: np.ndarray, fin_force, fin_moment, c: YawCoefficients, disturbance_force, disturbance_moment, current) -> None:
-    """Eq. 2.9 solved for (v_dot, r_dot), psi_dot = r, and the kinematics eq. 2.10.
+def yaw_rates(x, fin_force, fin_moment, c: YawCoefficients, disturbance_force, disturbance_moment, current) -> tuple:
+    """Eq. 2.9 solved for (v_dot, r_dot), psi_dot = r, and the kinematics eq. 2.10, returned as a tuple.
 
     Sway: m(v_dot + U r + X_G r_dot - Y_G r^2) = Y_rdot r_dot + Y_vdot v_dot + Y_r U r + Y_v U v + f_p
     Yaw:  I_z r_dot + m(X_G v_dot + X_G U r + Y_G v r) = N_rdot r_dot + N_vdot v_dot + N_r U r + N_v U v + m_p
@@ -71,11 +70,8 @@ def yaw_rates(out: np.ndarray, x: np.ndarray, fin_force, fin_moment, c: YawCoeff
     v_r = v - current * cos_p
     sway = -c.mass * u * r + c.mass * c.y_g * r * r + c.y_r * u * r + c.y_v * u * v_r + f_p + disturbance_force
     yaw = -c.mass * c.x_g * u * r - c.mass * c.y_g * v * r + c.n_r * u * r + c.n_v * u * v_r + m_p + disturbance_moment
-    out[0] = c.inv11 * sway + c.inv12 * yaw
-    out[1] = c.inv21 * sway + c.inv22 * yaw
-    out[2] = r
-    out[3] = u * cos_p - v * sin_p  # eq. 2.10
-    out[4] = u * sin_p + v * cos_p
+    # eq. 2.9 solved for the accelerations, psi_dot = r, then X_dot and Y_dot of eq. 2.10
+    return c.inv11 * sway + c.inv12 * yaw, c.inv21 * sway + c.inv22 * yaw, r, u * cos_p - v * sin_p, u * sin_p + v * cos_p
 
 
 def _returning_new_array(rates, doc: str):
@@ -83,7 +79,8 @@ def _returning_new_array(rates, doc: str):
 
     def derivatives(x: np.ndarray, fin_force, fin_moment, c, disturbance_force=0.0, disturbance_moment=0.0, current=0.0) -> np.ndarray:
         out = np.empty_like(x)
-        rates(out, x, fin_force, fin_moment, c, disturbance_force, disturbance_moment, current)
+        for i, rate in enumerate(rates(x, fin_force, fin_moment, c, disturbance_force, disturbance_moment, current)):
+            out[i] = rate
         return out
 
     derivatives.__doc__ = doc

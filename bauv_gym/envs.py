@@ -652,8 +652,8 @@ class BAUVEnv(gym.Env):
         held), then termination and reward. Returns (reward, terminated, f_p, m_p), f_p, m_p the net fin load at the end."""
         out = self.spec_plane.output_index
         if self.model == "nonlinear":
-            return self._step_kernel(x, self._work, inputs, loads, self._coefficient_array, self._envelope, self._step_settings, out,
-                                     ref, time, command)
+            return self._step_kernel(x, inputs, loads, self._coefficient_array, self._envelope, self._step_settings, out, ref, time,
+                                     command)
         hold, phase_tables = self._linear_tables
         if phase_tables is None:  # the control period does not divide the fin period: phi(t0) for this step
             B_d, D_d = (table[0] for table in hold_phase_tables(hold, self.nominal_plant.fin_omega, np.array([step_index * self.control_period])))

@@ -27,9 +27,9 @@ def end_fin_load(inputs: np.ndarray, loads: np.ndarray, d_cg: float):
     return net_fin_load(force, moment, d_cg)
 
 
-def nonlinear_step(rates, x, work, inputs, loads, h, coefficients, envelope, output_index, reference, time, bias_angle, p: RewardParams, d_cg):
+def nonlinear_step(rates, x, inputs, loads, h, coefficients, envelope, output_index, reference, time, bias_angle, p: RewardParams, d_cg):
     """RK4 over the step (x in place), then task.end_of_step: (reward, terminated, f_p, m_p)."""
-    rk4_advance(rates, x, work, inputs, loads, h, coefficients)
+    rk4_advance(rates, x, inputs, loads, h, coefficients)
     reward, terminated = end_of_step(x, envelope, output_index, reference, time, bias_angle, p)
     f_p, m_p = end_fin_load(inputs, loads, d_cg)
     return reward, terminated, f_p, m_p
@@ -80,7 +80,7 @@ def vector_step(rates, x, command, step_index, loads, column, end_inputs, delay_
                 out = linear_step(state, work, A_d, B_table[column, i], D_table[column, i], inputs, loads[column, i],
                                   envelope, output_index, reference, k * s.control_period, command[i], p, d_cg)
             else:
-                out = nonlinear_step(rates, state, work, inputs, loads[column, i], h, coefficients, envelope, output_index,
+                out = nonlinear_step(rates, state, inputs, loads[column, i], h, coefficients, envelope, output_index,
                                      reference, k * s.control_period, command[i], p, d_cg)
             for r in range(n):
                 x[r, i] = state[r]
@@ -108,7 +108,7 @@ def batch_step(rates, x, command, step_index, loads, column, end_inputs, delay_l
             out = linear_step(x, work, A_d, B_table[column].T, D_table[column].T, inputs, loads[column].transpose(1, 0, 2), envelope[:, None], output_index,
                               reference, k * s.control_period, command, p, d_cg)
         else:
-            out = nonlinear_step(rates, x, work, inputs, loads[column].transpose(1, 0, 2), h, coefficients, envelope[:, None], output_index, reference,
+            out = nonlinear_step(rates, x, inputs, loads[column].transpose(1, 0, 2), h, coefficients, envelope[:, None], output_index, reference,
                                  k * s.control_period, command, p, d_cg)
     reward[:], terminated[:], fin_force[:], fin_moment[:] = out
     end_inputs[:] = inputs[n_stages - 1]
