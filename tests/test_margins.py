@@ -50,7 +50,7 @@ def test_margin_is_the_last_level_before_the_first_miss():
 def test_tune_script_tiny_run_keeps_the_default_when_it_wins_and_counts_episodes(tmp_path):
     out = tmp_path / "t.json"
     argv = ["--rows", "servo k=0", "--planes", "yaw", "--tracks", "nominal", "--screen", "2", "--confirm", "2",
-            "--candidates", "1", "1", "--finalists", "1", "--episode-duration", "12", "--out", str(out)]
+            "--candidates", "1", "1", "--finalists", "1", "--episode-duration", "12", "--workers", "0", "--out", str(out)]
     assert tune_classical.main(argv) == 0
     result = json.loads(out.read_text())["results"][0]
     refused = sum(c["screen"] is None for c in result["candidates"])
