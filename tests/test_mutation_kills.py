@@ -507,3 +507,179 @@ def test_disturbance_load_and_current_decay_by_hand():
     # T = 10 s, T_c = 0.5 s: decay e^-0.05, drive 0.1 sqrt(1 - e^-0.1)
     decay, drive = current_decay(disturbance_spec({"current": {"std": 0.1, "time_constant": 10.0}}), 0.5)
     assert decay == pytest.approx(math.exp(-0.05)) and drive == pytest.approx(0.1 * math.sqrt(1 - math.exp(-0.1)))
+
+
+# ----- evaluation.run_episodes: the batched driver on the native vector env -----
+SHORT_STATE = {"observation": "state", "episode_duration": 0.1}  # ceil(0.1 / (1/128)) = 13 steps, 14 rows
+BATCH_SEEDS = [1, 2, 3, 1]
+# vehicles 0 and 3 share seed and options (one reset group); 2 starts at w = 4.99 m/s, next to the 5 m/s envelope
+BATCH_OPTIONS = [None, {"target": -0.5, "fin_scale": 1.2}, {"initial_state": [4.99, 0.0, 0.0, 0.0], "target": 0.0}, None]
+
+
+class ScriptedGain:
+    """A policy without `batch`: act maps observations (obs_dim,) -> (1,) or (n, obs_dim) -> (n,)."""
+
+    def reset(self, env=None):
+        pass
+
+    def act(self, obs):
+        return np.atleast_1d(0.05 + 0.1 * np.tanh(np.asarray(obs)[..., 0])).astype(np.float32)
+
+
+def _single_and_batched(policy_single, policy_batch):
+    import gymnasium as gym
+
+    from bauv_gym.evaluation import run_episodes
+
+    env = gym.make("BAUVDive-v0", **SHORT_STATE)
+    singles = [run_episode(env, policy_single, seed=s, options=o) for s, o in zip(BATCH_SEEDS, BATCH_OPTIONS)]
+    vector_env = gym.make_vec("BAUVDive-v0", num_envs=len(BATCH_SEEDS), **SHORT_STATE)
+    return singles, run_episodes(vector_env, policy_batch, BATCH_SEEDS, BATCH_OPTIONS)
+
+
+def _assert_same_trajectory(a, b):
+    for name in ("t", "output", "reference", "error", "beta", "state", "fin_force", "fin_moment", "applied_beta"):
+        np.testing.assert_allclose(getattr(b, name), getattr(a, name), rtol=0, atol=1e-12, err_msg=name)
+    assert b.episode_return == pytest.approx(a.episode_return, rel=1e-12)
+    assert (b.terminated, b.target, b.fin_scale) == (a.terminated, a.target, a.fin_scale)
+
+
+def test_run_episodes_records_each_vehicle_up_to_its_own_end():
+    singles, batched = _single_and_batched(ScriptedGain(), ScriptedGain())
+    # 13 steps + the reset row; vehicle 2 leaves the envelope on its first step (2 rows) and its
+    # autoreset episode after that is not recorded
+    assert [traj.t.size for traj in batched] == [14, 14, 2, 14]
+    assert [traj.terminated for traj in batched] == [False, False, True, False]
+    for a, b in zip(singles, batched):
+        _assert_same_trajectory(a, b)
+        assert b.t[0] == 0.0 and b.beta[0] == 0.0  # row 0 is the reset: no action yet
+        assert b.t[1] == pytest.approx(1 / 128)
+    # the scripted action at step 1: 0.05 + 0.1 tanh(obs[0]); vehicle 1 is given its options
+    assert batched[1].target == -0.5 and batched[1].fin_scale == 1.2
+    assert batched[0].target != -0.5 and batched[0].fin_scale != 1.2
+    # vehicle 2: terminated with 0.1 - 1/128 s left: -100 (0.1 - 0.0078125) = -9.21875 plus a small step cost
+    assert -9.3 < batched[2].episode_return < -9.21875
+    # the same seed and options give the same episode (vehicles 0 and 3)
+    _assert_same_trajectory(batched[0], batched[3])
+
+
+def test_run_episodes_uses_a_controllers_batch_and_matches_run_episode():
+    import gymnasium as gym
+
+    from baselines import make_controller
+
+    ctrl = make_controller("servo", gym.make("BAUVDive-v0", **SHORT_STATE), k=0)
+    singles, batched = _single_and_batched(ctrl, ctrl)
+    for a, b in zip(singles, batched):
+        _assert_same_trajectory(a, b)
+    assert np.abs(batched[1].beta[1:]).max() > 0.1  # the servo acts (a zero policy would hide swapped actions)
+
+
+def test_run_episodes_wants_one_seed_and_one_options_per_vehicle():
+    import gymnasium as gym
+
+    from bauv_gym.evaluation import run_episodes
+
+    vector_env = gym.make_vec("BAUVDive-v0", num_envs=2, **SHORT_STATE)
+    with pytest.raises(ValueError, match=r"^3 seeds and 2 options for a vector env of num_envs=2; give one each$"):
+        run_episodes(vector_env, ScriptedGain(), [1, 2, 3], [None, None])
+    with pytest.raises(ValueError, match=r"^2 seeds and 1 options for a vector env of num_envs=2; give one each$"):
+        run_episodes(vector_env, ScriptedGain(), [1, 2], [None])
+    # options=None: every vehicle takes the default reset
+    first, second = run_episodes(vector_env, ScriptedGain(), [5, 5])
+    _assert_same_trajectory(first, second)
+
+
+# ----- baselines.base: Controller.batch (BatchPolicy), predict, DesignEnv -----
+def _dive(mode="state", **kwargs):
+    import gymnasium as gym
+
+    return gym.make("BAUVDive-v0", **{**SHORT_STATE, "observation": mode, **kwargs})
+
+
+def _observations(n, dim, steps=4):
+    return np.random.default_rng(11).uniform(-0.5, 0.5, size=(steps, n, dim))
+
+
+@pytest.mark.parametrize("name, mode, k", [("servo", "state", {"k": 1}), ("adaptive-dive", "output", {})])
+def test_batch_policy_gives_each_episode_what_act_gives_it_alone(name, mode, k):
+    """servo is vectorised (one member, a batch axis), adaptive-dive keeps one copy per episode:
+    either way row i of every step equals a lone controller fed row i's observations."""
+    import copy
+
+    from baselines import make_controller
+
+    ctrl = make_controller(name, _dive(mode), **k)
+    dim = ctrl.designed_for.observation_shape[0]
+    obs = _observations(3, dim)
+    batch = ctrl.batch(3)
+    assert batch.n == 3 and batch.observes == ctrl.observes
+    batch.reset()
+    lone = [copy.deepcopy(ctrl) for _ in range(3)]
+    for c in lone:
+        c.reset()
+    for step in obs:
+        got = batch.act(step)
+        assert got.shape == (3,) and got.dtype == np.float32
+        np.testing.assert_array_equal(got, [c.act(row)[0] for c, row in zip(lone, step)])
+    # reset starts every episode again: the first step's actions come back
+    batch.reset(_dive(mode))
+    again = make_controller(name, _dive(mode), **k)
+    np.testing.assert_array_equal(batch.act(obs[0]), [again.batch(1).act(row[None])[0] for row in obs[0]])
+
+
+def test_batch_policy_refuses_another_env_and_bad_shapes_and_sizes():
+    import gymnasium as gym
+
+    from baselines import make_controller
+    from baselines.base import checked_batch_size
+
+    ctrl = make_controller("servo", _dive(), k=0)
+    batch = ctrl.batch(2)
+    with pytest.raises(ValueError, match="plane 'dive'.*plane 'yaw'"):
+        batch.reset(gym.make_vec("BAUVYaw-v0", num_envs=2, observation="state"))
+    with pytest.raises(ValueError, match=r"^controller 'servo' batch of 2: observations must have shape \(2, 9\); got \(9,\)$"):
+        batch.act(np.zeros(9))
+    assert checked_batch_size(1) == 1 and checked_batch_size(4.0) == 4 and type(checked_batch_size(4.0)) is int
+    for bad in (0, -1, 2.5):
+        with pytest.raises(ValueError, match=rf"^n={bad!r} is not valid; a batch has an integer number of episodes >= 1$"):
+            checked_batch_size(bad)
+
+
+def test_predict_keeps_one_controller_per_env_and_resets_on_episode_start():
+    from baselines import make_controller
+
+    ctrl = make_controller("adaptive-dive", _dive("output"))
+    dim = ctrl.designed_for.observation_shape[0]
+    obs = _observations(2, dim, steps=3)
+    fresh = make_controller("adaptive-dive", _dive("output"))
+    lone = [fresh.batch(1) for _ in range(2)]
+    for b in lone:
+        b.reset()
+    for step in obs:
+        actions, state = ctrl.predict(step)
+        assert state is None and actions.shape == (2, 1) and actions.dtype == np.float32
+        np.testing.assert_array_equal(actions[:, 0], [b.act(row[None])[0] for b, row in zip(lone, step)])
+    # episode_start[1]: env 1 starts again (its first action comes back), env 0 goes on
+    actions, _ = ctrl.predict(obs[0], episode_start=np.array([False, True]))
+    restarted = fresh.batch(1)
+    restarted.reset()
+    assert actions[1, 0] == restarted.act(obs[0][1][None])[0]
+    assert actions[0, 0] == lone[0].act(obs[0][0][None])[0]
+    # one observation (not a batch): one action of shape (1,), from copy 0
+    single, _ = ctrl.predict(obs[1][0])
+    assert single.shape == (1,)
+
+
+def test_design_env_matches_within_a_relative_1e_9():
+    from baselines.base import DesignEnv
+
+    d = DesignEnv("dive", 8.0, 1 / 128, "state", (9,))
+    assert d.matches(d._replace(fin_frequency=8.0 * (1 + 5e-10)))
+    assert not d.matches(d._replace(fin_frequency=8.0 * (1 + 5e-9)))
+    assert not d.matches(d._replace(control_period=1 / 128 * (1 + 5e-9)))
+    assert not d.matches(d._replace(plane="yaw"))
+    assert not d.matches(d._replace(observation_mode="output"))
+    assert not d.matches(d._replace(observation_shape=(10,)))
+    assert d.describe() == "plane 'dive', fin frequency 8 Hz, control period 0.0078125 s, observation 'state'"
+    assert DesignEnv.of(_dive()) == d
