@@ -588,6 +588,22 @@ def test_run_episodes_wants_one_seed_and_one_options_per_vehicle():
     # options=None: every vehicle takes the default reset
     first, second = run_episodes(vector_env, ScriptedGain(), [5, 5])
     _assert_same_trajectory(first, second)
+    # the same option keys with other values are other resets: each vehicle gets its own target
+    first, second = run_episodes(vector_env, ScriptedGain(), [5, 5], [{"target": -0.5}, {"target": 0.25}])
+    assert (first.target, second.target) == (-0.5, 0.25)
+    assert first.reference[-1] < 0 < second.reference[-1]
+
+
+def test_run_episodes_checks_the_controller_against_the_vector_env():
+    import gymnasium as gym
+
+    from baselines import make_controller
+    from bauv_gym.evaluation import run_episodes
+
+    ctrl = make_controller("servo", gym.make("BAUVDive-v0", **SHORT_STATE), k=0)  # designed at 8 Hz
+    vector_env = gym.make_vec("BAUVDive-v0", num_envs=2, fin_frequency=6.0, **SHORT_STATE)
+    with pytest.raises(ValueError, match="fin frequency 8 Hz.*fin frequency 6 Hz"):
+        run_episodes(vector_env, ctrl, [1, 2])
 
 
 # ----- baselines.base: Controller.batch (BatchPolicy), predict, DesignEnv -----
