@@ -184,9 +184,14 @@ def test_compiled_kernel_equals_numpy_kernel(plane):
     reference = accel.control_step_kernel(spec.derivatives, spec.coefficient_type, jit=False)
     # every stage input non-zero (bias angle, disturbance force and moment, current), varying by stage
     inputs = rng.uniform(-1, 1, size=(loads.shape[0], 4, 7))
-    np.testing.assert_allclose(fast(x, inputs, loads, t._h, t._coefficient_array), reference(x, inputs, loads, t._h, t._coefficient_array), rtol=0, atol=1e-13)
-    single = np.ascontiguousarray(inputs[:, :, 0])
-    np.testing.assert_allclose(fast(x[:, 0].copy(), single, loads[:, 0], t._h, t._coefficient_array), reference(x[:, 0], single, loads[:, 0], t._h, t._coefficient_array), rtol=0, atol=1e-13)
+    expected = reference(x, inputs, loads, t._h, t._coefficient_array)
+    # every vehicle through the one-vehicle (n,) form, which compiles in ~4 s a plane
+    for i in range(7):
+        single = np.ascontiguousarray(inputs[:, :, i])
+        np.testing.assert_allclose(fast(x[:, i].copy(), single, np.ascontiguousarray(loads[:, i]), t._h, t._coefficient_array),
+                                   expected[:, i], rtol=0, atol=1e-13)
+    if plane == "dive":  # the (n, N) form compiles for ~70 s CPU; its code is the plane's rates in the same RK4, so one plane
+        np.testing.assert_allclose(fast(x, inputs, loads, t._h, t._coefficient_array), expected, rtol=0, atol=1e-13)
 
 
 @pytest.mark.skipif(not accel.JIT_ENABLED, reason="numba not installed or disabled: only the numpy path exists")
