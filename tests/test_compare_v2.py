@@ -198,6 +198,9 @@ def test_docs_written_by_a_quick_run_have_the_committed_structure(tmp_path, monk
     committed_doc = open(os.path.join(root, compare_report.DOCS_PATH)).read()
     committed_readme = open(os.path.join(root, compare_report.README_PATH)).read()
     monkeypatch.chdir(tmp_path)
+    # the figures are not part of the structure compared here (the tiny runs above check they are written):
+    # drawing them is about a fifth of this run
+    monkeypatch.setattr(compare, "plots", lambda rows, out: None)
     (tmp_path / "docs").mkdir()
     (tmp_path / "README.md").write_text(committed_readme)
     argv = ["--out", str(tmp_path / "out"), "--quick", "--workers", "1", "--driver", "single", "--episode-duration", "2",

@@ -65,9 +65,11 @@ def test_pickle_roundtrip_continues_identically(env_id):
         assert r1 == r2
 
 
-def test_subproc_vec_env_smoke():
+def test_subproc_vec_env_smoke(monkeypatch):
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    monkeypatch.setenv("BAUV_GYM_DISABLE_JIT", "1")  # fresh children: the numpy path, no ~6 s compile each for 10 steps
 
     # child processes start fresh (forkserver): the "bauv_gym:" prefix imports the package there
     vec = make_vec_env("bauv_gym:BAUVDive-v0", n_envs=2, seed=0, vec_env_cls=SubprocVecEnv)

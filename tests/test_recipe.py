@@ -49,10 +49,18 @@ def test_recipe_stages_are_the_recorded_runs(name, tmp_path):
         assert {key: parsed[key] for key in stage["args"]} == stage["args"]
 
 
-def test_recipe_runner_on_a_tiny_budget(capsys):
+# Each stage (each Ray trial) is a fresh Python process: on the numpy path it skips numba's compilation
+# of the step kernel (~6 s CPU a process), which would dominate these tiny budgets. The compiled path
+# equals the numpy path bit for bit (tests/test_vector.py, tests/test_realism.py).
+NO_JIT = "BAUV_GYM_DISABLE_JIT"
+
+
+def test_recipe_runner_on_a_tiny_budget(capsys, monkeypatch):
     """The yaw recipe with every stage shrunk: stage k continues stage k-1, the shipped layout is
     assembled, and every record keeps its paths inside the repository."""
     from agents.recipe import main
+
+    monkeypatch.setenv(NO_JIT, "1")
 
     out = os.path.join("runs", f"test_recipe_{os.getpid()}")  # inside the repository (runs/ is git-ignored)
     with pytest.raises(SystemExit) as exit_info:
@@ -86,11 +94,13 @@ def test_recipe_runner_on_a_tiny_budget(capsys):
         shutil.rmtree(os.path.join(ROOT, out), ignore_errors=True)
 
 
-def test_a_tune_recipe_ships_the_median_seed(capsys):
+def test_a_tune_recipe_ships_the_median_seed(capsys, monkeypatch):
     """A recipe of kind `tune` on a tiny budget: agents.tune over two seeds on a local Ray instance,
     then the median seed's trial folder, the summary and every seed's records in `<out>/model`."""
     pytest.importorskip("ray")
     from agents.recipe import main
+
+    monkeypatch.setenv(NO_JIT, "1")
 
     scratch = os.path.join("runs", f"test_recipe_tune_{os.getpid()}")
     recipe = os.path.join(scratch, "demo.json")

@@ -42,7 +42,8 @@ def test_zoo_trains_from_the_shipped_file_and_agents_evaluate_scores_its_model(t
            "--eval-freq", "-1", "--log-interval", "-1", "-f", str(logs), "--hyperparams", "n_envs:2", "n_steps:64",
            "batch_size:64", "n_epochs:1", "--env-kwargs", "episode_duration:2.0"]
     done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300,
-                          env={**os.environ, "PYTHONPATH": ROOT, "OMP_NUM_THREADS": "1"})
+                          env={**os.environ, "PYTHONPATH": ROOT, "OMP_NUM_THREADS": "1",
+                               "BAUV_GYM_DISABLE_JIT": "1"})  # the numpy path: no ~6 s compile for 256 steps
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-3000:]
     run = logs / "ppo" / "BAUVDiveRL-v0_1"
     model = run / "BAUVDiveRL-v0.zip"
