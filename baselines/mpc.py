@@ -86,15 +86,20 @@ DEFAULT_DESIGN = {
     "observer_gain": 0.3,
     "envelope_fraction": 0.9,
     "envelope_every": 4,
-    "eps": 1e-4,
+    "eps": 1e-3,
     "reference_model": "ramp",
     "moves": "auto",  # prestabilised without a rate limit, plain with one (fewer iterations when bounds bind)
     "rate_weight": 2.0,
     "state_weight": 0.0,  # the env's reward as it is; see docs for the D_0 case it does not fix
 }
 SLACK_LINEAR, SLACK_QUADRATIC = 1e4, 1e4  # exact penalty on the envelope slack (dimensionless)
-OSQP_SETTINGS = {"verbose": False, "warm_starting": True, "polishing": False, "max_iter": 1000,
-                 "check_termination": 10, "adaptive_rho": True}
+OSQP_SETTINGS = {"verbose": False, "warm_starting": True, "polishing": False, "check_termination": 10,
+                 "adaptive_rho": True}
+# ADMM iterations a step may spend over its QP stages (the bounds-only solve, then the full one if the
+# envelope binds; each gets at least MIN_ITERATIONS): a bound on the per-step solve time that does not
+# depend on the machine's load. A solve cut short uses OSQP's last iterate, counted in `solver_failures`;
+# the applied command is clipped to the bias and rate limits in any case.
+ITERATION_BUDGET, MIN_ITERATIONS = 150, 30
 DESIGN_CACHE = 64  # designs kept per controller (the oracle: one per true plant and load; fixed cases repeat)
 INSTALL_HINT = 'the "mpc" controllers need the OSQP solver: pip install "bauv_gym[mpc]" (or pip install osqp)'
 
@@ -130,8 +135,9 @@ class _PhaseQP(NamedTuple):
     Phi_rows: np.ndarray  # envelope rows' free part (dimensionless)
     Phi_angle: np.ndarray | None  # (N, n): the last model state at k = 1..N
     linear: np.ndarray  # (N, n): q = linear dx0 (zero for prestabilised moves)
-    hessian: Any  # scipy.sparse, upper triangle
-    constraints: Any  # scipy.sparse
+    hessian: Any  # scipy.sparse, upper triangle, over (v, s)
+    constraints: Any  # scipy.sparse: move (+ angle) rows, envelope rows, the slack's s >= 0
+    envelope_map: np.ndarray  # (rows, N): the envelope rows' dependence on v
 
 
 class CondensedQP:
@@ -233,22 +239,50 @@ class CondensedQP:
             blocks.append([np.vstack([Gams[k][-1] for k in range(1, N + 1)]), np.zeros((N, 1))])
             Phi_angle = np.vstack([Phis[k][-1] for k in range(1, N + 1)])
         blocks += [[G, -ones], [G, ones], [np.zeros((1, N)), np.ones((1, 1))]]
-        return _PhaseQP(Mx, Mv, Phi_rows, Phi_angle, linear, hessian, sp.csc_matrix(np.block(blocks)))
+        return _PhaseQP(Mx, Mv, Phi_rows, Phi_angle, linear, hessian, sp.csc_matrix(np.block(blocks)), G)
 
-    def _solver(self, p0: int):
-        if p0 not in self.solvers:
+    def _solver(self, p0: int, box: bool = False):
+        """Phase p0's OSQP instance: the full QP, or (`box`) the bounds alone over v (no envelope, no slack)."""
+        key = (p0, box)
+        if key not in self.solvers:
             qp = self.phase(p0)
+            hessian, constraints, m = qp.hessian, qp.constraints, self.n_rows
+            if box:
+                N = self.horizon
+                hessian, constraints, m = hessian[:N, :N].tocsc(), constraints[: self.n_move_rows, :N].tocsc(), self.n_move_rows
             solver = self._osqp.OSQP()
-            m = self.n_rows
-            solver.setup(qp.hessian, np.zeros(self.horizon + 1), qp.constraints, -np.ones(m), np.ones(m),
+            solver.setup(hessian, np.zeros(hessian.shape[0]), constraints, -np.ones(m), np.ones(m),
                          eps_abs=self.eps, eps_rel=self.eps, **OSQP_SETTINGS)
-            self.solvers[p0] = solver
-        return self.solvers[p0]
+            self.solvers[key] = solver
+        return self.solvers[key]
+
+    def set_up(self, p0: int, envelope: bool) -> None:
+        """Phase p0's solvers for a step (once each; not part of a step's solve time)."""
+        self._solver(p0, box=True)
+        if envelope:
+            self._solver(p0)
+
+    def _run(self, solver, q, lower, upper, warm) -> tuple[Any, bool]:
+        """One OSQP solve within what is left of the step's ITERATION_BUDGET (at least MIN_ITERATIONS)."""
+        solver.update(q=q, l=lower, u=upper)
+        solver.update_settings(max_iter=max(ITERATION_BUDGET - self.last_info[1], MIN_ITERATIONS))
+        solver.warm_start(x=warm[0], y=warm[1])
+        result = solver.solve(raise_error=False)
+        self.last_info = (result.info.status, self.last_info[1] + result.info.iter)
+        finite = result.x is not None and np.all(np.isfinite(result.x)) and np.all(np.isfinite(result.y))
+        return (result if finite else None), result.info.status_val == self._osqp_solved
 
     def solve(self, p0: int, dx0: np.ndarray, x_orbit: np.ndarray, u_orbit: np.ndarray,
-              warm: tuple[np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, bool]:
-        """Deviations du (N,) from the orbit moves u_orbit (N,); x_orbit (N + 1, n): the orbit along the horizon."""
-        qp = self.phase(p0)
+              warm: tuple[np.ndarray, np.ndarray] | None, envelope: bool = False) -> tuple[np.ndarray, bool]:
+        """Deviations du (N,) from the orbit moves u_orbit (N,); x_orbit (N + 1, n): the orbit along the horizon.
+
+        Two stages, the same optimum: first the bounds alone (no envelope rows, no slack: half the
+        rows and no 1e4 price to balance); if its solution meets every envelope row with s = 0 it
+        is the full QP's optimum too (the full QP's cost is at least the bounds-only minimum, and
+        this point attains it), otherwise the full QP, warm-started from it. `envelope`: go to the
+        full QP at once (the unconstrained loop already breaks an envelope row).
+        """
+        qp, N, n_move = self.phase(p0), self.horizon, self.n_move_rows
         free_u = u_orbit + qp.Mx @ dx0  # u_k when v = 0
         lower = [-self.input_limit - free_u]
         upper = [self.input_limit - free_u]
@@ -259,21 +293,27 @@ class CondensedQP:
         # soft envelope: -1 <= (x_orbit + Phi dx0 + Gamma v) / e_max <= 1, softened by s
         n_plant = len(self.envelope)
         free_x = (x_orbit[self.rows, :n_plant] / self.envelope).reshape(-1) + qp.Phi_rows @ dx0
+        linear = qp.linear @ dx0
+        if warm is None:  # cold: v = 0, no constraint active
+            warm = (np.zeros(N + 1), self.cold_dual())
+        self.last_info = ("", 0)
+        if not envelope:
+            result, ok = self._run(self._solver(p0, box=True), linear, np.concatenate(lower), np.concatenate(upper),
+                                   (warm[0][:N], warm[1][:n_move]))
+            if result is not None and np.all(np.abs(free_x + qp.envelope_map @ result.x) <= 1.0):
+                self.last_v = np.append(result.x, 0.0)
+                self.last_y = self.cold_dual()
+                self.last_y[:n_move] = result.y
+                return qp.Mx @ dx0 + qp.Mv @ result.x, ok
+            if result is not None:  # the envelope binds: the full QP from this point, envelope rows inactive
+                warm = (np.append(result.x, 0.0), np.concatenate([result.y, self.cold_dual()[n_move:]]))
         lower += [-1.0 - free_x, np.full(free_x.size, -np.inf), [0.0]]
         upper += [np.full(free_x.size, np.inf), 1.0 - free_x, [np.inf]]
-        solver = self._solver(p0)
-        q_qp = np.concatenate([qp.linear @ dx0, [SLACK_LINEAR]])
-        solver.update(q=q_qp, l=np.concatenate(lower), u=np.concatenate(upper))
-        if warm is None:  # cold: v = 0, no constraint active
-            warm = (np.zeros(self.horizon + 1), self.cold_dual())
-        solver.warm_start(x=warm[0], y=warm[1])
-        result = solver.solve(raise_error=False)
-        self.last_info = (result.info.status, result.info.iter)
-        ok = result.info.status_val == self._osqp_solved
-        finite = result.x is not None and np.all(np.isfinite(result.x)) and np.all(np.isfinite(result.y))
-        self.last_v = result.x if finite else np.zeros(self.horizon + 1)
-        self.last_y = result.y if finite else warm[1]
-        return qp.Mx @ dx0 + qp.Mv @ self.last_v[: self.horizon], ok
+        result, ok = self._run(self._solver(p0), np.append(linear, SLACK_LINEAR), np.concatenate(lower),
+                               np.concatenate(upper), warm)
+        self.last_v = result.x if result is not None else np.zeros(N + 1)
+        self.last_y = result.y if result is not None else warm[1]
+        return qp.Mx @ dx0 + qp.Mv @ self.last_v[:N], ok
 
     def free_warm_start(self, free_moves: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The unconstrained optimum as a warm start (after steps that needed no QP): v = 0 for
@@ -581,16 +621,17 @@ class ModelPredictiveController(Controller):
             feasible &= np.all(np.abs(x_along[:, 1:, -1] + free[:, H : 2 * H]) <= qp.angle_limit, axis=1)
             rows = 2 * H
         envelope_now = (x_along[:, qp.rows, : len(qp.envelope)] / qp.envelope).reshape(ep.n, -1) + free[:, rows:]
-        feasible &= np.all(np.abs(envelope_now) <= 1.0, axis=1)
+        envelope_ok = np.all(np.abs(envelope_now) <= 1.0, axis=1)
+        feasible &= envelope_ok
         du0 = free[:, 0].copy()
         ep.shared_times.append((time.perf_counter() - wall, time.thread_time() - cpu))
         step_number = len(ep.shared_times) - 1
         for i in np.flatnonzero(~feasible):
             member_qp = ep.qps[i]
             warm = ep.warm[i] if ep.warm[i] is not None else member_qp.free_warm_start(free[i, :H])
-            member_qp._solver(int(p0[i]))  # a phase's first QP sets it up: once, not part of a step's solve time
+            member_qp.set_up(int(p0[i]), not envelope_ok[i])  # a phase's first QP: once, not part of a step's solve time
             wall_i, cpu_i = time.perf_counter(), time.thread_time()
-            du, ok = member_qp.solve(int(p0[i]), dx0[i], x_along[i], u_along[i], warm)
+            du, ok = member_qp.solve(int(p0[i]), dx0[i], x_along[i], u_along[i], warm, not envelope_ok[i])
             ep.osqp_times[i].append((step_number, time.perf_counter() - wall_i, time.thread_time() - cpu_i))
             du0[i] = du[0]  # not solved to tolerance: OSQP's last iterate (v = 0 if not finite), counted
             ep.failures[i] += not ok
