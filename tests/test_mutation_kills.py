@@ -665,10 +665,11 @@ def test_batch_policy_refuses_another_env_and_bad_shapes_and_sizes():
 def test_predict_keeps_one_controller_per_env_and_resets_on_episode_start():
     from baselines import make_controller
 
-    ctrl = make_controller("adaptive-dive", _dive("output"))
+    # the servo's integrator makes its action depend on the history (adaptive-dive saturates here on either history)
+    ctrl = make_controller("servo", _dive(), k=1)
     dim = ctrl.designed_for.observation_shape[0]
     obs = _observations(2, dim, steps=3)
-    fresh = make_controller("adaptive-dive", _dive("output"))
+    fresh = make_controller("servo", _dive(), k=1)
     lone = [fresh.batch(1) for _ in range(2)]
     for b in lone:
         b.reset()
@@ -682,6 +683,7 @@ def test_predict_keeps_one_controller_per_env_and_resets_on_episode_start():
     restarted.reset()
     assert actions[1, 0] == restarted.act(obs[0][1][None])[0]
     assert actions[0, 0] == lone[0].act(obs[0][0][None])[0]
+    assert actions[1, 0] != lone[1].act(obs[0][1][None])[0]  # without the restart env 1 would act otherwise
     # one observation (not a batch): one action of shape (1,), from copy 0
     single, _ = ctrl.predict(obs[1][0])
     assert single.shape == (1,)
@@ -699,3 +701,46 @@ def test_design_env_matches_within_a_relative_1e_9():
     assert not d.matches(d._replace(observation_shape=(10,)))
     assert d.describe() == "plane 'dive', fin frequency 8 Hz, control period 0.0078125 s, observation 'state'"
     assert DesignEnv.of(_dive()) == d
+
+
+# ----- baselines.adaptive_yaw: the law over three steps, the reference rate, argument errors -----
+def _yaw_obs(psi, psi_ref, yaw_rate):
+    # the yaw env's state observation (observation_layout): psi, psi_r, e, fin phase (2), state (v, r, psi, X, Y)
+    return np.array([psi, psi_ref, psi - psi_ref, 0.0, 1.0, 0.0, yaw_rate, psi, 0.0, 0.0])
+
+
+def _adaptive_yaw(**design):
+    import gymnasium as gym
+
+    from baselines import make_controller
+
+    return make_controller("adaptive-yaw", gym.make("BAUVYaw-v0", observation="state"), **design)
+
+
+def test_adaptive_yaw_integral_accumulates_over_steps():
+    lam, mu, k0, gamma = 0.01, 40.0, 20.0, 2.0
+    ctrl = _adaptive_yaw(lam=lam, mu=mu, k_hat0=k0, gamma=gamma, reference_rate=False)
+    T = ctrl.control_period
+    e1 = 0.3 + lam * (0.1 - 0.2)  # the same observation every step: e1 = r + lam (psi - psi_r)
+    k = [k0, k0 + T * e1**2 / gamma, k0 + 2 * T * e1**2 / gamma]  # K_hat += T e1^2 / gamma each step
+    # u_k = -K_k e1 + mu * T * (u_f,0 + ... + u_f,k-1), u_f,j = -K_j e1
+    expected = [-k[0] * e1, -k[1] * e1 + mu * T * (-k[0] * e1), -k[2] * e1 + mu * T * (-k[0] * e1 - k[1] * e1)]
+    got = [ctrl.act(_yaw_obs(0.1, 0.2, 0.3))[0] for _ in range(3)]
+    assert got == pytest.approx(expected, rel=1e-6)
+
+
+def test_adaptive_yaw_reference_rate_is_the_backward_difference():
+    ctrl = _adaptive_yaw()
+    T = ctrl.control_period
+    ctrl.act(_yaw_obs(0.0, 0.02, 0.0))
+    ctrl.act(_yaw_obs(0.0, 0.03, 0.0))
+    # e1 = (r - (0.03 - 0.02) / T) + lam (psi - psi_r), lam = 0.01
+    assert float(ctrl.e1) == pytest.approx(-0.01 / T + 0.01 * (0.0 - 0.03), rel=1e-9)
+
+
+@pytest.mark.parametrize("name", ["lam", "mu", "k_hat0", "gamma"])
+def test_adaptive_yaw_argument_errors_name_the_argument(name):
+    with pytest.raises(ValueError, match=rf"^{name}=-1.0 is not valid; it must be a finite number in \(0, inf\)$"):
+        _adaptive_yaw(**{name: -1.0})
+    with pytest.raises(ValueError, match=r"^unknown design argument\(s\) \['K0'\] for controller 'adaptive-yaw'; valid: lam "):
+        _adaptive_yaw(K0=1.0)
