@@ -1,8 +1,8 @@
 """Classical designs tuned on the validation split (issue 15), written by benchmarks.tune_classical:
 
-    python -m benchmarks.tune_classical --out results/tune_classical.json --write-module
+    python -m benchmarks.tune_classical --num-cpus 2 --out results/tune_classical.json --write-module
 
-(2026-12-13 05:34 UTC, git fdb3cc4, 1264 s). Keys: (benchmark row, plane, track); values: the design arguments of the row's
+(2026-12-13 08:29 UTC, git 462967e, 2020 s). Keys: (benchmark row, plane, track); values: the design arguments of the row's
 controller (`ROW_CONTROLLER`), to pass as `make_controller(ROW_CONTROLLER[row], env, **design)`.
 `VALIDATION`: each winner's mean return, reached-5 % and failure fractions on the validation
 episodes it was chosen on (benchmarks/splits.py seeds, disjoint from every benchmark track), the
@@ -10,7 +10,7 @@ package default's mean return on the same episodes, and the episodes the search 
 The defaults of every controller stay the thesis-faithful ones; these are opt-in rows.
 """
 
-ROW_CONTROLLER = {"servo k=0": "servo", "servo k=2": "servo", "adaptive-yaw": "adaptive-yaw"}
+ROW_CONTROLLER = {'servo k=0': 'servo', 'servo k=2': 'servo', 'adaptive-yaw': 'adaptive-yaw', 'adaptive-dive': 'adaptive-dive'}
 
 TUNED = {
     ('servo k=0', 'dive', 'nominal'): {'k': 0, 'r': 36.47249586399448, 'q_plant': 2.520723059541102, 'q_internal': 33920.51796467642},
@@ -23,6 +23,8 @@ TUNED = {
     ('servo k=2', 'yaw', 'realistic'): {'k': 2, 'r': 83.07745399034567, 'q_plant': 0.0014546490984072033, 'q_internal': 167818.8718456474, 'anti_windup': True, 'anti_windup_gain': 0.14716656768239963},
     ('adaptive-yaw', 'yaw', 'nominal'): {'lam': 0.0327086962552766, 'mu': 8.799187864626525, 'k_hat0': 2.9490690075926307, 'gamma': 0.1},
     ('adaptive-yaw', 'yaw', 'realistic'): {'lam': 0.7277934177245344, 'mu': 3.014536470645436, 'k_hat0': 2.7772158700978085, 'gamma': 0.3174490361731542},
+    ('adaptive-dive', 'dive', 'nominal'): {},
+    ('adaptive-dive', 'dive', 'realistic'): {'gamma_scale': 0.0001, 'k0': 0.01, 'slow_root': 0.995, 'fast_root': 0.9299916677709198},
 }
 
 VALIDATION = {
@@ -36,6 +38,8 @@ VALIDATION = {
     ('servo k=2', 'yaw', 'realistic'): {'return': -1.844, 'reached_5pct': 0.75, 'failed': 0, 'episodes': 48, 'default_return': -5904, 'spent': 636},
     ('adaptive-yaw', 'yaw', 'nominal'): {'return': -0.02722, 'reached_5pct': 1, 'failed': 0, 'episodes': 48, 'default_return': -565.6, 'spent': 636},
     ('adaptive-yaw', 'yaw', 'realistic'): {'return': -0.6645, 'reached_5pct': 0.833, 'failed': 0, 'episodes': 48, 'default_return': -5890, 'spent': 636},
+    ('adaptive-dive', 'dive', 'nominal'): {'return': -153.1, 'reached_5pct': 0.583, 'failed': 0, 'episodes': 48, 'default_return': -153.1, 'spent': 636},
+    ('adaptive-dive', 'dive', 'realistic'): {'return': -5713, 'reached_5pct': 0, 'failed': 1, 'episodes': 48, 'default_return': -5841, 'spent': 636},
 }
 
 

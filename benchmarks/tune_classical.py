@@ -31,7 +31,9 @@ Engine: one Ray Tune run (benchmarks/tune_ray.py) on a local instance of --num-c
 slices, one Ray Tune trial each; the searches run in the order above on one random stream (--seed),
 so the candidates, scores and winners are those of `--workers 0` (everything in this process, no
 Ray needed) whatever the slicing or the trials' order (tests/test_tune_classical.py).
-Full run (the defaults: 12 searches x 636 episodes; <<FULLRUN>>).
+Full run (the defaults, the first command above, from a fresh clone, --num-cpus 2): 12 searches x
+636 = 7632 episodes in 2020 s on the shared 2-core machine at load ~9-10 (2026-12-13, git 462967e);
+its 10 servo / adaptive-yaw winners are bit for bit those of the earlier in-process run (1264 s).
 """
 
 from __future__ import annotations
