@@ -296,3 +296,50 @@ def test_mpc_check_script_tiny_run(osqp):
     with pytest.raises(SystemExit) as exit_info:
         mpc_check.main(["--per-group", "0"])
     assert exit_info.value.code == 2  # a bad value stops before any episode
+
+
+def test_bounds_only_stage_gives_the_full_qp_optimum(osqp, monkeypatch):
+    """The QP's first stage drops the envelope rows and the slack: where its answer meets the envelope
+    it is the full QP's optimum, and where it does not the second stage (the full QP) runs; either
+    way the moves are those of the full QP solved directly. Rate-limited plain moves and prestabilised
+    ones; the env's envelope (a bound binds, the envelope does not) and a 2 % one (the envelope binds)."""
+    import baselines.mpc as mpc_module
+
+    monkeypatch.setattr(mpc_module, "ITERATION_BUDGET", 20000)  # to tolerance 1e-8, not the real-time budget
+    for kwargs in ({"actuator_rate_limit": 10.0}, {}):
+        env = gym.make("BAUVDive-v0", observation="state", **kwargs)
+        for fraction, state, second_stage in ((0.9, [0.0, 0.3, 0.0, 0.1], False), (0.02, [0.5, 0.0, 0.0, 0.8], True)):
+            design = make_controller("mpc", env, eps=1e-8, envelope_fraction=fraction).nominal_design
+            qp = design.qp
+            n_d, H = design.design_model.B.shape[1], qp.horizon
+            dx0 = np.zeros(n_d)
+            dx0[:4] = np.array(state) * qp.envelope / fraction * 0.02  # the same state in both cases
+            x_orbit, u_orbit = np.zeros((H + 1, n_d)), np.zeros(H)
+            two, full = qp.spawn(), qp.spawn()
+            du_two, ok_two = two.solve(0, dx0, x_orbit, u_orbit, None)
+            du_full, ok_full = full.solve(0, dx0, x_orbit, u_orbit, None, envelope=True)
+            assert ok_two and ok_full
+            np.testing.assert_allclose(du_two, du_full, atol=1e-5 * np.abs(du_full).max())
+            assert ((0, False) in two.solvers) == second_stage, (kwargs, fraction)  # the full QP's solver
+
+
+def test_each_step_stays_within_the_iteration_budget(osqp):
+    """Realistic dive (noise, rate limit: OSQP on most steps): no step's solve runs past the budget."""
+    from baselines.mpc import ITERATION_BUDGET, MIN_ITERATIONS
+
+    env = gym.make("BAUVDive-v0", observation="state", episode_duration=3.0, realism="realistic")
+    mpc = make_controller("mpc", env)
+    obs, _ = env.reset(seed=920003)
+    mpc.reset()
+    iterations, calls = [], 0
+    for _ in range(int(3.0 / env.unwrapped.control_period)):
+        beta = mpc.act(obs)
+        assert abs(beta) <= env.unwrapped.max_bias_angle
+        if len(mpc._episodes.osqp_times[0]) > calls:  # OSQP ran this step
+            calls = len(mpc._episodes.osqp_times[0])
+            iterations.append(mpc._episodes.qps[0].last_info[1])
+        obs, _, terminated, truncated, _ = env.step(beta)
+        if terminated or truncated:
+            break
+    assert calls > 50
+    assert max(iterations) <= ITERATION_BUDGET + MIN_ITERATIONS
