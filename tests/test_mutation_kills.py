@@ -744,3 +744,66 @@ def test_adaptive_yaw_argument_errors_name_the_argument(name):
         _adaptive_yaw(**{name: -1.0})
     with pytest.raises(ValueError, match=r"^unknown design argument\(s\) \['K0'\] for controller 'adaptive-yaw'; valid: lam "):
         _adaptive_yaw(K0=1.0)
+
+
+def _recording_controller():
+    from baselines.base import Controller
+
+    class Recording(Controller):
+        """Not vectorised: one member per episode, each telling how it was reset."""
+
+        name, planes, observation_mode, observes = "recording", ("dive",), "output", "its output"
+
+        def _design(self):
+            pass
+
+        def _reset(self):
+            self.last_reset = "plain"  # an attribute of the member itself (the members are shallow copies)
+
+        def _reset_member(self, env, index):
+            self.last_reset = ("member", env, index)
+
+        def _act(self, obs):
+            return float(obs[0])
+
+    return Recording(_dive("output"))
+
+
+def test_batch_reset_on_a_vector_env_resets_each_member_with_its_index():
+    import gymnasium as gym
+
+    batch = _recording_controller().batch(3)
+    vector_env = gym.make_vec("BAUVDive-v0", num_envs=3, **{**SHORT_STATE, "observation": "output"})
+    batch.reset(vector_env)
+    # the oracle's hook: member i gets (env, i); without an env every member gets a plain reset
+    assert [m.last_reset for m in batch._members] == [("member", vector_env, i) for i in range(3)]
+    batch.reset()
+    assert [m.last_reset for m in batch._members] == ["plain"] * 3
+    np.testing.assert_array_equal(batch.act(np.array([[0.5, 0, 0, 0, 0], [-0.25, 0, 0, 0, 0], [2.0, 0, 0, 0, 0]])),
+                                  np.array([0.5, -0.25, 2.0], dtype=np.float32))
+
+
+def test_float32_observations_act_as_float64_ones():
+    """SB3 and the envs hand float32 observations: the controller computes in float64 either way."""
+    from baselines import make_controller
+
+    ctrl = make_controller("servo", _dive(), k=1)
+    obs32 = _observations(3, 9, steps=3).astype(np.float32)
+    one = [ctrl.act(o) for o in obs32[:, 0]]
+    ctrl.reset()
+    np.testing.assert_array_equal([ctrl.act(o.astype(np.float64)) for o in obs32[:, 0]], one)
+    batch = ctrl.batch(3)
+    batch.reset()
+    got32 = [batch.act(o) for o in obs32]
+    batch.reset()
+    np.testing.assert_array_equal([batch.act(o.astype(np.float64)) for o in obs32], got32)
+
+
+def test_act_on_the_wrong_shape_says_what_to_use():
+    from baselines import make_controller
+
+    ctrl = make_controller("servo", _dive(), k=0)
+    with pytest.raises(ValueError, match=r"^controller 'servo' was designed for plane 'dive', .*, observation shape \(9,\); got an "
+                                         r"observation of shape \(2, 9\) \(another plane, observation mode or a batch: use "
+                                         r"predict\(\) for batches\)$"):
+        ctrl.act(np.zeros((2, 9)))
