@@ -25,7 +25,7 @@ from typing import Any, Callable, NamedTuple
 
 import numpy as np
 
-from . import actuator, disturbances, dynamics, fins, integrate, realism, stepping, task
+from . import actuator, disturbances, dynamics, fins, integrate, realism, sensors, stepping, task
 
 DISABLE_JIT_ENV_VAR = "BAUV_GYM_DISABLE_JIT"
 
@@ -44,7 +44,7 @@ JIT_ENABLED = numba is not None and os.environ.get(DISABLE_JIT_ENV_VAR, "0").str
 ControlStep = Callable[[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray], np.ndarray]
 
 
-def _compiled(func, parallel: bool = False, defaults: tuple | None = None, inline: str = "never", **compiled_globals):
+def _compiled(func, parallel: bool = False, defaults: tuple | None = None, inline: str = "never", nrt: bool = True, **compiled_globals):
     """numba.njit of `func` with the named globals swapped for their compiled versions.
 
     numba cannot call a plain Python function from compiled code, so the clone
@@ -55,7 +55,7 @@ def _compiled(func, parallel: bool = False, defaults: tuple | None = None, inlin
     namespace = dict(func.__globals__, **compiled_globals)
     defaults = func.__defaults__ if defaults is None else defaults
     clone = types.FunctionType(func.__code__, namespace, func.__name__, defaults, func.__closure__)
-    return numba.njit(clone, parallel=parallel, inline=inline)
+    return numba.njit(clone, parallel=parallel, inline=inline, _nrt=nrt)
 
 
 def _unpacker(coefficient_type: type[NamedTuple]):
@@ -125,13 +125,15 @@ def _library() -> dict[str, Any]:
         lib["where"] = numba.njit(lambda condition, a, b: a if condition else b)
         # task.step_reward's `xp` for compiled one-vehicle code: scalar functions (as task.ScalarOps for Python floats)
         scalar_ops = types.ModuleType("bauv_gym_scalar_ops")
-        scalar_ops.minimum = numba.njit(lambda a, b: np.minimum(a, b))
-        scalar_ops.maximum = numba.njit(lambda a, b: np.maximum(a, b))
+        scalar_ops.minimum = numba.njit(lambda a, b: np.minimum(a, b), inline=INLINE)
+        scalar_ops.maximum = numba.njit(lambda a, b: np.maximum(a, b), inline=INLINE)
         scalar_ops.where = lib["where"]
+        scalar_ops.float32 = numba.njit(lambda value: np.float32(value), inline=INLINE)
         for module, names in (
             (fins, ("fin_load", "net_fin_load")),
             (actuator, ("lag_knee", "lagged_at", "rate_limited_at", "saturated")),
-            (disturbances, ("disturbance_load", "wave_sine")),
+            (disturbances, ("disturbance_load", "wave_sine", "current_step")),
+            (sensors, ("measured_state",)),
         ):
             for name in names:
                 lib[name] = numba.njit(getattr(module, name), inline=INLINE)
@@ -143,10 +145,12 @@ def _library() -> dict[str, Any]:
         for module, name in (
             (dynamics, "dive_rates"), (dynamics, "yaw_rates"), (integrate, "rk4_substep"), (integrate, "rk4_advance"),
             (task, "outside_envelope"), (task, "all_finite"), (task, "finite_last_state"), (task, "step_reward"), (task, "end_of_step"),
+            (task, "measured"), (task, "observation_entry"), (task, "write_observation"),
             (realism, "vehicle_stage_inputs"), (realism, "fill_stage_inputs"),
             (stepping, "end_fin_load"), (stepping, "nonlinear_step"), (stepping, "linear_step"),
+            (stepping, "clipped_command"), (stepping, "step_info"),
         ):  # in call order: each clone sees the compiled versions of what it calls
-            defaults = (scalar_ops,) if name == "step_reward" else None
+            defaults = (scalar_ops,) if name in ("step_reward", "observation_entry") else None
             lib[name] = _compiled(getattr(module, name), defaults=defaults, inline=INLINE, **lib)
     return _LIBRARY
 
@@ -236,7 +240,7 @@ def single_step_kernel(derivatives, coefficient_type: type[NamedTuple], model: s
             return linear_step(x, work, A_d, B_d, D_d, inputs, loads, envelope, output_index, reference, time, bias_angle, p, settings[1])
 
     if jit:
-        step = numba.njit(step)
+        step = numba.njit(step, _nrt=False)  # allocates nothing: no reference counts (they cost more than the arithmetic)
     else:
         plain = step
 
@@ -264,8 +268,10 @@ def vector_step_kernel(derivatives, jit: bool | None = None) -> Callable:
         rates_name = RATES[derivatives]
         if jit:
             lib = _library()
-            serial = _compiled(stepping.vector_step, **lib)
-            parallel = _compiled(stepping.vector_step, parallel=True, prange=numba.prange, **lib)
+            # nrt=False: no reference counting (each array or settings tuple handed to an inlined function cost atomic
+            # increments and decrements, about 150 ns a vehicle for the observation alone); the kernel allocates nothing
+            serial = _compiled(stepping.vector_step, nrt=False, **lib)
+            parallel = _compiled(stepping.vector_step, parallel=True, nrt=False, prange=numba.prange, **lib)
             rates = lib[rates_name]
 
             def step(x, *args):

@@ -213,6 +213,31 @@ def linear_hold(plant: DivePlant | YawPlant, fins_matrix: np.ndarray, control_pe
     return exosystem_hold(A, forcing_a, forcing_b, S, control_period)
 
 
+def linear_hold_map(plant: DivePlant | YawPlant, control_period: float) -> HoldTransition:
+    """linear_hold as a linear function of the fin coefficients, for hold_of_fins (one batched exponential per env).
+
+    G_a and G_b are linear in the fins (G_a plus the affine constant's term), so the hold of one unit
+    coefficient per harmonic j and per (force, moment) c, set in both its _a and _b column, gives the
+    map: HoldTransition(A_d (n, n), G_a (n, 9) of zero fins, G_b (9, 2, n, 9) per unit (j, c)).
+    """
+    units = np.zeros((NUM_FOURIER, 2, NUM_FOURIER, 4))
+    for j in range(NUM_FOURIER):
+        units[j, 0, j, [0, 1]] = 1.0  # f_a = f_b = 1 at harmonic j
+        units[j, 1, j, [2, 3]] = 1.0  # m_a = m_b = 1
+    hold = linear_hold(plant, np.concatenate([units.reshape(-1, NUM_FOURIER, 4), np.zeros((1, NUM_FOURIER, 4))]), control_period)
+    return HoldTransition(hold.A_d[-1], hold.G_a[-1], hold.G_b[:-1].reshape((NUM_FOURIER, 2) + hold.G_b.shape[-2:]))
+
+
+def hold_of_fins(hold_map: HoldTransition, fins_matrix: np.ndarray) -> HoldTransition:
+    """linear_hold(plant, fins_matrix, T_c) from linear_hold_map(plant, T_c): weighted sums, no matrix exponential.
+
+    Equal to the direct exponential up to rounding (tests/test_vector.py); fins_matrix (..., 9, 4) may carry batch axes.
+    """
+    G_a = hold_map.G_a + np.einsum("...jc,jcab->...ab", fins_matrix[..., [0, 2]], hold_map.G_b)
+    G_b = np.einsum("...jc,jcab->...ab", fins_matrix[..., [1, 3]], hold_map.G_b)
+    return HoldTransition(hold_map.A_d, G_a, G_b)
+
+
 def hold_phase_tables(hold: HoldTransition, omega: float, start_times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(B_d, D_d), shape (..., P, n): x' = A_d x + B_d[k] beta + D_d[k] for a step starting at start_times[k]."""
     phi = fourier_basis(omega, start_times)  # (P, 9)
@@ -389,6 +414,7 @@ class BAUVEnv(gym.Env):
         self._loads = np.zeros((0, 2 * self.substeps + 1, 4))
         self._true_fins = self.nominal_plant.fins
         self._linear_tables: tuple[HoldTransition, tuple[np.ndarray, np.ndarray] | None] | None = None
+        self._hold_map: HoldTransition | None = None  # model="linear": linear_hold_map, computed at the first reset
         self._inputs = held_inputs(0.0, 2 * self.substeps + 1)  # reused: the kernel keeps nothing
         self._inputs_batch = self._inputs.reshape(self._inputs.shape + (1,))  # the same memory, as a batch of one vehicle
         self._actuator = rest_state(self.realism.actuator, 1)
@@ -531,7 +557,7 @@ class BAUVEnv(gym.Env):
     # ----- helpers -------------------------------------------------------------
     def _draw_episode(self, rng: np.random.Generator, options: dict[str, Any] | None) -> "Episode":
         """Everything a reset decides, from `rng` and the reset options; the env itself is not changed
-        (except the flag of the one-time reference-rate warning)."""
+        (except the flag of the one-time reference-rate warning and, model="linear", the cached linear_hold_map)."""
         if options is not None and not isinstance(options, dict):
             raise ValueError(f"options={options!r} is not valid; it must be a dict with keys from {RESET_OPTIONS}")
         options = {} if options is None else dict(options)
@@ -548,7 +574,9 @@ class BAUVEnv(gym.Env):
         loads = self._fin_tables(true_plant.fins)
         linear_tables = None
         if self.model == "linear":
-            hold = linear_hold(self.nominal_plant, true_plant.fins.as_matrix(), self.control_period)
+            if self._hold_map is None:  # once per env: each reset then sums, no exponential (a reset took ~9 ms under load)
+                self._hold_map = linear_hold_map(self.nominal_plant, self.control_period)
+            hold = hold_of_fins(self._hold_map, true_plant.fins.as_matrix())
             phase_tables = None
             if self._steps_per_fin_period is not None:
                 starts = np.arange(self._steps_per_fin_period) * self.control_period

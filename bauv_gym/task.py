@@ -12,6 +12,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .sensors import measured_state
+
 where = np.where  # elementwise choice; compiled one-vehicle code gets a scalar one (numba's np.where makes a 0-d array)
 
 EFFORT_WEIGHT = 0.01  # weight of (beta / max_bias_angle)^2 in the cost
@@ -28,12 +30,26 @@ class RewardParams(NamedTuple):
     episode_duration: float
 
 
+class ObservationSettings(NamedTuple):
+    """What write_observation needs besides a vehicle's values (constant for an env)."""
+
+    reference_shape: np.ndarray  # r(t_k) / target, k = 0 ... max_episode_steps
+    phase_table: np.ndarray  # (2, max_episode_steps + 1): sin, cos of the fin phase w_f t_k
+    low: np.ndarray  # float32 bounds of the observation space
+    high: np.ndarray
+    n_state: int  # plant-state entries observed (observation="state": n; else 0)
+    has_sensor_noise: bool
+    noise_std: np.ndarray  # (n,) sensor noise standard deviations
+    output_index: int
+
+
 class ScalarOps:
     """The numpy functions the task functions use, for Python floats: numpy's per-call overhead
     on a scalar costs more than the whole RK4 step (pass `xp=ScalarOps` from Python)."""
 
     minimum = staticmethod(min)
     maximum = staticmethod(max)
+    float32 = np.float32
 
     @staticmethod
     def where(condition, a, b):
@@ -90,3 +106,41 @@ def end_of_step(x: np.ndarray, envelope: np.ndarray, output_index: int, referenc
     for i in range(x.shape[0]):
         x[i] = where(terminated, finite_last_state(x[i]), x[i])
     return reward, terminated
+
+
+def measured(x, bias, noise, vehicle, step_index, i: int, o: ObservationSettings):
+    """Component i of a vehicle's state as its sensors report it (sensors.measured_state), x itself without sensor noise.
+
+    `vehicle` indexes the last axis of x (n, N) and bias (n, N) and the first of the noise block (N, steps, n + 1), read at
+    row step_index mod steps (an empty block, shape[0] = 0: no per-step noise); an index or an index array.
+    """
+    if not o.has_sensor_noise:
+        return x[i, vehicle]
+    draw = noise[vehicle, step_index % noise.shape[1], i] if noise.shape[0] > 0 else 0.0
+    return measured_state(x[i, vehicle], bias[i, vehicle], o.noise_std[i], draw)
+
+
+def observation_entry(value, low, high, xp=np):
+    """One observation entry: float32, clipped to [low, high]."""
+    return xp.minimum(xp.maximum(xp.float32(value), low), high)
+
+
+def write_observation(out, vehicle, x, bias, noise, step_index, target, applied, o: ObservationSettings):
+    """The observation of `vehicle` at step k into out[vehicle, :]: y, r, y - r, sin and cos of the fin phase, the measured
+    state (o.n_state entries), then, where out has room, the applied angle; float32, clipped to [o.low, o.high].
+
+    out (N, d); x, bias, noise as `measured`; step_index, target and applied are the vehicle's (numbers for one vehicle,
+    arrays for an index array: the numpy path writes many vehicles in one call).
+    """
+    reference = target * o.reference_shape[step_index]
+    y = measured(x, bias, noise, vehicle, step_index, o.output_index, o)
+    out[vehicle, 0] = observation_entry(y, o.low[0], o.high[0])
+    out[vehicle, 1] = observation_entry(reference, o.low[1], o.high[1])
+    out[vehicle, 2] = observation_entry(y - reference, o.low[2], o.high[2])
+    out[vehicle, 3] = observation_entry(o.phase_table[0, step_index], o.low[3], o.high[3])
+    out[vehicle, 4] = observation_entry(o.phase_table[1, step_index], o.low[4], o.high[4])
+    for i in range(o.n_state):
+        out[vehicle, 5 + i] = observation_entry(measured(x, bias, noise, vehicle, step_index, i, o), o.low[5 + i], o.high[5 + i])
+    last = 5 + o.n_state
+    if out.shape[1] > last:
+        out[vehicle, last] = observation_entry(applied, o.low[last], o.high[last])

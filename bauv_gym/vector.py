@@ -5,11 +5,12 @@ its own random generator, seeded as ``SyncVectorEnv`` seeds N single envs (``see
 randomised fins, reference and time, so that N single envs and one vector env given the same seeds
 and actions return the same numbers (tests/test_vector.py). A step is one call of
 ``accel.vector_step_kernel``: with numba, ``stepping.vector_step`` compiled with ``prange``, which
-runs the single env's own one-vehicle functions (stage inputs, RK4 or the linear update,
-termination, reward, end fin load) vehicle by vehicle on numba's threads (``NUMBA_NUM_THREADS``);
-without it, ``stepping.batch_step``, the same functions on (n, N) arrays. Observations are the
-pure task functions of :mod:`bauv_gym.envs`. Only the bookkeeping (which vehicle is at which
-step) lives here.
+runs the single env's own one-vehicle functions (action clipping, stage inputs, RK4 or the linear
+update, termination, reward, end fin load, current, observation and info rows: `task.write_observation`,
+`stepping.step_info`) vehicle by vehicle on numba's threads (``NUMBA_NUM_THREADS``) into arrays
+allocated once a step; without it, ``stepping.batch_step``, the same functions on (n, N) arrays.
+Only the bookkeeping (autoresets, new noise blocks, the info dict) lives here: a few numpy calls
+a step, whatever N.
 
 Autoreset: ``AutoresetMode.NEXT_STEP`` (Gymnasium 1.x default). The step after a vehicle
 terminates or truncates resets it, ignores its action and returns its first observation with
@@ -29,12 +30,14 @@ from gymnasium.vector.utils import batch_space
 
 from .accel import vector_step_kernel
 from .actuator import rest_state
-from .disturbances import LOAD_FIELDS, current_step, disturbance_load, load_parameters, wave_sine
-from .envs import BAUVDiveEnv, BAUVEnv, BAUVYawEnv, Episode, checked_actions, observation_entries
+from .disturbances import LOAD_FIELDS, disturbance_load, load_parameters, wave_sine
+from .envs import BAUVDiveEnv, BAUVEnv, BAUVYawEnv, Episode, checked_actions
 from .fins import fourier_basis
-from .integrate import BIAS_ANGLE, DISTURBANCE_FORCE, DISTURBANCE_MOMENT, N_STAGE_INPUTS
+from .integrate import BIAS_ANGLE, DISTURBANCE_FORCE, DISTURBANCE_MOMENT, N_STAGE_INPUTS, N_WORK
 from .realism import StageSettings
-from .sensors import NOISE_BLOCK_STEPS, measured_state, noise_block
+from .sensors import NOISE_BLOCK_STEPS, noise_block
+from .stepping import CHUNK, INFO_ROWS, TERMINATED, TRUNCATED, step_info
+from .task import ObservationSettings, write_observation
 
 RESET_MASK = "reset_mask"
 
@@ -92,8 +95,13 @@ class BAUVVectorEnv(VectorEnv):
         self._current_mean = np.zeros(n)
         self._current = np.zeros(n)
         self._sensor_bias = np.zeros((n_state, n))
-        self._noise_std = realism.noise_std[:, None]
         self._noise = np.zeros((n, NOISE_BLOCK_STEPS, n_state + 1)) if realism.needs_noise_block else None
+        self._noise_or_none = self._noise if self._noise is not None else np.zeros((0, NOISE_BLOCK_STEPS, n_state + 1))  # (empty: none)
+        self._current_decay = np.array(t._current_decay, dtype=float)
+        space = self.single_observation_space
+        self._observation_settings = ObservationSettings(t._reference_shape, t._phase_table, space.low, space.high,
+                                                         n_state if t.observation_mode == "state" else 0, t._has_sensor_noise,
+                                                         realism.noise_std.astype(float), plane.output_index)
         if t.model == "linear":
             n_lin = n_state
             self._A_d = np.eye(n_lin)
@@ -108,6 +116,8 @@ class BAUVVectorEnv(VectorEnv):
         self._stage_settings = StageSettings(t._stage_offsets, t._lag_decay, t.control_period, a.rate_limit, a.time_constant,
                                              a.max_bias_angle, t._ideal_inputs, t._has_load, t._has_current)
         self._step_kernel = vector_step_kernel(plane.derivatives)
+        chunks = (n + CHUNK - 1) // CHUNK  # the kernel's per-chunk buffers (it allocates nothing: compiled without reference counts)
+        self._scratch = (np.zeros((chunks, 2 * t.substeps + 1, N_STAGE_INPUTS)), np.zeros((chunks, n_state)), np.zeros((chunks, N_WORK, n_state)))
 
     def __getstate__(self) -> dict[str, Any]:  # the step kernel does not pickle; __setstate__ fetches it again
         return {key: value for key, value in self.__dict__.items() if key != "_step_kernel"}
@@ -168,9 +178,10 @@ class BAUVVectorEnv(VectorEnv):
         self._autoreset[indices] = False
         self._needs_reset = False
         every = np.arange(n)
-        zeros = np.zeros(n)
-        infos = self._infos(zeros, self._start_fin_loads(every), zeros, self._start_disturbance_load(every), self._current.copy(), mask)
-        return self._observation(), infos
+        obs, info = np.empty((n,) + self.single_observation_space.shape, dtype=np.float32), np.empty((len(INFO_ROWS), n))
+        self._observe(obs, every)
+        self._start_info(info, every)
+        return obs, self._infos(info, mask)
 
     def step(self, actions):
         if self._needs_reset:
@@ -178,50 +189,36 @@ class BAUVVectorEnv(VectorEnv):
         t = self.template
         n = self.num_envs
         resetting = self._autoreset
-        beta = checked_actions(actions, n, t.max_bias_angle)[:, 0]
-        beta[resetting] = 0.0  # ignored, as SyncVectorEnv ignores the action of a resetting env
-        clipped = np.abs(beta) > t.max_bias_angle
-        beta = np.where(clipped, np.copysign(t.max_bias_angle, beta), beta)
-
+        commands = checked_actions(actions, n, t.max_bias_angle)[:, 0]
         k = self._step_index
         loads, column = self._stage_loads(k)
         B_table, D_table = self._linear_tables(k)
-        reward, terminated = np.empty(n), np.empty(n, dtype=bool)
-        fin_loads = (np.empty(n), np.empty(n))  # net fin force and moment at the end of the step, as the single env's info
-        # stage inputs, plant update (self._x in place), termination, reward; a terminated state is made finite
-        # (a vehicle that autoresets below may be one step past its reference table; its values are discarded)
+        reward, flags = np.empty(n), np.empty((2, n), dtype=bool)
+        obs, info = np.empty((n,) + self.single_observation_space.shape, dtype=np.float32), np.empty((len(INFO_ROWS), n))
+        # clipped actions, stage inputs, plant update (self._x in place), termination, reward, current, step count, observation,
+        # info rows, all in one call (a terminated state is made finite; a vehicle that autoresets is reset below)
         self._step_kernel(
-            self._x, beta, k, loads, column, self._end_inputs, *self._actuator, self._load_parameters, self._current,
-            self._stage_settings, t._h, t._coefficients, t.model == "linear", self._A_d, B_table, D_table, t._envelope,
-            t.spec_plane.output_index, self._target, t._reference_shape, t._reward_params, t.d_cg, reward, terminated, *fin_loads,
+            self._x, commands, resetting, k, loads, column, self._end_inputs, *self._actuator, self._load_parameters, self._current,
+            self._stage_settings, t._h, t._coefficients, t.model == "linear", self._A_d, B_table, D_table, t._envelope, self._target,
+            t._reward_params, t.d_cg, self._observation_settings, self._sensor_bias, self._noise_or_none,
+            self._current_mean, self._current_decay, self._clipped_actions, t.max_episode_steps, reward, flags, obs, info, *self._scratch,
         )
-        self._clipped_actions += clipped
-        acting_current = self._current
-        self._current = self._next_current(k)
-        k = k + 1
-        truncated = ~terminated & (k >= t.max_episode_steps)
-        self._step_index = k
         self._clock += 1
-        if self._noise is not None:  # (a vehicle that autoresets draws its new episode instead, as a single env would)
-            self._refill_noise(np.flatnonzero((k % NOISE_BLOCK_STEPS == 0) & ~resetting))
-        applied = self._end_inputs[BIAS_ANGLE].copy()
-        end_load = (self._end_inputs[DISTURBANCE_FORCE].copy(), self._end_inputs[DISTURBANCE_MOMENT].copy())
-
+        terminated, truncated = flags[TERMINATED], flags[TRUNCATED]
+        if self._noise is not None:  # a new noise block, and the observation from it (an autoresetting vehicle draws its episode instead)
+            refill = np.flatnonzero((self._step_index % NOISE_BLOCK_STEPS == 0) & ~resetting)
+            if refill.size:
+                self._refill_noise(refill)
+                self._observe(obs, refill)
         if resetting.any():
             indices = np.flatnonzero(resetting)
             self._reset_envs(indices, [None] * len(indices), {})
             reward[indices] = 0.0
-            terminated[indices] = False
-            truncated[indices] = False
-            beta[indices] = 0.0
-            applied[indices] = 0.0
-            fin_loads[0][indices], fin_loads[1][indices] = self._start_fin_loads(indices)
-            start_load = self._start_disturbance_load(indices)
-            end_load[0][indices], end_load[1][indices] = start_load
-            acting_current = np.where(resetting, self._current, acting_current)
+            flags[:, indices] = False
+            self._observe(obs, indices)
+            self._start_info(info, indices)
         self._autoreset = terminated | truncated
-        infos = self._infos(beta, fin_loads, applied=applied, load=end_load, current=acting_current)
-        return self._observation(), reward, terminated, truncated, infos
+        return obs, reward, terminated, truncated, self._infos(info)
 
     def close_extras(self, **kwargs: Any) -> None:
         self.template.close()
@@ -298,48 +295,30 @@ class BAUVVectorEnv(VectorEnv):
             rows = np.stack([fin_load_table_row(self._fins_matrix[i], t, 0.0) for i in envs])
         return self._fin_loads(rows, np.zeros(len(envs)))
 
-    def _observation(self) -> np.ndarray:
-        t = self.template
-        k = self._step_index
-        measured = self._measured()
-        y = measured[t.spec_plane.output_index]
-        ref = self._target * t._reference_shape[k]
-        sin_phase, cos_phase = t._phase_table[:, k]
-        x = measured if t.observation_mode == "state" else None
-        entries = observation_entries(y, ref, sin_phase, cos_phase, x)
-        if t.observes_applied_angle:
-            entries.append(self._end_inputs[BIAS_ANGLE])
+    def _observe(self, obs: np.ndarray, envs: np.ndarray) -> None:
+        """obs[envs] = the observations of vehicles `envs` at their current step (task.write_observation on arrays, as the kernel)."""
         with np.errstate(over="ignore", invalid="ignore"):
-            obs = np.stack(entries, axis=1).astype(np.float32)
-        space = self.single_observation_space
-        return np.minimum(np.maximum(obs, space.low, out=obs), space.high, out=obs)
+            write_observation(obs, envs, self._x, self._sensor_bias, self._noise_or_none, self._step_index[envs], self._target[envs],
+                              self._end_inputs[BIAS_ANGLE, envs], self._observation_settings)
+
+    def _start_info(self, info: np.ndarray, envs: np.ndarray) -> None:
+        """info[:, envs] = the info rows (stepping.INFO_ROWS) of vehicles `envs` just reset: beta = 0, the fin load of their
+        first stage row, the disturbance load at t = 0 (as the single env's reset info)."""
+        t = self.template
+        load_force, load_moment = self._start_disturbance_load(envs)
+        f_p, m_p = self._start_fin_loads(envs)
+        step_info(info, envs, self._x, self._step_index[envs], self._target[envs], 0.0, 0.0, f_p, m_p, load_force, load_moment,
+                  self._current[envs], t.control_period, t._reference_shape, t.spec_plane.output_index)
 
     def _start_disturbance_load(self, envs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The disturbance load at t = 0 (the reset info, as the single env's)."""
         loads = [disturbance_load(wave_sine(0.0, p[4], p[5]), *p[:4]) for p in (self._load_parameters[:, i].tolist() for i in envs)]
         return np.array([f for f, _ in loads], dtype=float).reshape(-1), np.array([m for _, m in loads], dtype=float).reshape(-1)
 
-    def _next_current(self, step_index: np.ndarray) -> np.ndarray:
-        """The current held over the next step (Gauss-Markov update with each vehicle's draw of this step)."""
-        if not self.template._has_current or self._noise is None:
-            return self._current
-        decay, drive = self.template._current_decay
-        noise = self._noise[np.arange(self.num_envs), step_index % NOISE_BLOCK_STEPS, -1]
-        return current_step(self._current, self._current_mean, decay, drive, noise)
-
     def _refill_noise(self, envs) -> None:
         """A new block of normal draws, from its own generator, for each vehicle that used up its block."""
         for i in envs:
             self._noise[i] = noise_block(self._rngs[i], self._noise.shape[2])
-
-    def _measured(self) -> np.ndarray:
-        t = self.template
-        if not t._has_sensor_noise:
-            return self._x
-        if self._noise is None:
-            return measured_state(self._x, self._sensor_bias, self._noise_std, 0.0)
-        rows = self._noise[np.arange(self.num_envs), self._step_index % NOISE_BLOCK_STEPS, :-1].T  # (n, N)
-        return measured_state(self._x, self._sensor_bias, self._noise_std, rows)
 
     def _fin_scale_info(self) -> np.ndarray:
         """(N,) when every vehicle has a scalar fin scale, else (N, 9, 4) per-coefficient factors."""
@@ -347,32 +326,16 @@ class BAUVVectorEnv(VectorEnv):
             return self._fin_scale_scalars.copy()
         return self._fin_scale_values.copy()
 
-    def _infos(self, bias_angle: np.ndarray, fin_loads: tuple[np.ndarray, np.ndarray], applied: np.ndarray, load, current, mask: np.ndarray | None = None) -> dict[str, Any]:
-        t = self.template
-        k = self._step_index
-        ref = self._target * t._reference_shape[k]
-        y = self._x[t.spec_plane.output_index]
-        values = {
-            "time": k * t.control_period,
-            "reference": ref,
-            "tracking_error": y - ref,
-            "bias_angle": bias_angle,
-            "applied_bias_angle": applied,
-            "true_output": y.copy(),
-            "fin_scale": self._fin_scale_info(),
-            "fin_force": fin_loads[0],
-            "fin_moment": fin_loads[1],
-            "disturbance_force": load[0],
-            "disturbance_moment": load[1],
-            "current": np.array(current, dtype=float),
-            "clipped_actions": self._clipped_actions.copy(),
-            "target": self._target.copy(),
-        }
-        infos: dict[str, Any] = {}
+    def _infos(self, info: np.ndarray, mask: np.ndarray | None = None) -> dict[str, Any]:
+        """The info dict from the info rows (stepping.INFO_ROWS, views of one array) and the per-episode values, with `_key` masks."""
+        values = dict(zip(INFO_ROWS, info))
+        values.update(fin_scale=self._fin_scale_info(), clipped_actions=self._clipped_actions.copy(), target=self._target.copy())
         mask = np.ones(self.num_envs, dtype=bool) if mask is None else mask
-        for key, value in values.items():
-            infos[key] = np.asarray(value)
-            infos[f"_{key}"] = mask.copy()
+        masks = np.repeat(mask[None], len(values), axis=0)
+        infos: dict[str, Any] = {}
+        for (key, value), key_mask in zip(values.items(), masks):
+            infos[key] = value
+            infos[f"_{key}"] = key_mask
         return infos
 
 

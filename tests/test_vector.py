@@ -310,3 +310,16 @@ def test_vector_env_pickles_and_continues_identically():
         a, b = env.step(np.full((3, 1), 0.01)), clone.step(np.full((3, 1), 0.01))
         for x, y in zip(a[:4], b[:4]):
             np.testing.assert_array_equal(x, y)
+
+
+@pytest.mark.parametrize("env_id", ["BAUVDive-v0", "BAUVYaw-v0"])
+def test_hold_of_fins_equals_the_direct_exponential(env_id):
+    """model="linear" resets sum envs.linear_hold_map's unit holds (no exponential); equal to envs.linear_hold per fin set."""
+    from bauv_gym.envs import hold_of_fins, linear_hold, linear_hold_map
+
+    env = gym.make(env_id, model="linear").unwrapped
+    plant, period = env.nominal_plant, env.control_period
+    fins = plant.fins.as_matrix() * np.random.default_rng(5).uniform(0.7, 1.3, size=(3, 9, 4))  # per-coefficient, a batch of 3
+    direct, summed = linear_hold(plant, fins, period), hold_of_fins(linear_hold_map(plant, period), fins)
+    for a, b in zip(direct, summed):
+        np.testing.assert_allclose(np.broadcast_to(b, a.shape), a, rtol=1e-11, atol=1e-13 * np.abs(a).max())
