@@ -303,7 +303,7 @@ def test_bounds_only_stage_gives_the_full_qp_optimum(osqp, monkeypatch):
     it is the full QP's optimum, and where it does not the second stage (the full QP) runs; either
     way the moves are those of the full QP solved directly. Rate-limited plain moves and prestabilised
     ones; the env's envelope (a bound binds, the envelope does not) and a 2 % one (the envelope binds)."""
-    import baselines.mpc as mpc_module
+    import baselines._mpc_qp as mpc_module
 
     monkeypatch.setattr(mpc_module, "ITERATION_BUDGET", 20000)  # to tolerance 1e-8, not the real-time budget
     for kwargs in ({"actuator_rate_limit": 10.0}, {}):
