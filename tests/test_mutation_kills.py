@@ -807,3 +807,28 @@ def test_act_on_the_wrong_shape_says_what_to_use():
                                          r"observation of shape \(2, 9\) \(another plane, observation mode or a batch: use "
                                          r"predict\(\) for batches\)$"):
         ctrl.act(np.zeros((2, 9)))
+
+
+# ----- realism: the reset draws and a one-step delay -----
+def test_reset_draws_come_in_order_and_nothing_is_drawn_for_a_feature_that_is_off():
+    from bauv_gym.realism import draw_episode_realism, realism_config
+
+    envelope = np.array([5.0, 5.0, 10.0, 1.4])
+    settings = {"sensor_bias_std": {"w": 0.2, "z": 0.1}, "sensor_noise_std": {"q": 0.05}}
+    cfg = realism_config("dive", ("w", "q", "z", "theta"), 2, envelope, "state", 1 / 128, 1.22, "thesis", settings)
+    drawn = draw_episode_realism(np.random.default_rng(3), cfg, 2 * math.pi * 8)
+    assert drawn.disturbance is None  # disturbance off: nothing drawn for it, so the bias is the stream's first draw
+    rng = np.random.default_rng(3)
+    # one normal per state, times its std (0 where none); then the noise block, 256 steps x (4 states + the current's)
+    np.testing.assert_array_equal(drawn.sensor_bias, np.array([0.2, 0.0, 0.1, 0.0]) * rng.standard_normal(4))
+    np.testing.assert_array_equal(drawn.noise, rng.standard_normal((256, 5)))
+
+
+def test_a_one_step_delay_applies_each_command_one_step_late():
+    from bauv_gym.envs import BAUVDiveEnv
+
+    env = BAUVDiveEnv(observation="state", actuator_delay_steps=1)
+    env.reset(seed=0)
+    applied = [env.step(np.array([a], dtype=np.float32))[4]["applied_bias_angle"] for a in (0.25, -0.5, 0.125)]
+    # the command leaves the one-slot delay line a step later: 0 (the line starts empty), 0.25, -0.5
+    assert applied == [0.0, 0.25, -0.5]
