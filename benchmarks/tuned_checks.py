@@ -13,6 +13,7 @@ benchmark's own rows (benchmarks.compare, once the tuned rows are wired in) are 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import warnings
 
@@ -65,7 +66,8 @@ def preview(per_plane: int = 100, episode_duration: float | None = None) -> dict
             metrics = splits.evaluate(maker, env_id, seeds, tracks.REALISTIC_SEED, kwargs,
                                       controller_class(controller).observation_mode)
             s = scores[(plane, row)] = splits.score(metrics)
-            steady = np.nanmedian([m["rms_error_steady"] for m in metrics])
+            steady = [m["rms_error_steady"] for m in metrics if np.isfinite(m["rms_error_steady"])]  # NaN: failed
+            steady = np.median(steady) if steady else math.nan
             print(f"realistic {plane} {row} tuned (realistic): mean return {s.mean_return:.4g}, median "
                   f"{np.median([m['return'] for m in metrics]):.4g}, failed {s.failed:.2f}, reached {s.reached:.2f}, "
                   f"median steady RMS {steady:.4g}, n = {s.episodes}", flush=True)

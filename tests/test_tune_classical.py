@@ -18,9 +18,12 @@ TINY = ["--rows", "servo k=0", "--planes", "yaw", "--tracks", "nominal", "--scre
 def test_ray_tune_search_is_the_in_process_search(tmp_path):
     pytest.importorskip("ray")
     records = {}
-    for workers in ("0", "2"):  # 0: no Ray; 2: each stage cut into 2 Ray Tune trials on a 2-CPU local instance
+    # 0: no Ray; 2: each stage cut into 2 Ray Tune trials, on a 1-CPU local instance (one worker process
+    # and one numba compile: 39 s against 79 s on 2 CPUs at load 10; the slices still run as separate trials)
+    for workers in ("0", "2"):
         out = tmp_path / f"w{workers}.json"
-        assert tune_classical.main([*TINY, "--workers", workers, "--object-store-mb", "80", "--out", str(out)]) == 0
+        ray_options = ["--num-cpus", "1", "--object-store-mb", "80"]
+        assert tune_classical.main([*TINY, "--workers", workers, *ray_options, "--out", str(out)]) == 0
         records[workers] = json.loads(out.read_text())["results"][0]
     local, ray = records["0"], records["2"]
     assert len(local["candidates"]) == 3 and local["episodes"] == ray["episodes"] > 0
