@@ -15,8 +15,9 @@ Measures (all with a fixed action, episodes reset when they end, as a training l
     room for), and SyncVectorEnv of Pendulum-v1 at N = 64;
   * stable-baselines3 PPO frames/s on BAUVDive-v0 and Pendulum-v1 with identical settings;
   * step cost against the number of RK4 sub-steps (single env and vector env).
-Single-env and PPO rates are the best of `--repeats` interleaved rounds, so that load from other
-processes on a shared machine hits both sides of a ratio alike. Prints the ratios against the targets
+Single-env and PPO rates are the best of `--repeats` interleaved rounds, and vector rates the best
+burst of about BURST_S seconds within --vector-seconds, so that load from other processes on a
+shared machine hits both sides of a ratio alike. Prints the ratios against the targets
 of issues 5, 8 and 13 and writes everything as JSON (atomically: a temporary file, then os.replace).
 """
 
@@ -171,11 +172,19 @@ def vector_rate(env_id: str, num_envs: int, seconds: float, seed: int, numpy_pat
         env.step(action)
         probe += 1
     per_step = (time.perf_counter() - start) / probe
-    steps = max(3, int(seconds / per_step))
+    burst = max(2, int(BURST_S / per_step))  # the best burst of about BURST_S, as the single env's best round: load from
+    rounds = max(3, int(seconds / (burst * per_step)))  # other processes on a shared machine lowers some bursts, not all
     clock = base._step_kernel = _KernelClock(base._step_kernel)
-    rate, _ = _timed_steps(env, action, steps)
+    best, best_kernel = 0.0, 0.0
+    for _ in range(rounds):
+        clock.seconds = 0.0
+        rate, _ = _timed_steps(env, action, burst)
+        best, best_kernel = max(best, rate * num_envs), max(best_kernel, burst * num_envs / clock.seconds)
     env.close()
-    return {"env_steps_per_s": rate * num_envs, "kernel_env_steps_per_s": steps * num_envs / clock.seconds, "steps": steps, "reset_s": reset_s}
+    return {"env_steps_per_s": best, "kernel_env_steps_per_s": best_kernel, "steps": rounds * burst, "burst_steps": burst, "reset_s": reset_s}
+
+
+BURST_S = 0.05  # seconds per timed burst of a vector env
 
 
 def _threads() -> tuple[int, ...]:
