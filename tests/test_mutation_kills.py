@@ -832,3 +832,55 @@ def test_a_one_step_delay_applies_each_command_one_step_late():
     applied = [env.step(np.array([a], dtype=np.float32))[4]["applied_bias_angle"] for a in (0.25, -0.5, 0.125)]
     # the command leaves the one-slot delay line a step later: 0 (the line starts empty), 0.25, -0.5
     assert applied == [0.0, 0.25, -0.5]
+
+
+REALISM_ARGS = ("dive", ("w", "q", "z", "theta"), 2, np.array([5.0, 5.0, 10.0, 1.4]), "state", 1 / 128, 1.22, "thesis")
+
+
+def test_initial_state_range_bounds_by_hand():
+    from bauv_gym.realism import realism_config
+
+    # a sequence, one entry per state: a bound b gives (-b, b), a pair is taken as it is (low = high allowed),
+    # and a bound equal to the envelope (theta: 1.4 rad) is still inside
+    cfg = realism_config(*REALISM_ARGS, {"initial_state_range": [0.1, (0.2, 0.2), 0.5, 1.4]})
+    np.testing.assert_array_equal(cfg.initial_low, [-0.1, 0.2, -0.5, -1.4])
+    np.testing.assert_array_equal(cfg.initial_high, [0.1, 0.2, 0.5, 1.4])
+    with pytest.raises(ValueError, match=r"^initial_state_range\['theta'\]=\(-1.5, 1.5\) leaves the safe envelope \|theta\| <= 1.4$"):
+        realism_config(*REALISM_ARGS, {"initial_state_range": {"theta": 1.5}})
+
+
+@pytest.mark.parametrize("settings, message", [
+    ({"initial_state_range": {"z": -0.1}}, "initial_state_range['z']=-0.1 is not valid; it must be a number in [0.0, inf] (a symmetric bound)"),
+    ({"initial_state_range": {"z": math.inf}}, "initial_state_range['z']=inf is not valid; it must be a number in [0.0, inf] (a symmetric bound)"),
+    ({"initial_state_range": {"z": ("a", "b")}}, "initial_state_range['z']=('a', 'b') is not valid; give a bound >= 0 or a finite (low, high) pair"),
+    ({"sensor_noise_std": {"z": -1.0}}, "sensor_noise_std['z']=-1.0 is not valid; it must be a number in [0.0, inf] (unit of the entry)"),
+])
+def test_realism_entry_errors_name_the_entry_and_its_range(settings, message):
+    from bauv_gym.realism import realism_config
+
+    with pytest.raises(ValueError) as err:
+        realism_config(*REALISM_ARGS, settings)
+    assert str(err.value) == message
+
+
+def test_design_env_of_a_sync_vector_env_is_its_first_env():
+    import gymnasium as gym
+
+    from baselines.base import DesignEnv
+
+    sync = gym.vector.SyncVectorEnv([lambda: _dive(), lambda: _dive(fin_frequency=6.0)])
+    assert DesignEnv.of(sync) == DesignEnv.of(_dive())  # envs[0], 8 Hz, not envs[1]'s 6 Hz
+
+
+def test_controller_keeps_its_design_and_refuses_a_vector_env_by_name():
+    import gymnasium as gym
+
+    from baselines import make_controller
+
+    assert make_controller("servo", _dive(), k=1, r=2e-4).design == {"k": 1, "r": 2e-4}
+    vector_env = gym.make_vec("BAUVDive-v0", num_envs=2, observation="state")
+    with pytest.raises(ValueError) as err:
+        make_controller("servo", vector_env, k=0)
+    assert str(err.value) == ("controller 'servo' is designed on a single env (gym.make), not on a vector env "
+                              f"({type(vector_env.unwrapped).__name__}, num_envs=2); build it on gym.make(...) with the same "
+                              "settings and pass the batch of observations to predict()")
