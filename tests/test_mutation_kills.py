@@ -854,6 +854,7 @@ def test_initial_state_range_bounds_by_hand():
     ({"initial_state_range": {"z": math.inf}}, "initial_state_range['z']=inf is not valid; it must be a number in [0.0, inf] (a symmetric bound)"),
     ({"initial_state_range": {"z": ("a", "b")}}, "initial_state_range['z']=('a', 'b') is not valid; give a bound >= 0 or a finite (low, high) pair"),
     ({"sensor_noise_std": {"z": -1.0}}, "sensor_noise_std['z']=-1.0 is not valid; it must be a number in [0.0, inf] (unit of the entry)"),
+    ({"initial_state_range": 0.5}, "initial_state_range=0.5 is not valid; give {state name: bound or (low, high)} or 4 entries"),
 ])
 def test_realism_entry_errors_name_the_entry_and_its_range(settings, message):
     from bauv_gym.realism import realism_config
