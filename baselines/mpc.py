@@ -83,7 +83,8 @@ DESIGN_ARGUMENTS = {
     "eps": "OSQP absolute and relative tolerance, > 0",
     "reference_model": "'ramp' (the reference keeps its observed rate) or 'hold' (constant over the horizon)",
     "moves": "QP variables: 'prestabilised' (du = -K dx + v, diagonal Hessian), 'plain' (du itself) or 'auto'",
-    "rate_weight": "with a rate limit R: weight of (dbeta / (R T_c))^2 relative to the env's effort term, > 0",
+    "rate_weight": ("with a rate limit R: weight of (dbeta / (R T_c))^2 relative to the env's effort term, > 0, "
+                    "or 'auto' (2 without sensor noise, NOISY_RATE_WEIGHT with it)"),
     "state_weight": "weight of (x_i / envelope_i)^2 on the plant states other than the output, >= 0 (0: the env's cost)",
 }
 DEFAULT_DESIGN = {
@@ -96,9 +97,14 @@ DEFAULT_DESIGN = {
     "eps": 1e-3,
     "reference_model": "ramp",
     "moves": "auto",  # prestabilised without a rate limit, plain with one (fewer iterations when bounds bind)
-    "rate_weight": 2.0,
+    "rate_weight": "auto",
     "state_weight": 0.0,  # the env's reward as it is; see docs for the D_0 case it does not fix
 }
+# the rate weight where the env declares sensor noise (`realism.noise_std`): at 2 the noise-driven moves
+# hit the rate limit on most steps (OSQP on 60-100 % of them) and most realistic dive episodes are lost;
+# 4: the fewest failures, then the best return, of 2 / 4 / 8 / 16 on the validation split
+# (benchmarks.splits, seeds 930000-930005 per plane; docs/controllers.md, "MPC")
+QUIET_RATE_WEIGHT, NOISY_RATE_WEIGHT = 2.0, 4.0
 DESIGN_CACHE = 64  # designs kept per controller (the oracle: one per true plant and load; fixed cases repeat)
 def actuator_limits(base) -> tuple[float, int, float]:
     """(rate limit rad/s, delay steps, time constant s) of the env's actuator; (inf, 0, 0) without one.
@@ -156,7 +162,9 @@ class ModelPredictiveController(Controller):
         self.reference_model = d["reference_model"]
         if d["moves"] not in ("prestabilised", "plain", "auto"):
             raise ValueError(f"moves={d['moves']!r} is not valid; choose 'prestabilised', 'plain' or 'auto'")
-        self.rate_weight = positive_float("rate_weight", d["rate_weight"])
+        noisy = bool(np.any(np.asarray(getattr(getattr(self._env_base, "realism", None), "noise_std", 0.0)) > 0.0))
+        self.rate_weight = (positive_float("rate_weight", d["rate_weight"]) if d["rate_weight"] != "auto"
+                            else NOISY_RATE_WEIGHT if noisy else QUIET_RATE_WEIGHT)
         self.state_weight = float(d["state_weight"])
         if not (math.isfinite(self.state_weight) and self.state_weight >= 0.0):
             raise ValueError(f"state_weight={d['state_weight']!r} is not valid; it must be a finite number >= 0")

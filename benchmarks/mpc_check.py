@@ -3,6 +3,8 @@
     python -m benchmarks.mpc_check                         # tables: thesis env, realistic preset, +-5 N dive load
     python -m benchmarks.mpc_check --cost --per-group 2    # CPU per episode on a sample of every track group
     python -m benchmarks.mpc_check --cost --per-group 20 --tracks nominal
+    python -m benchmarks.mpc_check --cost --tracks realistic --design '{"rate_weight": 2}'
+    python -m benchmarks.mpc_check --cost --per-group 3 --tracks validation --design '{"rate_weight": 8}'
 
 Tables: servo k=2, "mpc", "mpc-oracle" (an upper bound: the true plant and, with the realism layer,
 the true disturbance) and "mpc" with effort_scale=0.01 on the same five cases per plane: fin scales
@@ -16,8 +18,9 @@ episode) and the controller's CPU time per episode (its `act` and `reset`, not t
 
 --cost takes the first --per-group cases of every (track, env, fin frequency, env kwargs; held-out:
 condition) group of the full benchmark (`benchmarks.tracks`, as `benchmarks.compare` runs them), runs "mpc" and
-"mpc-oracle" on them batched and prints, per (track, plane, policy), the measured CPU per episode
-(controller, and controller + env) and that times the track's episode count. Batches of
+"mpc-oracle" on them batched (with --design's arguments) and prints, per (track, plane, policy),
+the measured CPU per episode (controller, and controller + env), the QP statistics, failures, mean
+return and the CPU times the track's episode count. Batches of
 --per-group episodes: the full run's batches of 20-100 share the per-step overhead further.
 """
 
@@ -31,6 +34,7 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
+import json  # noqa: E402
 import math  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
@@ -139,8 +143,22 @@ def tables(duration: float) -> str:
     return "\n".join(lines)
 
 
-def cost(per_group: int, track_names: tuple[str, ...] = tracks.TRACKS) -> str:
+COST_TRACKS = (*tracks.TRACKS, "validation")  # validation: the realistic preset on the tuning split's seeds
+
+
+def validation_cases(episodes: int) -> list[tracks.Case]:
+    """The realistic preset on `benchmarks.splits`' validation seeds (disjoint from every track): episode i
+    at seed VALIDATION_SEED + i, 6 Hz (i even) or 8 Hz (i odd), as the classical tuning scores designs."""
+    from benchmarks import splits
+
+    extra = (("realism", "realistic"),)
+    return [tracks.Case("validation", env_id, splits.FIN_FREQUENCIES[i % len(splits.FIN_FREQUENCIES)], f"draw {i}",
+                        splits.VALIDATION_SEED + i, (), extra) for env_id in tracks.ENV_IDS for i in range(episodes)]
+
+
+def cost(per_group: int, track_names: tuple[str, ...] = tracks.TRACKS, design: dict | None = None) -> str:
     full = tracks.nominal_cases(47, (6.0, 8.0)) + tracks.held_out_cases(10) + tracks.realistic_cases(100)
+    full += validation_cases(100) if "validation" in track_names else []
     groups: dict[tuple, list[tracks.Case]] = {}
     for case in (c for c in full if c.track in track_names):  # held-out: per condition too (several share one env group and differ in cost)
         condition = case.name if case.track == "held-out" else ""
@@ -148,11 +166,11 @@ def cost(per_group: int, track_names: tuple[str, ...] = tracks.TRACKS) -> str:
     totals: dict[tuple, dict] = {}
     for (track, env_id, f, env_kwargs, condition), cases in groups.items():
         sample = cases[:per_group]
-        for label, name, design in COST_POLICIES:
-            result = run_group(env_id, dict(env_kwargs), name, design, [c.seed for c in sample],
+        for label, name, defaults in COST_POLICIES:
+            result = run_group(env_id, dict(env_kwargs), name, {**defaults, **(design or {})}, [c.seed for c in sample],
                                [c.reset_options() for c in sample], 60.0, fin_frequency=f)
             row = totals.setdefault((track, env_id, label), {"episodes": 0, "controller": 0.0, "total": 0.0, "full": 0.0,
-                                                             "full_episodes": 0, "stats": [], "failed": 0})
+                                                             "full_episodes": 0, "stats": [], "failed": 0, "returns": []})
             per_episode = result["controller_cpu"] / len(sample)
             row["episodes"] += len(sample)
             row["controller"] += result["controller_cpu"]
@@ -161,16 +179,18 @@ def cost(per_group: int, track_names: tuple[str, ...] = tracks.TRACKS) -> str:
             row["full_episodes"] += len(cases)
             row["stats"] += result["stats"]
             row["failed"] += sum(m["failed"] for m in result["metrics"])
+            row["returns"] += [m["return"] for m in result["metrics"]]
             print(f"  {track} {env_id} {f:g} Hz {dict(env_kwargs) or ''} {condition} {label}: {per_episode:.2f} s controller CPU per episode "
                   f"({len(sample)} episodes)", flush=True)
     lines = ["| track | plane | policy | sampled episodes | controller CPU per episode | controller + env CPU per episode "
-             "| OSQP steps | QP time CPU median / p99 | failed | full track: episodes, controller CPU |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "| OSQP steps | QP time CPU median / p99 | failed | return, mean | full track: episodes, controller CPU |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for (track, env_id, label), row in totals.items():
         share, median, p99 = _solve_summary(row["stats"])
         lines.append(f"| {track} | {tracks.PLANE[env_id]} | {label} | {row['episodes']} | {row['controller'] / row['episodes']:.2f} s "
                      f"| {row['total'] / row['episodes']:.2f} s | {share * 100:.1f} % | {median:.3f} / {p99:.2f} ms "
-                     f"| {row['failed']:.0f} / {row['episodes']} | {row['full_episodes']}, {row['full']:.0f} s |")
+                     f"| {row['failed']:.0f} / {row['episodes']} | {np.mean(row['returns']):.4g} "
+                     f"| {row['full_episodes']}, {row['full']:.0f} s |")
     return "\n".join(lines)
 
 
@@ -179,16 +199,26 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cost", action="store_true", help="CPU per episode of mpc and mpc-oracle on every track (a sample)")
     parser.add_argument("--per-group", type=cli.number(1, 100, integer=True), default=2,
                         help="--cost: episodes taken from each (track, env, fin frequency, env kwargs) group, 1-100")
-    parser.add_argument("--tracks", default=",".join(tracks.TRACKS), help=f"--cost: comma-separated subset of {tracks.TRACKS}")
+    parser.add_argument("--tracks", default=",".join(tracks.TRACKS),
+                        help=f"--cost: comma-separated subset of {COST_TRACKS} (validation: the realistic preset on "
+                             "benchmarks.splits' validation seeds, for choosing design arguments off the tracks)")
+    parser.add_argument("--design", default="{}",
+                        help="--cost: design arguments for both policies, a JSON object (e.g. '{\"rate_weight\": 2}')")
     parser.add_argument("--duration", type=cli.number(1.0, 600.0), default=60.0,
                         help="tables: episode length in s, in [1, 600] (shorter only for a quick look; steady = last 20 s)")
     parser.add_argument("--out", default=None, help="also write the printed report and settings here (JSON)")
     args = parser.parse_args(argv)
     chosen = tuple(t.strip() for t in args.tracks.split(",") if t.strip())
-    if not chosen or set(chosen) - set(tracks.TRACKS):
-        parser.error(f"--tracks {args.tracks!r} is not valid; give a comma-separated subset of {tracks.TRACKS}")
+    if not chosen or set(chosen) - set(COST_TRACKS):
+        parser.error(f"--tracks {args.tracks!r} is not valid; give a comma-separated subset of {COST_TRACKS}")
+    try:
+        design = json.loads(args.design)
+    except json.JSONDecodeError as err:
+        parser.error(f"--design {args.design!r} is not valid JSON: {err}")
+    if not isinstance(design, dict):
+        parser.error(f"--design {args.design!r} is not valid; give a JSON object of design arguments")
     started = time.perf_counter()
-    report = cost(args.per_group, chosen) if args.cost else tables(args.duration)
+    report = cost(args.per_group, chosen, design) if args.cost else tables(args.duration)
     wall = time.perf_counter() - started
     print(report)
     print(f"\n{wall:.0f} s wall")

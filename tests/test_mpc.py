@@ -293,9 +293,10 @@ def test_mpc_check_script_tiny_run(osqp):
     assert 0.0 < result["controller_cpu"] <= result["total_cpu"]
     share, median, p99 = mpc_check._solve_summary(result["stats"])
     assert 0.0 <= share <= 1.0 and 0.0 < median <= p99
-    with pytest.raises(SystemExit) as exit_info:
-        mpc_check.main(["--per-group", "0"])
-    assert exit_info.value.code == 2  # a bad value stops before any episode
+    for bad in (["--per-group", "0"], ["--cost", "--design", "[2]"], ["--cost", "--design", "{rate_weight: 2}"]):
+        with pytest.raises(SystemExit) as exit_info:
+            mpc_check.main(bad)
+        assert exit_info.value.code == 2, bad  # a bad value stops before any episode
 
 
 def test_bounds_only_stage_gives_the_full_qp_optimum(osqp, monkeypatch):
