@@ -408,7 +408,7 @@ def docs_table(p: dict[str, Any], big: str) -> str:
          target("vector_yaw_n4096_env_steps_per_s")),
         (f"vector env `realism=\"realistic\"`, N = {big} (dive / yaw), {threads[-1]} threads",
          f"{ratios['vector_realistic_vs_default_n4096']:.2f}x / {ratios['vector_yaw_realistic_vs_default_n4096']:.2f}x the default",
-         target("vector_realistic_vs_default_n4096")),
+         f"dive {target('vector_realistic_vs_default_n4096')}; yaw {target('vector_yaw_realistic_vs_default_n4096')}"),
         (f"vector env `model=\"linear\"`, N = {big}, dive / yaw, {per_thread} threads",
          f"{v(f'BAUVDive-v0 linear N={big}')} / {v(f'BAUVYaw-v0 linear N={big}')} env-steps/s", target("vector_linear_n4096_env_steps_per_s")),
         (f"fused step kernel alone (`stepping.vector_step`), dive N = {big}, {per_thread} threads",
