@@ -17,11 +17,14 @@ def trained(tmp_path_factory):
     from agents.train import main
 
     models = tmp_path_factory.mktemp("models")
-    for env_id, sub in (("BAUVDive-v0", "dive"), ("BAUVYaw-v0", "yaw")):
-        main(["--env-id", env_id, "--total-timesteps", "1024", "--n-envs", "2", "--n-steps", "256",
-              "--batch-size", "64", "--n-epochs", "2", "--eval-freq", "512", "--n-eval-episodes", "1",
-              "--checkpoint-freq", "512", "--episode-duration", "2.0", "--progress-bar", "false",
-              "--out", str(models / sub)])
+    with pytest.MonkeyPatch.context() as patch:
+        # the SubprocVecEnv children are fresh processes: the numpy path spares each a kernel compile for 1024 steps
+        patch.setenv("BAUV_GYM_DISABLE_JIT", "1")
+        for env_id, sub in (("BAUVDive-v0", "dive"), ("BAUVYaw-v0", "yaw")):
+            main(["--env-id", env_id, "--total-timesteps", "1024", "--n-envs", "2", "--n-steps", "256",
+                  "--batch-size", "64", "--n-epochs", "2", "--eval-freq", "512", "--n-eval-episodes", "1",
+                  "--checkpoint-freq", "512", "--episode-duration", "2.0", "--progress-bar", "false",
+                  "--out", str(models / sub)])
     return models
 
 

@@ -190,8 +190,8 @@ def test_compiled_kernel_equals_numpy_kernel(plane):
         single = np.ascontiguousarray(inputs[:, :, i])
         np.testing.assert_allclose(fast(x[:, i].copy(), single, np.ascontiguousarray(loads[:, i]), t._h, t._coefficient_array),
                                    expected[:, i], rtol=0, atol=1e-13)
-    if plane == "dive":  # the (n, N) form compiles for ~70 s CPU; its code is the plane's rates in the same RK4, so one plane
-        np.testing.assert_allclose(fast(x, inputs, loads, t._h, t._coefficient_array), expected, rtol=0, atol=1e-13)
+    # the compiled (n, N) form is not built here: it takes ~70 s of CPU per plane to compile (since 00845df) and no env
+    # calls it (the vector env runs vector_step_kernel, one vehicle at a time, which test_compiled_step_equals_numpy_step checks)
 
 
 @pytest.mark.skipif(not accel.JIT_ENABLED, reason="numba not installed or disabled: only the numpy path exists")
