@@ -41,8 +41,6 @@ except ImportError:  # pragma: no cover - exercised by tests/test_vector.py in a
 
 JIT_ENABLED = numba is not None and os.environ.get(DISABLE_JIT_ENV_VAR, "0").strip().lower() in ("", "0", "false", "no")
 
-ControlStep = Callable[[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray], np.ndarray]
-
 
 def _compiled(func, parallel: bool = False, defaults: tuple | None = None, inline: str = "never", nrt: bool = True, **compiled_globals):
     """numba.njit of `func` with the named globals swapped for their compiled versions.
@@ -163,41 +161,6 @@ def _jit(jit: bool | None) -> bool:
 
 
 _KERNELS: dict[tuple[Any, ...], Any] = {}
-
-
-def control_step_kernel(derivatives, coefficient_type: type[NamedTuple], jit: bool | None = None) -> ControlStep:
-    """`step(x, stage_inputs, stage_loads, h, coefficient_array) -> x_next`: one control step of RK4.
-
-    Same arguments as ``integrate.rk4_control_step`` except that the coefficients
-    come as ``np.array(coefficients)``; x has shape (n,) or (n, N). `jit=None` follows
-    :data:`JIT_ENABLED`; `jit=False` gives the pure-numpy reference path.
-    """
-    jit = _jit(jit)
-    key = ("control", derivatives, coefficient_type, jit)
-    if key not in _KERNELS:
-        rates_name = RATES[derivatives]
-        if jit:
-            lib = _library()
-            rates, rk4, unpack = lib[rates_name], lib["rk4_advance"], _unpacker(coefficient_type)
-
-            @numba.njit
-            def step(x, stage_inputs, stage_loads, h, coefficient_array):
-                out = x.copy()
-                rk4(rates, out, stage_inputs, stage_loads, h, unpack(coefficient_array))
-                return out
-
-        else:
-            rates = getattr(dynamics, rates_name)
-
-            def step(x, stage_inputs, stage_loads, h, coefficient_array):
-                out = np.array(x, dtype=float)
-                with np.errstate(over="ignore", invalid="ignore"):  # as compiled code: a vehicle past its envelope may overflow
-                    integrate.rk4_advance(rates, out, stage_inputs, stage_loads, h,
-                                          coefficient_type(*coefficient_array.tolist()))
-                return out
-
-        _KERNELS[key] = step
-    return _KERNELS[key]
 
 
 def single_step_kernel(derivatives, coefficient_type: type[NamedTuple], model: str, jit: bool | None = None) -> Callable:

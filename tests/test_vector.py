@@ -168,33 +168,6 @@ def test_invalid_actions_raise():
 
 
 @pytest.mark.skipif(not accel.JIT_ENABLED, reason="numba not installed or disabled: only the numpy path exists")
-@pytest.mark.parametrize("plane", ["dive", "yaw"])
-def test_compiled_kernel_equals_numpy_kernel(plane):
-    from bauv_gym.envs import DIVE, YAW
-
-    spec = DIVE if plane == "dive" else YAW
-    env = BAUVDiveVectorEnv(num_envs=7) if plane == "dive" else BAUVYawVectorEnv(num_envs=7)
-    env.reset(seed=2)
-    t = env.template
-    rng = np.random.default_rng(0)
-    x = rng.normal(scale=0.3, size=(len(spec.state_names), 7))
-    tables, column = env._stage_loads(env._step_index + 3)
-    loads = np.ascontiguousarray(tables[column].transpose(1, 0, 2))
-    fast = accel.control_step_kernel(spec.derivatives, spec.coefficient_type, jit=True)
-    reference = accel.control_step_kernel(spec.derivatives, spec.coefficient_type, jit=False)
-    # every stage input non-zero (bias angle, disturbance force and moment, current), varying by stage
-    inputs = rng.uniform(-1, 1, size=(loads.shape[0], 4, 7))
-    expected = reference(x, inputs, loads, t._h, t._coefficient_array)
-    # every vehicle through the one-vehicle (n,) form, which compiles in ~4 s a plane
-    for i in range(7):
-        single = np.ascontiguousarray(inputs[:, :, i])
-        np.testing.assert_allclose(fast(x[:, i].copy(), single, np.ascontiguousarray(loads[:, i]), t._h, t._coefficient_array),
-                                   expected[:, i], rtol=0, atol=1e-13)
-    # the compiled (n, N) form is not built here: it takes ~70 s of CPU per plane to compile (since 00845df) and no env
-    # calls it (the vector env runs vector_step_kernel, one vehicle at a time, which test_compiled_step_equals_numpy_step checks)
-
-
-@pytest.mark.skipif(not accel.JIT_ENABLED, reason="numba not installed or disabled: only the numpy path exists")
 @pytest.mark.parametrize(
     "kwargs",
     [
