@@ -163,6 +163,8 @@ class ModelPredictiveController(Controller):
         if d["moves"] not in ("prestabilised", "plain", "auto"):
             raise ValueError(f"moves={d['moves']!r} is not valid; choose 'prestabilised', 'plain' or 'auto'")
         noisy = bool(np.any(np.asarray(getattr(getattr(self._env_base, "realism", None), "noise_std", 0.0)) > 0.0))
+        if isinstance(d["rate_weight"], str) and d["rate_weight"] != "auto":
+            raise ValueError(f"rate_weight={d['rate_weight']!r} is not valid; give 'auto' or a finite number > 0")
         self.rate_weight = (positive_float("rate_weight", d["rate_weight"]) if d["rate_weight"] != "auto"
                             else NOISY_RATE_WEIGHT if noisy else QUIET_RATE_WEIGHT)
         self.state_weight = float(d["state_weight"])

@@ -344,3 +344,18 @@ def test_each_step_stays_within_the_iteration_budget(osqp):
             break
     assert calls > 50
     assert max(iterations) <= ITERATION_BUDGET + MIN_ITERATIONS
+
+
+def test_rate_weight_auto_follows_the_declared_sensor_noise(osqp):
+    """rate_weight='auto' (default): 2 on a noise-free env with a rate limit, NOISY_RATE_WEIGHT where the
+    env declares sensor noise (the realistic preset); a number wins; other strings are refused."""
+    from baselines.mpc import NOISY_RATE_WEIGHT, QUIET_RATE_WEIGHT
+
+    quiet = gym.make("BAUVDive-v0", observation="state", actuator_rate_limit=10.0)
+    noisy = gym.make("BAUVDive-v0", observation="state", realism="realistic")
+    assert make_controller("mpc", quiet).rate_weight == QUIET_RATE_WEIGHT == 2.0
+    assert make_controller("mpc", noisy).rate_weight == NOISY_RATE_WEIGHT != QUIET_RATE_WEIGHT
+    assert make_controller("mpc", noisy, rate_weight=3.0).rate_weight == 3.0
+    for bad in ("high", -1.0):
+        with pytest.raises(ValueError, match="rate_weight"):
+            make_controller("mpc", noisy, rate_weight=bad)
