@@ -74,15 +74,17 @@ POLICIES = (
     PolicySpec("adaptive-yaw (ch3)", "adaptive-yaw", env_ids=("BAUVYaw-v0",), reference=True),
     PolicySpec("servo k=0 (ch4/5)", "servo", (("k", 0),), reference=True),
     PolicySpec("servo k=2 (ch4/5)", "servo", (("k", 2),), reference=True),
-    PolicySpec("adaptive-dive (ch6)", "adaptive-dive", env_ids=("BAUVDive-v0",)),
+    PolicySpec("adaptive-dive (ch6)", "adaptive-dive", env_ids=("BAUVDive-v0",), reference=True),
+    PolicySpec("adaptive-dive tuned", "adaptive-dive", env_ids=("BAUVDive-v0",), tuned_row="adaptive-dive"),
     PolicySpec("adaptive-yaw tuned", "adaptive-yaw", env_ids=("BAUVYaw-v0",), tuned_row="adaptive-yaw"),
     PolicySpec("servo k=0 tuned", "servo", tuned_row="servo k=0"),
     PolicySpec("servo k=2 tuned", "servo", tuned_row="servo k=2"),
     PolicySpec("ppo", "ppo"),
-    # realistic track: OSQP runs at 64-79 % of the steps (the rate limit binds under sensor noise), 7-13 s
-    # of CPU an episode (python -m benchmarks.mpc_check --cost), so there the MPCs run a subset
-    PolicySpec("mpc", "mpc", subset=(("realistic", 2),)),
-    PolicySpec("mpc-oracle (true plant; upper bound)", "mpc-oracle", upper_bound=True, subset=(("realistic", 2),)),
+    # realistic track: OSQP runs on most steps (the rate limit binds under sensor noise), 2-4 s of controller
+    # CPU an episode (python -m benchmarks.mpc_check --cost --per-group 2 --tracks realistic, at 98f4e33),
+    # so there the MPCs run a subset: the first 10 cases of each fin frequency, 20 per plane
+    PolicySpec("mpc", "mpc", subset=(("realistic", 10),)),
+    PolicySpec("mpc-oracle (true plant; upper bound)", "mpc-oracle", upper_bound=True, subset=(("realistic", 10),)),
 )
 POLICY_ORDER = [p.label for p in POLICIES]
 # the tuned rows run the design tuned on the validation split of this track's conditions; held-out
@@ -203,8 +205,8 @@ def git_commit() -> str:
 
 
 # rough CPU s per episode (scheduling only: the costliest jobs start first; mpc_check --cost for the MPCs)
-JOB_COST = {"adaptive-dive": 0.1, "ppo": 0.05, "mpc": 0.3, "mpc-oracle": 0.3, ("mpc", "realistic"): 10.0,
-            ("mpc-oracle", "realistic"): 8.0}
+JOB_COST = {"adaptive-dive": 0.1, "ppo": 0.05, "mpc": 0.3, "mpc-oracle": 0.3, ("mpc", "realistic"): 3.5,
+            ("mpc-oracle", "realistic"): 3.5}
 DEFAULT_OUT = "results/compare"
 MAX_FIN_FREQUENCY = 20.0  # Hz; the thesis runs 6 and 8 Hz: a CLI sanity bound, not a model limit
 FULL = {"draws": 47, "held_out_per_condition": 10, "realistic_episodes": 100}  # >= 100 episodes per (policy, plane, track)
