@@ -58,6 +58,7 @@ def policies(plane: str) -> dict:
             if design is not None:
                 rows[f"servo k={k} tuned ({track})"] = lambda env, d=design: make_controller("servo", env, **d)
     rows["ppo"] = lambda env: _ppo(env, plane)
+    rows["mpc"] = lambda env: make_controller("mpc", env)  # default design; it reads the env's delay (baselines/mpc.py)
     return rows
 
 
@@ -118,8 +119,18 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--episode-duration", type=cli.number(11.0, 600.0), default=60.0,
                         help="seconds per episode (the benchmark's 60; shorter only for smoke tests)")
     parser.add_argument("--out", required=True, help="JSON of every level's reached fraction")
+    parser.add_argument("--policies", nargs="+", metavar="LABEL",
+                        help="only these rows (labels as in the table, e.g. mpc 'servo k=2 (thesis)'); default: all")
     parser.add_argument("--write-docs", action="store_true", help=f"also write the table into {DOCS_PATH}")
-    return parser.parse_args(argv)
+    args = parser.parse_args(argv)
+    if args.policies is not None:
+        known = sorted({label for plane in args.planes for label in policies(plane)})
+        unknown = [label for label in args.policies if label not in known]
+        if unknown:
+            parser.error(f"--policies: unknown {unknown}; known: {known}")
+        if args.write_docs:
+            parser.error("--write-docs writes the whole table: not with --policies")
+    return args
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -129,6 +140,8 @@ def main(argv: list[str] | None = None) -> int:
     started, results = time.time(), {}
     for plane in args.planes:
         makers = policies(plane)
+        if args.policies is not None:
+            makers = {label: maker for label, maker in makers.items() if label in args.policies}
         results[plane] = {"delay": sweep(plane, "actuator_delay_steps", DELAY_STEPS, makers, seeds, args.episode_duration),
                           "noise": sweep(plane, "sensor_noise_std", NOISE_LEVELS[plane], makers, seeds, args.episode_duration)}
     text = table(results)
