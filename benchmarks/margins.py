@@ -1,7 +1,8 @@
-"""Delay and noise margins of the servo regulators (thesis settings and tuned) and the shipped PPO agents.
+"""Delay and noise margins of the servo regulators (thesis settings and tuned), the MPC (its default design) and the shipped PPO agents.
 
     python -m benchmarks.margins --out results/margins.json --write-docs     # docs/controllers.md table
     python -m benchmarks.margins --planes dive --episodes 4 --out /tmp/m.json  # a quick look
+    python -m benchmarks.margins --policies mpc --out results/margins_mpc.json  # some rows only (not with --write-docs)
 
 For each policy, two sweeps on the thesis env (every other realism feature off, observation="state"):
 the actuator transport delay `actuator_delay_steps` (control steps of 1/128 s at 8 Hz, 1/96 s at

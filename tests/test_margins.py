@@ -61,3 +61,13 @@ def test_tune_script_tiny_run_keeps_the_default_when_it_wins_and_counts_episodes
     namespace: dict = {}
     exec(tune_classical.module_text([result], "python -m benchmarks.tune_classical ...", "stamp"), namespace)
     assert namespace["tuned_design"]("servo k=0", "yaw", "nominal") == result["design"]
+
+
+def test_policies_option_selects_rows_and_refuses_unknown_labels(capsys):
+    assert {"mpc", "ppo", "servo k=2 (thesis)"} <= set(margins.policies("dive")) & set(margins.policies("yaw"))
+    assert margins.parse_args(["--policies", "mpc", "--out", "x.json"]).policies == ["mpc"]
+    with pytest.raises(SystemExit):
+        margins.parse_args(["--policies", "mpc", "nope", "--out", "x.json"])
+    assert "unknown ['nope']" in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # the docs table holds every row: a subset would drop the others
+        margins.parse_args(["--policies", "mpc", "--write-docs", "--out", "x.json"])
