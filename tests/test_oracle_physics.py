@@ -44,7 +44,7 @@ def solve2(a11, a12, a21, a22, b1, b2):
 ODD_DIVE_HULL = dataclasses.replace(DiveHull(), x_g=0.03, z_g=0.02, x_b=-0.01, z_b=0.005)
 
 
-def dive_rhs_by_hand(hull, U, d_cg, x, f, m):
+def dive_rhs_by_hand(hull, U, d_cg, x, f, m, f_dist=0.0, m_dist=0.0, current=0.0):
     """Eq. 2.3 written out: the two dynamic rows moved into M [w_dot, q_dot] = rhs and solved.
 
     Heave: m(w_dot - U q - z_G q^2 - x_G q_dot) = Z_qdot q_dot + Z_wdot w_dot + Z_q U q + Z_w U w + f_pd
@@ -52,6 +52,8 @@ def dive_rhs_by_hand(hull, U, d_cg, x, f, m):
              = M_qdot q_dot + M_wdot w_dot + M_q U q + M_w U w - x_GB W cos th - z_GB W sin th + m_pd
     with 0.5 rho l^k factors (l^4 Z'_qdot, l^3 Z'_wdot, l^3 Z'_q, l^2 Z'_w, l^5 M'_qdot, l^4 M'_wdot,
     l^4 M'_q, l^3 M'_w), W = m g, and the net fin load f_pd = -2 f, m_pd = 2 (d_cg f + m) (sec. 2.2).
+    Realism layer (docs/model.md): f_dist / m_dist add to f_pd / m_pd, and a vertical current V_c
+    replaces w by w_r = w - V_c cos(theta) in the two damping terms Z_w U w and M_w U w only.
     """
     w, q, z, th = x
     l, mass = hull.length, hull.mass
@@ -64,9 +66,10 @@ def dive_rhs_by_hand(hull, U, d_cg, x, f, m):
     f_pd, m_pd = -2.0 * f, 2.0 * (d_cg * f + m)
     a11, a12 = mass - Zwd, -mass * hull.x_g - Zqd
     a21, a22 = -mass * hull.x_g - Mwd, hull.inertia_y - Mqd
-    b1 = mass * U * q + mass * hull.z_g * q**2 + Zq * U * q + Zw * U * w + f_pd
-    b2 = (-mass * hull.z_g * w * q - mass * hull.x_g * U * q + Mq * U * q + Mw * U * w
-          - (hull.x_g - hull.x_b) * W * math.cos(th) - (hull.z_g - hull.z_b) * W * math.sin(th) + m_pd)
+    w_r = w - current * math.cos(th)
+    b1 = mass * U * q + mass * hull.z_g * q**2 + Zq * U * q + Zw * U * w_r + f_pd + f_dist
+    b2 = (-mass * hull.z_g * w * q - mass * hull.x_g * U * q + Mq * U * q + Mw * U * w_r
+          - (hull.x_g - hull.x_b) * W * math.cos(th) - (hull.z_g - hull.z_b) * W * math.sin(th) + m_pd + m_dist)
     w_dot, q_dot = solve2(a11, a12, a21, a22, b1, b2)
     z_dot = -U * math.sin(th) + w * math.cos(th)
     return np.array([w_dot, q_dot, z_dot, q])
@@ -82,6 +85,39 @@ def test_dive_rhs_matches_eq_2_3_worked_by_hand(hull, x, f, m):
     expected = dive_rhs_by_hand(hull, 0.8, 0.15, x, f, m)
     got = dive_derivatives(np.array(x, dtype=float), f, m, dive_coefficients(plant))
     np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize("hull", [DiveHull(), ODD_DIVE_HULL], ids=["thesis hull", "hull with cg offsets"])
+@pytest.mark.parametrize("x, f, m, f_dist, m_dist, current", [
+    ((0.1, -0.2, 1.0, 0.3), 5.0, 0.1, 3.0, -0.7, 0.25),
+    ((-0.3, 0.4, -2.0, -0.6), -30.0, -0.25, -8.0, 1.5, -0.4),
+])
+def test_dive_rhs_with_disturbance_and_current_matches_the_hand_worked_case(hull, x, f, m, f_dist, m_dist, current):
+    """The realism inputs of eq. 2.3: disturbance force / moment and a vertical current, each nonzero."""
+    plant = DivePlant(hull=hull, d_cg=0.15, env=Environment(rho=RHO, g=G, forward_speed=0.8))
+    expected = dive_rhs_by_hand(hull, 0.8, 0.15, x, f, m, f_dist, m_dist, current)
+    got = dive_derivatives(np.array(x, dtype=float), f, m, dive_coefficients(plant), f_dist, m_dist, current)
+    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-14)
+    # and each input moves the result on its own (none of them is dropped or ignored)
+    bare = dive_rhs_by_hand(hull, 0.8, 0.15, x, f, m)
+    assert np.all(np.abs(got[:2] - bare[:2]) > 1e-6)
+
+
+def test_dive_vehicle_drifting_with_the_current_feels_no_heave_damping():
+    """theta = q = 0, w = V_c = 0.2 m/s: w_r = 0, so the accelerations are those of a vehicle at rest
+    (only the restoring moment acts), while z_dot = w = 0.2 m/s (w is the velocity over ground)."""
+    c = dive_coefficients(DivePlant())
+    drifting = dive_derivatives(np.array([0.2, 0.0, 0.0, 0.0]), 0.0, 0.0, c, 0.0, 0.0, 0.2)
+    at_rest = dive_derivatives(np.zeros(4), 0.0, 0.0, c)
+    np.testing.assert_allclose(drifting[:2], at_rest[:2], rtol=1e-12, atol=1e-15)
+    assert drifting[2] == pytest.approx(0.2, abs=1e-15) and drifting[3] == 0.0
+    # with d_cg = 0, a disturbance force F (down) is a fin force -F / 2 (f_pd = -2 f, no lever moment)
+    c0 = dive_coefficients(DivePlant(d_cg=0.0))
+    np.testing.assert_allclose(dive_derivatives(np.zeros(4), 0.0, 0.0, c0, 4.0, 0.0, 0.0),
+                               dive_derivatives(np.zeros(4), -2.0, 0.0, c0), rtol=1e-12, atol=1e-15)
+    # and a disturbance moment M the same as a fin moment M / 2
+    np.testing.assert_allclose(dive_derivatives(np.zeros(4), 0.0, 0.0, c0, 0.0, 0.6, 0.0),
+                               dive_derivatives(np.zeros(4), 0.0, 0.3, c0), rtol=1e-12, atol=1e-15)
 
 
 def test_dive_rhs_one_case_with_printed_numbers():
@@ -101,20 +137,23 @@ def test_dive_rhs_one_case_with_printed_numbers():
 ODD_YAW_HULL = dataclasses.replace(YawHull(), y_g=0.02)  # exercises the Y_G terms (thesis: Y_G = 0)
 
 
-def yaw_rhs_by_hand(hull, U, d_cg, x, f, m):
+def yaw_rhs_by_hand(hull, U, d_cg, x, f, m, f_dist=0.0, m_dist=0.0, current=0.0):
     """Eq. 2.9 / 2.10 written out.
 
     Sway: m(v_dot + U r + X_G r_dot - Y_G r^2) = Y_rdot r_dot + Y_vdot v_dot + Y_r U r + Y_v U v + f_py
     Yaw:  I_z r_dot + m(X_G v_dot + X_G U r + Y_G v r) = N_rdot r_dot + N_vdot v_dot + N_r U r + N_v U v + m_py
     X_dot = U cos psi - v sin psi, Y_dot = U sin psi + v cos psi; f_py = -2 f, m_py = 2 (d_cg f + m) (sec. 2.4).
+    Realism layer: f_dist / m_dist add to f_py / m_py, and a current V_c along earth Y replaces v by
+    v_r = v - V_c cos(psi) in Y_v U v and N_v U v only (the kinematics keep v, the velocity over ground).
     """
     v, r, psi, X, Y = x
     mass = hull.mass
     f_py, m_py = -2.0 * f, 2.0 * (d_cg * f + m)
     a11, a12 = mass - hull.y_vdot, mass * hull.x_g - hull.y_rdot
     a21, a22 = mass * hull.x_g - hull.n_vdot, hull.inertia_z - hull.n_rdot
-    b1 = -mass * U * r + mass * hull.y_g * r**2 + hull.y_r * U * r + hull.y_v * U * v + f_py
-    b2 = -mass * hull.x_g * U * r - mass * hull.y_g * v * r + hull.n_r * U * r + hull.n_v * U * v + m_py
+    v_r = v - current * math.cos(psi)
+    b1 = -mass * U * r + mass * hull.y_g * r**2 + hull.y_r * U * r + hull.y_v * U * v_r + f_py + f_dist
+    b2 = -mass * hull.x_g * U * r - mass * hull.y_g * v * r + hull.n_r * U * r + hull.n_v * U * v_r + m_py + m_dist
     v_dot, r_dot = solve2(a11, a12, a21, a22, b1, b2)
     return np.array([v_dot, r_dot, r, U * math.cos(psi) - v * math.sin(psi), U * math.sin(psi) + v * math.cos(psi)])
 
@@ -129,6 +168,33 @@ def test_yaw_rhs_matches_eq_2_9_2_10_worked_by_hand(hull, x, f, m):
     expected = yaw_rhs_by_hand(hull, 0.8, 0.02, x, f, m)
     got = yaw_derivatives(np.array(x, dtype=float), f, m, yaw_coefficients(plant))
     np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize("hull", [YawHull(), ODD_YAW_HULL], ids=["thesis hull", "hull with Y_G"])
+@pytest.mark.parametrize("x, f, m, f_dist, m_dist, current", [
+    ((0.05, 0.1, 0.4, 3.0, -1.0), 12.0, 0.2, 2.5, -0.3, 0.3),
+    ((-0.2, -0.3, -2.5, 0.0, 7.0), -40.0, -0.4, -6.0, 0.8, -0.5),
+])
+def test_yaw_rhs_with_disturbance_and_current_matches_the_hand_worked_case(hull, x, f, m, f_dist, m_dist, current):
+    """The realism inputs of eq. 2.9: disturbance force / moment and a current along earth Y."""
+    plant = YawPlant(hull=hull, d_cg=0.02, env=Environment(forward_speed=0.8))
+    expected = yaw_rhs_by_hand(hull, 0.8, 0.02, x, f, m, f_dist, m_dist, current)
+    got = yaw_derivatives(np.array(x, dtype=float), f, m, yaw_coefficients(plant), f_dist, m_dist, current)
+    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-14)
+    bare = yaw_rhs_by_hand(hull, 0.8, 0.02, x, f, m)
+    assert np.all(np.abs(got[:2] - bare[:2]) > 1e-6)
+    np.testing.assert_allclose(got[2:], bare[2:], rtol=1e-15)  # psi_dot, X_dot, Y_dot use v over ground
+
+
+def test_derivatives_defaults_are_the_thesis_world_and_the_docstrings_name_the_equations():
+    """dive_derivatives / yaw_derivatives without the realism arguments: no disturbance, no current."""
+    cd, cy = dive_coefficients(DivePlant()), yaw_coefficients(YawPlant())
+    xd, xy = np.array([0.1, -0.2, 1.0, 0.3]), np.array([0.05, 0.1, 0.4, 3.0, -1.0])
+    np.testing.assert_array_equal(dive_derivatives(xd, 5.0, 0.1, cd), dive_derivatives(xd, 5.0, 0.1, cd, 0.0, 0.0, 0.0))
+    np.testing.assert_array_equal(yaw_derivatives(xy, 5.0, 0.1, cy), yaw_derivatives(xy, 5.0, 0.1, cy, 0.0, 0.0, 0.0))
+    np.testing.assert_allclose(dive_derivatives(xd, 5.0, 0.1, cd), dive_rhs_by_hand(DiveHull(), 0.8, 0.15, xd, 5.0, 0.1),
+                               rtol=1e-12, atol=1e-14)
+    assert "eq. 2.3" in dive_derivatives.__doc__ and "eq. 2.9, 2.10" in yaw_derivatives.__doc__  # help() text
 
 
 def test_yaw_rhs_one_case_with_printed_numbers():
@@ -316,3 +382,20 @@ def test_sec_6_4_references_are_their_formulas():
     for _ in range(100):
         info = env.step(np.zeros(1, dtype=np.float32))[4]
     assert info["reference"] == pytest.approx(2.0 * (1 - math.exp(-0.09 * info["time"])) * math.sin(0.5 * info["time"]), abs=1e-12)
+
+
+def test_rk4_control_step_from_an_integer_state_is_not_truncated():
+    """A state typed as integers ([0, 0, 1, 0]: 1 m deep, at rest) is integrated as floats: one
+    control step (2 RK4 sub-steps of 1/512 s, beta = 0.2 held) gives the same floats as from
+    [0.0, 0.0, 1.0, 0.0], and w moves off zero by a fraction of a m/s (an int array would hold 0)."""
+    from bauv_gym.integrate import held_inputs, rk4_control_step
+
+    plant = DivePlant()
+    h = 1.0 / 512
+    table = fin_load_table(plant.fins, plant.fin_omega, np.arange(5) * h / 2)
+    c = dive_coefficients(plant)
+    from_ints = rk4_control_step(dive_derivatives, [0, 0, 1, 0], held_inputs(0.2, 5), table, h, c)
+    from_floats = rk4_control_step(dive_derivatives, [0.0, 0.0, 1.0, 0.0], held_inputs(0.2, 5), table, h, c)
+    assert from_ints.dtype == np.float64
+    np.testing.assert_array_equal(from_ints, from_floats)
+    assert 0.0 < abs(from_ints[0]) < 0.1 and from_ints[2] != 1.0
