@@ -75,6 +75,16 @@ def _square():
     return numba.njit(lambda x: libm_pow(x, 2.0))
 
 
+def _overload(func, implementation):
+    """Register `implementation` (argument types -> impl) as numba's inlined overload of `func`, under `func`'s own
+    signature (the one numba checks)."""
+    arguments = ", ".join(inspect.signature(func).parameters)
+    namespace: dict[str, Any] = {"implementation": implementation}
+    exec(f"def typer({arguments}):\n    return implementation({arguments})\n", namespace)  # noqa: S102 - fixed template
+    numba.extending.overload(func, inline="always")(namespace["typer"])
+    return func
+
+
 def _unrolled(func, component, indexed: tuple[str, ...]):
     """`func` (integrate.add_scaled / rk4_update: `component` of each component, as a tuple) for numba, which cannot
     build a tuple in a loop: an overload that writes the n calls out for the length n of the last indexed argument."""
@@ -88,10 +98,7 @@ def _unrolled(func, component, indexed: tuple[str, ...]):
         exec(f"def impl({arguments}):\n    return ({calls},)\n", namespace)  # noqa: S102 - fixed template
         return namespace["impl"]
 
-    namespace: dict[str, Any] = {"implementation": implementation}
-    exec(f"def typer({arguments}):\n    return implementation({arguments})\n", namespace)  # noqa: S102 - the signature numba checks
-    numba.extending.overload(func, inline="always")(namespace["typer"])
-    return func
+    return _overload(func, implementation)
 
 
 def _inlined_call(func):
@@ -105,10 +112,7 @@ def _inlined_call(func):
         exec(f"def impl({arguments}):\n    return target({', '.join(params[1:])})\n", namespace)  # noqa: S102 - fixed template
         return namespace["impl"]
 
-    namespace: dict[str, Any] = {"implementation": implementation}
-    exec(f"def typer({arguments}):\n    return implementation({arguments})\n", namespace)  # noqa: S102 - the signature numba checks
-    numba.extending.overload(func, inline="always")(namespace["typer"])
-    return func
+    return _overload(func, implementation)
 
 
 _LIBRARY: dict[str, Any] = {}
