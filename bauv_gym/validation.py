@@ -11,7 +11,15 @@ def checked_number(name: str, value: Any, low: float = -math.inf, high: float = 
 
     The ValueError names the argument, the value and the valid range.
     """
-    valid = "a finite number" if (low, high) == (-math.inf, math.inf) else f"a number in [{low}, {high}]"
+    number_kind = "a number" if allow_inf else "a finite number"
+    if (low, high) == (-math.inf, math.inf):
+        valid = number_kind
+    elif high == math.inf:  # "[0.0, inf]" would read as if inf were accepted
+        valid = f"{number_kind} >= {low}"
+    elif low == -math.inf:
+        valid = f"{number_kind} <= {high}"
+    else:
+        valid = f"a number in [{low}, {high}]"
     suffix = f" ({unit}{', inf = none' if allow_inf else ''})" if unit else ""
     text = f"{name}={value!r} is not valid; it must be {valid}{suffix}"
     if isinstance(value, bool):

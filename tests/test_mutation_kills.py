@@ -850,10 +850,10 @@ def test_initial_state_range_bounds_by_hand():
 
 
 @pytest.mark.parametrize("settings, message", [
-    ({"initial_state_range": {"z": -0.1}}, "initial_state_range['z']=-0.1 is not valid; it must be a number in [0.0, inf] (a symmetric bound)"),
-    ({"initial_state_range": {"z": math.inf}}, "initial_state_range['z']=inf is not valid; it must be a number in [0.0, inf] (a symmetric bound)"),
+    ({"initial_state_range": {"z": -0.1}}, "initial_state_range['z']=-0.1 is not valid; it must be a finite number >= 0.0 (a symmetric bound)"),
+    ({"initial_state_range": {"z": math.inf}}, "initial_state_range['z']=inf is not valid; it must be a finite number >= 0.0 (a symmetric bound)"),
     ({"initial_state_range": {"z": ("a", "b")}}, "initial_state_range['z']=('a', 'b') is not valid; give a bound >= 0 or a finite (low, high) pair"),
-    ({"sensor_noise_std": {"z": -1.0}}, "sensor_noise_std['z']=-1.0 is not valid; it must be a number in [0.0, inf] (unit of the entry)"),
+    ({"sensor_noise_std": {"z": -1.0}}, "sensor_noise_std['z']=-1.0 is not valid; it must be a finite number >= 0.0 (unit of the entry)"),
     ({"initial_state_range": 0.5}, "initial_state_range=0.5 is not valid; give {state name: bound or (low, high)} or 4 entries"),
 ])
 def test_realism_entry_errors_name_the_entry_and_its_range(settings, message):
