@@ -27,21 +27,22 @@ import numpy as np
 
 from benchmarks import atomic, cli
 
-def evaluate(model_path: str, env_id: str, episodes: int, seed: int, **env_kwargs) -> list[dict]:
-    """The benchmark's metrics (bauv_gym.evaluation) of `episodes` episodes of the saved model on the
-    raw env under `env_id`, seeds seed, seed + 1, ...; the RL view replayed by agents.sb3_policy."""
+def evaluate(model_path: str, algo: str, env_id: str, episodes: int, seed: int, **env_kwargs) -> tuple[list[dict], int]:
+    """(the benchmark's metrics (bauv_gym.evaluation) of `episodes` episodes of the saved model on the
+    raw env under `env_id`, seeds seed, seed + 1, ...; the model's training steps); the RL view
+    replayed by agents.sb3_policy."""
     from bauv_gym.evaluation import episode_metrics, run_episode
 
     from .sb3_policy import SB3Policy, TrainedEnv, make_eval_env
 
     env, config = make_eval_env(TrainedEnv(env_id), **env_kwargs)
-    policy = SB3Policy(env, model_path=model_path, config=config)
+    policy = SB3Policy(env, model_path=model_path, config=config, algo=algo)
     rows = []
     for i in range(episodes):
         traj = run_episode(env, policy, seed=seed + i)
         metrics = episode_metrics(traj, env.spec_plane.name, env.control_period, env.episode_duration)
         rows.append({"seed": seed + i, "target": traj.target, **metrics})
-    return rows
+    return rows, int(policy.model.num_timesteps)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -69,30 +70,27 @@ def main(argv: list[str] | None = None) -> int:
     from .sb3_policy import algorithm_class
 
     torch.set_num_threads(1)
-    algorithm = algorithm_class(args.algo)
     with tempfile.TemporaryDirectory() as scratch:
-        model_path = args.load or os.path.join(scratch, "model.zip")
-        if args.load:
-            model, wall = algorithm.load(args.load, device="cpu"), math.nan
-        else:
+        model_path, wall = args.load or os.path.join(scratch, "model.zip"), math.nan
+        if not args.load:
             venv = make_vec_env(args.env_id, n_envs=args.n_envs, seed=args.seed)
-            model = algorithm("MlpPolicy", venv, seed=args.seed, device="cpu", verbose=0)  # stock hyperparameters
+            model = algorithm_class(args.algo)("MlpPolicy", venv, seed=args.seed, device="cpu", verbose=0)  # stock hyperparameters
             start = time.perf_counter()
             model.learn(total_timesteps=args.total_timesteps)
             wall = time.perf_counter() - start
             model.save(model_path)
-        rows = evaluate(model_path, args.env_id, args.episodes, args.eval_seed, fin_uncertainty=0.0)
+        rows, timesteps = evaluate(model_path, args.algo, args.env_id, args.episodes, args.eval_seed, fin_uncertainty=0.0)
         if args.out and not args.load:
             with atomic.atomic_path(os.path.join(args.out, "model.zip")) as tmp:
                 shutil.copyfile(model_path, tmp)
     reached = np.mean([r["reached_5pct"] for r in rows])
     failed = np.mean([r["failed"] for r in rows])
     rms = np.nanmedian([r["rms_error_steady"] for r in rows]) if failed < 1 else math.nan
-    print(f"{args.env_id}: {args.algo.upper()} defaults, {model.num_timesteps} steps in {wall:.0f} s; nominal episodes: "
-          f"reached 5 % {reached:.0%}, failed {failed:.0%}, median RMS of output - set point over the last 20 s {rms:.4g}")
+    print(f"{args.env_id}: {args.algo.upper()} defaults, {timesteps} steps in {wall:.0f} s; nominal episodes: "
+          f"reached 5 % {reached:.0%}, failed {failed:.0%}, median steady RMS tracking error (last 20 s) {rms:.4g}")
     if args.out:
         atomic.write_json(os.path.join(args.out, "acceptance.json"),
-                          {"args": vars(args), "wall_s": wall, "timesteps": int(model.num_timesteps),
+                          {"args": vars(args), "wall_s": wall, "timesteps": timesteps,
                            "reached_5pct": float(reached), "failed": float(failed), "episodes": rows}, indent=1)
     return 0
 
