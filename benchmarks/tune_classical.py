@@ -42,36 +42,56 @@ import argparse
 import datetime
 import json
 import math
-import os
 import subprocess
 import sys
 import time
+import zlib
 from dataclasses import dataclass
 
 import numpy as np
 
 from baselines import controller_class, make_controller
 
-from . import cli, splits
+from . import atomic, cli, splits, tuned_module
+
+# baselines/tuned.py: its path, its text for some results, and the merge of a run's winners into it
+MODULE_PATH, module_text, write_module = tuned_module.MODULE_PATH, tuned_module.module_text, tuned_module.write
 
 ROWS = {  # row: (controller, the design it keeps fixed)
     "servo k=0": ("servo", {"k": 0}),
     "servo k=2": ("servo", {"k": 2}),
     "adaptive-yaw": ("adaptive-yaw", {}),
     "adaptive-dive": ("adaptive-dive", {}),
+    "mpc": ("mpc", {}),
 }
 ROW_PLANES = {"servo k=0": ("dive", "yaw"), "servo k=2": ("dive", "yaw"), "adaptive-yaw": ("yaw",),
-              "adaptive-dive": ("dive",)}
+              "adaptive-dive": ("dive",), "mpc": ("dive", "yaw")}
+# the rows of the first runs draw their candidates from one random stream, in the order above; any
+# other row draws each (row, plane, track) search from its own stream (`stream`), so its candidates
+# are the same whether it runs alone (`--rows mpc`) or after the others
+SHARED_STREAM_ROWS = ("servo k=0", "servo k=2", "adaptive-yaw", "adaptive-dive")
 # log-uniform search boxes (low, high)
 SPACES = {
     "servo": {"r": (1e-6, 1e2), "q_plant": (1e-3, 1e3), "q_internal": (1e-2, 1e6)},
     "adaptive-yaw": {"lam": (1e-3, 1.0), "mu": (1.0, 200.0), "k_hat0": (0.3, 50.0), "gamma": (0.1, 100.0)},
     "adaptive-dive": {"gamma_scale": (1e-4, 1.9), "k0": (1e-2, 1e2), "slow_root": (0.7, 0.995), "fast_root": (0.05, 0.95)},
+    # rate_weight only where the env's actuator has a rate limit or lag (the realistic preset): `Tuner.space`
+    "mpc": {"horizon_periods": (1, 6), "effort_scale": (1e-3, 1e2), "observer_gain": (1e-2, 1.0),
+            "rate_weight": (0.3, 100.0)},
 }
 # F* roots: log-uniform in the distance 1 - z from the unit circle (a root's speed), not in z
 GAP_NAMES = {"slow_root", "fast_root"}
+INTEGER_NAMES = {"horizon_periods"}  # drawn and stepped log-uniform / log-normal, then rounded
 ANTI_WINDUP_GAIN = (0.03, 1.0)
-MODULE_PATH = "baselines/tuned.py"
+# a design value that is off (absent: the package default) or on, log-uniform in its box; the flags it sets
+SWITCHED = {"servo": ("anti_windup_gain", ANTI_WINDUP_GAIN, {"anti_windup": True}),
+            "mpc": ("state_weight", (1e-3, 10.0), {})}
+# the budget of each search: screening episodes, confirmation episodes, (random, local) candidates,
+# finalists; the command-line options, where given, override it for every row. The MPC's episodes
+# cost 0.4-6 CPU s (nominal / realistic, horizon 3-6: OSQP on most realistic steps) against the
+# servo's 0.05 s, so it gets a smaller budget (docs/controllers.md, "Tuning with a budget")
+BUDGET = {"screen": 12, "confirm": 36, "candidates": [20, 20], "finalists": 3}
+ROW_BUDGET = {"mpc": {"screen": 4, "confirm": 8, "candidates": [10, 10], "finalists": 2}}
 
 
 @dataclass
@@ -79,10 +99,10 @@ class Args:
     rows: list[str]
     planes: list[str]
     tracks: list[str]
-    screen: int
-    confirm: int
-    candidates: list[int]  # random, local
-    finalists: int
+    screen: int | None  # None: the row's budget (`budget`)
+    confirm: int | None
+    candidates: list[int] | None  # random, local
+    finalists: int | None
     sigma: float
     seed: int
     episode_duration: float
@@ -100,11 +120,18 @@ def parse_args(argv: list[str] | None = None) -> Args:
     parser.add_argument("--rows", nargs="+", default=list(ROWS), choices=list(ROWS))
     parser.add_argument("--planes", nargs="+", default=list(splits.PLANES), choices=list(splits.PLANES))
     parser.add_argument("--tracks", nargs="+", default=list(splits.TRACK_KWARGS), choices=list(splits.TRACK_KWARGS))
-    parser.add_argument("--screen", type=cli.number(2, 1000, integer=True), default=12, help="screening episodes per candidate")
-    parser.add_argument("--confirm", type=cli.number(0, 1000, integer=True), default=36, help="fresh episodes per finalist")
-    parser.add_argument("--candidates", nargs=2, type=cli.number(0, 1000, integer=True), default=[20, 20],
-                        metavar=("RANDOM", "LOCAL"), help="random and local candidates (besides the default)")
-    parser.add_argument("--finalists", type=cli.number(1, 100, integer=True), default=3)
+
+    def row_budgets(name: str) -> str:
+        return f"; default: {BUDGET[name]}, " + ", ".join(f"{row}: {b[name]}" for row, b in ROW_BUDGET.items())
+
+    parser.add_argument("--screen", type=cli.number(2, 1000, integer=True),
+                        help="screening episodes per candidate" + row_budgets("screen"))
+    parser.add_argument("--confirm", type=cli.number(0, 1000, integer=True),
+                        help="fresh episodes per finalist" + row_budgets("confirm"))
+    parser.add_argument("--candidates", nargs=2, type=cli.number(0, 1000, integer=True), metavar=("RANDOM", "LOCAL"),
+                        help="random and local candidates, besides the default" + row_budgets("candidates"))
+    parser.add_argument("--finalists", type=cli.number(1, 100, integer=True),
+                        help="finalists besides the default" + row_budgets("finalists"))
     parser.add_argument("--sigma", type=cli.number(0.0, 5.0, low_open=True), default=0.5, help="local step, decades")
     parser.add_argument("--seed", type=cli.number(0, integer=True), default=0, help="seed of the search (not of the episodes)")
     parser.add_argument("--episode-duration", type=cli.number(1.0, 600.0), default=60.0,
@@ -118,7 +145,8 @@ def parse_args(argv: list[str] | None = None) -> Args:
                              "instance: --num-cpus defaults to this); 0: no Ray, everything in this process")
     cli.add_ray_arguments(parser)
     ns = parser.parse_args(argv)
-    return Args(ns.rows, ns.planes, ns.tracks, ns.screen, ns.confirm, list(ns.candidates), ns.finalists, ns.sigma,
+    candidates = None if ns.candidates is None else list(ns.candidates)
+    return Args(ns.rows, ns.planes, ns.tracks, ns.screen, ns.confirm, candidates, ns.finalists, ns.sigma,
                 ns.seed, ns.episode_duration, ns.out, ns.write_module, ns.render, ns.workers, ns.address, ns.num_cpus,
                 ns.object_store_mb)
 
@@ -127,29 +155,73 @@ def _log_uniform(rng: np.random.Generator, low: float, high: float) -> float:
     return float(10.0 ** rng.uniform(math.log10(low), math.log10(high)))
 
 
-def random_design(rng: np.random.Generator, controller: str) -> dict:
-    design = {name: 1.0 - _log_uniform(rng, 1.0 - high, 1.0 - low) if name in GAP_NAMES else _log_uniform(rng, low, high)
-              for name, (low, high) in SPACES[controller].items()}
-    if controller == "servo" and rng.random() < 0.5:
-        design.update(anti_windup=True, anti_windup_gain=_log_uniform(rng, *ANTI_WINDUP_GAIN))
+def _draw(rng: np.random.Generator, name: str, low: float, high: float):
+    if name in GAP_NAMES:
+        return 1.0 - _log_uniform(rng, 1.0 - high, 1.0 - low)
+    value = _log_uniform(rng, low, high)
+    return int(round(value)) if name in INTEGER_NAMES else value
+
+
+def _step(rng: np.random.Generator, name: str, value, sigma: float, low: float, high: float):
+    if name in GAP_NAMES:
+        return 1.0 - float(np.clip((1.0 - value) * 10.0 ** (sigma * rng.standard_normal()), 1.0 - high, 1.0 - low))
+    new = float(np.clip(value * 10.0 ** (sigma * rng.standard_normal()), low, high))
+    return int(np.clip(round(new), low, high)) if name in INTEGER_NAMES else new
+
+
+def random_design(rng: np.random.Generator, controller: str, space: dict | None = None) -> dict:
+    """A draw from the controller's box (`space`: a part of SPACES[controller]; default all of it)."""
+    design = {name: _draw(rng, name, low, high) for name, (low, high) in (space or SPACES[controller]).items()}
+    if controller in SWITCHED and rng.random() < 0.5:
+        name, box, flags = SWITCHED[controller]
+        design.update({**flags, name: _log_uniform(rng, *box)})
     return design
 
 
-def perturbed(rng: np.random.Generator, controller: str, design: dict, sigma: float, default: dict) -> dict:
-    """A log-normal step from `design` (its missing numbers: `default`'s), kept inside the search box."""
-    new = {}
-    for name, (low, high) in SPACES[controller].items():
-        value = design.get(name, default[name])
-        if name in GAP_NAMES:
-            new[name] = 1.0 - float(np.clip((1.0 - value) * 10.0 ** (sigma * rng.standard_normal()), 1.0 - high, 1.0 - low))
-        else:
-            new[name] = float(np.clip(value * 10.0 ** (sigma * rng.standard_normal()), low, high))
-    if controller == "servo":
-        anti_windup = design.get("anti_windup", False) != (rng.random() < 0.2)
-        if anti_windup:
-            gain = design.get("anti_windup_gain", _log_uniform(rng, *ANTI_WINDUP_GAIN))
-            new.update(anti_windup=True, anti_windup_gain=float(np.clip(gain * 10.0 ** (sigma * rng.standard_normal()), *ANTI_WINDUP_GAIN)))
+def perturbed(rng: np.random.Generator, controller: str, design: dict, sigma: float, default: dict,
+              space: dict | None = None) -> dict:
+    """A log-normal step from `design` (its missing numbers: `default`'s), kept inside the search box;
+    a switched value (SWITCHED) flips on / off with probability 0.2."""
+    new = {name: _step(rng, name, design.get(name, default[name]), sigma, low, high)
+           for name, (low, high) in (space or SPACES[controller]).items()}
+    if controller in SWITCHED:
+        name, box, flags = SWITCHED[controller]
+        if (name in design) != (rng.random() < 0.2):
+            value = design.get(name, _log_uniform(rng, *box))  # drawn (a random number used) even when kept
+            new.update({**flags, name: float(np.clip(value * 10.0 ** (sigma * rng.standard_normal()), *box))})
     return new
+
+
+def budget(args: Args, row: str) -> dict:
+    """The row's budget (ROW_BUDGET, else BUDGET) with the options given on the command line."""
+    given = {"screen": args.screen, "confirm": args.confirm, "candidates": args.candidates, "finalists": args.finalists}
+    return {**BUDGET, **ROW_BUDGET.get(row, {}), **{k: v for k, v in given.items() if v is not None}}
+
+
+def stream(seed: int, key: tuple) -> np.random.Generator:
+    """The random stream of one search of a row outside SHARED_STREAM_ROWS: (seed, the key's CRC-32)."""
+    return np.random.default_rng([seed, zlib.crc32(repr(tuple(key)).encode())])
+
+
+class _Counted:
+    """A policy whose batches count the control steps they are asked for (every vehicle of the batch,
+    every step of its vector env: an episode that ends early is stepped on until the env's last ends)."""
+
+    def __init__(self, policy, counter: list[int]):
+        self.policy, self.counter = policy, counter
+
+    def batch(self, n: int):
+        inner, counter = self.policy.batch(n), self.counter
+
+        class Batch:
+            def reset(self, env=None):
+                inner.reset(env)
+
+            def act(self, observations):
+                counter[0] += len(observations)
+                return inner.act(observations)
+
+        return Batch()
 
 
 class Tuner:
@@ -162,17 +234,34 @@ class Tuner:
         self.env_kwargs = {**splits.TRACK_KWARGS[track], "episode_duration": episode_duration}
         self.observation = controller_class(self.controller).observation_mode
 
+    def _default(self):
+        env = splits._single_env(self.env_id, splits.FIN_FREQUENCIES[-1], self.env_kwargs, self.observation)
+        return make_controller(self.controller, env, **self.fixed)
+
+    def space(self) -> dict:
+        """The searched part of SPACES: the MPC's rate_weight only where it enters (a rate limit or lag)."""
+        space = dict(SPACES[self.controller])
+        if self.controller == "mpc" and not self._default().rate_augmented:
+            del space["rate_weight"]
+        return space
+
     def default_numbers(self) -> dict:
         """The package default's values of the searched names (as the controller resolves them)."""
-        env = splits._single_env(self.env_id, splits.FIN_FREQUENCIES[-1], self.env_kwargs, self.observation)
-        built = make_controller(self.controller, env, **self.fixed)
+        built = self._default()
         owner = getattr(built, "settings", built)  # adaptive-dive keeps its design in a dataclass
-        return {name: getattr(owner, name) for name in SPACES[self.controller]}
+        return {name: getattr(owner, name) for name in self.space()}
 
     def rows_of(self, designs: list[dict], seeds: list[int]) -> list[list[dict] | None]:
-        """Per-episode metrics of each design on `seeds` (None: refused), all in one batched run."""
-        makers = [lambda env, d={**self.fixed, **design}: make_controller(self.controller, env, **d) for design in designs]
-        return splits.evaluate_many(makers, self.env_id, seeds, splits.VALIDATION_SEED, self.env_kwargs, self.observation)
+        """Per-episode metrics of each design on `seeds` (None: refused), all in one batched run; each
+        row also holds `control_steps`, its design's simulated steps shared equally over its episodes."""
+        counters = [[0] for _ in designs]
+        makers = [lambda env, d={**self.fixed, **design}, c=c: _Counted(make_controller(self.controller, env, **d), c)
+                  for design, c in zip(designs, counters)]
+        results = splits.evaluate_many(makers, self.env_id, seeds, splits.VALIDATION_SEED, self.env_kwargs, self.observation)
+        for rows, (steps,) in zip(results, counters):
+            for row in rows or []:
+                row["control_steps"] = steps / len(rows)
+        return results
 
 
 LOCAL_GENERATIONS = 2  # the local candidates are drawn in this many batches, each around the best so far
@@ -183,20 +272,23 @@ def search(tuner: Tuner, args: Args, rng: np.random.Generator):
     `(designs, seeds)`, is sent back each design's per-episode rows (None: refused), and returns the
     result record. Who evaluates (`run_local`, or Ray Tune trials: benchmarks/tune_ray.py) cannot
     change a candidate: they come from `rng` and the scores alone."""
-    screen_seeds = splits.split_seeds(splits.VALIDATION_SEED, 0, args.screen)
-    confirm_seeds = splits.split_seeds(splits.VALIDATION_SEED, args.screen, args.confirm)
+    b = budget(args, tuner.row)
+    screen_seeds = splits.split_seeds(splits.VALIDATION_SEED, 0, b["screen"])
+    confirm_seeds = splits.split_seeds(splits.VALIDATION_SEED, b["screen"], b["confirm"])
     candidates: list[dict] = []  # {"design", "rows", "screen": Score | None}
-    episodes = 0
+    episodes, steps = 0, 0.0
 
     def spent(results: list) -> int:
+        nonlocal steps
+        steps += sum(row.get("control_steps", 0.0) for rows in results if rows for row in rows)
         return sum(len(rows) for rows in results if rows)
 
     def value(c: dict) -> float:
         return c["screen"].mean_return if c["screen"] else -math.inf
 
-    default = tuner.default_numbers()
+    space, default = tuner.space(), tuner.default_numbers()
     # the package default (the benchmark's thesis-settings row) and the random draws
-    batches = [[{}] + [random_design(rng, tuner.controller) for _ in range(args.candidates[0])]]
+    batches = [[{}] + [random_design(rng, tuner.controller, space) for _ in range(b["candidates"][0])]]
     for g in range(LOCAL_GENERATIONS + 1):
         for designs in batches:
             results = yield designs, screen_seeds
@@ -205,14 +297,14 @@ def search(tuner: Tuner, args: Args, rng: np.random.Generator):
                            for d, rows in zip(designs, results)]
         if g == LOCAL_GENERATIONS:
             break
-        count = args.candidates[1] // LOCAL_GENERATIONS + (g < args.candidates[1] % LOCAL_GENERATIONS)
+        count = b["candidates"][1] // LOCAL_GENERATIONS + (g < b["candidates"][1] % LOCAL_GENERATIONS)
         best = sorted(candidates, key=value, reverse=True)[:3]
         parents = [best[int(rng.integers(len(best)))]["design"] for _ in range(count)]
-        batches = [[perturbed(rng, tuner.controller, parent, args.sigma, default) for parent in parents]] if parents else []
+        batches = [[perturbed(rng, tuner.controller, parent, args.sigma, default, space) for parent in parents]] if parents else []
     ranked = sorted(candidates[1:], key=value, reverse=True)
-    finalists = [candidates[0]] + [c for c in ranked[: args.finalists] if c["screen"]]
+    finalists = [candidates[0]] + [c for c in ranked[: b["finalists"]] if c["screen"]]
     more = [[] for _ in finalists]
-    if args.confirm:
+    if b["confirm"]:
         more = yield [c["design"] for c in finalists], confirm_seeds
         episodes += spent(more)
     for c, rows in zip(finalists, more):
@@ -224,6 +316,8 @@ def search(tuner: Tuner, args: Args, rng: np.random.Generator):
         "validation": winner["validation"]._asdict(),
         "default_validation": candidates[0]["validation"]._asdict(),
         "episodes": episodes,
+        "control_steps": int(round(steps)),
+        "budget": b,
         "candidates": [{"design": c["design"], "screen": c["screen"]._asdict() if c["screen"] else None,
                         "validation": c["validation"]._asdict() if c.get("validation") else None} for c in candidates],
         "screen_seeds": [screen_seeds[0], screen_seeds[-1]],
@@ -241,55 +335,6 @@ def run_local(steps, evaluate) -> dict:
         return done.value
 
 
-def module_text(results: list[dict], command: str, stamp: str) -> str:
-    def fmt(design: dict) -> str:  # full precision: the designs exactly as they were scored
-        return "{" + ", ".join(f"{k!r}: {v!r}" for k, v in design.items()) + "}"
-
-    tuned = "\n".join(f"    ({r['row']!r}, {r['plane']!r}, {r['track']!r}): {fmt(r['design'])}," for r in results)
-    scores = "\n".join(
-        f"    ({r['row']!r}, {r['plane']!r}, {r['track']!r}): {{'return': {r['validation']['mean_return']:.4g}, "
-        f"'reached_5pct': {r['validation']['reached']:.3g}, 'failed': {r['validation']['failed']:.3g}, "
-        f"'episodes': {r['validation']['episodes']}, 'default_return': {r['default_validation']['mean_return']:.4g}, "
-        f"'spent': {r['episodes']}}}," for r in results)
-    row_controller = {r["row"]: r["controller"] for r in results}
-    return f'''"""Classical designs tuned on the validation split (issue 15), written by benchmarks.tune_classical:
-
-    {command}
-
-({stamp}). Keys: (benchmark row, plane, track); values: the design arguments of the row's
-controller (`ROW_CONTROLLER`), to pass as `make_controller(ROW_CONTROLLER[row], env, **design)`.
-`VALIDATION`: each winner's mean return, reached-5 % and failure fractions on the validation
-episodes it was chosen on (benchmarks/splits.py seeds, disjoint from every benchmark track), the
-package default's mean return on the same episodes, and the episodes the search spent.
-The defaults of every controller stay the thesis-faithful ones; these are opt-in rows.
-"""
-
-ROW_CONTROLLER = {row_controller!r}
-
-TUNED = {{
-{tuned}
-}}
-
-VALIDATION = {{
-{scores}
-}}
-
-
-def tuned_design(row: str, plane: str, track: str) -> dict:
-    """The tuned design of a benchmark row on a plane and track; KeyError naming what exists otherwise."""
-    key = (row, plane, track)
-    if key not in TUNED:
-        raise KeyError(f"no tuned design for {{key}}; tuned: {{sorted(TUNED)}}")
-    return dict(TUNED[key])
-'''
-
-
-def write_module(results: list[dict], command: str, stamp: str) -> None:
-    with open(MODULE_PATH, "w") as fh:
-        fh.write(module_text(results, command, stamp))
-    print(f"wrote {MODULE_PATH}")
-
-
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     if args.render:
@@ -302,8 +347,10 @@ def main(argv: list[str] | None = None) -> int:
     command = "python -m benchmarks.tune_classical " + " ".join(sys.argv[1:] if argv is None else argv)
     keys = [(row, plane, track) for row in args.rows for plane in args.planes if plane in ROW_PLANES[row]
             for track in args.tracks]
-    # one random stream for all searches, taken in this order: the candidates depend on --seed and the scores only
+    # one random stream for the searches of SHARED_STREAM_ROWS, taken in this order, and one for each other
+    # search: the candidates depend on --seed and the scores only
     tuners = [Tuner(*key, args.episode_duration) for key in keys]
+    rngs = [rng if key[0] in SHARED_STREAM_ROWS else stream(args.seed, key) for key in keys]
     results, started = [], time.time()
 
     def done(key: tuple, result: dict, wall_s: float) -> None:
@@ -312,23 +359,23 @@ def main(argv: list[str] | None = None) -> int:
         v, d = result["validation"], result["default_validation"]
         print(f"{key[0]:13s} {key[1]:4s} {key[2]:9s} return {v['mean_return']:10.3f} (default {d['mean_return']:10.3f}) "
               f"reached {v['reached']:.2f} failed {v['failed']:.2f} on {v['episodes']} ep; spent {result['episodes']} ep, "
-              f"{result['wall_s']} s; {result['design']}", flush=True)
+              f"{result['control_steps']} control steps, {result['wall_s']} s; {result['design']}", flush=True)
 
     if args.workers == 0:
-        for key, tuner in zip(keys, tuners):
+        for key, tuner, stream_ in zip(keys, tuners, rngs):
             t0 = time.time()
-            done(key, run_local(search(tuner, args, rng), tuner.rows_of), time.time() - t0)
+            done(key, run_local(search(tuner, args, stream_), tuner.rows_of), time.time() - t0)
     else:
         from . import tune_ray
 
-        tune_ray.run(((key, search(tuner, args, rng)) for key, tuner in zip(keys, tuners)), args, done)
+        tune_ray.run(((key, search(tuner, args, stream_)) for key, tuner, stream_ in zip(keys, tuners, rngs)), args, done)
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     stamp = f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC, git {commit}, {time.time() - started:.0f} s"
-    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
-    with open(args.out, "w") as fh:
-        json.dump({"command": command, "stamp": stamp, "args": vars(args), "results": results,
-                   "episodes": sum(r["episodes"] for r in results)}, fh, indent=1)
-    print(f"episodes spent: {sum(r['episodes'] for r in results)}; {stamp}")
+    atomic.write_json(args.out, {"command": command, "stamp": stamp, "args": vars(args), "results": results,
+                                 "episodes": sum(r["episodes"] for r in results),
+                                 "control_steps": sum(r["control_steps"] for r in results)}, indent=1)
+    print(f"episodes spent: {sum(r['episodes'] for r in results)}, control steps "
+          f"{sum(r['control_steps'] for r in results)}; {stamp}")
     if args.write_module:
         write_module(results, command, stamp)
     return 0
