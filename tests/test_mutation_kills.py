@@ -885,3 +885,39 @@ def test_controller_keeps_its_design_and_refuses_a_vector_env_by_name():
     assert str(err.value) == ("controller 'servo' is designed on a single env (gym.make), not on a vector env "
                               f"({type(vector_env.unwrapped).__name__}, num_envs=2); build it on gym.make(...) with the same "
                               "settings and pass the batch of observations to predict()")
+
+
+# ----- params (run 4) -----
+def test_a_fin_vector_of_the_wrong_length_is_refused_by_name():
+    from bauv_gym.params import FinCoefficients
+
+    nine = (0.0,) * 9
+    with pytest.raises(ValueError) as err:
+        FinCoefficients(f_a=nine, f_b=nine, m_a=(0.0,) * 8, m_b=nine)
+    assert str(err.value) == "m_a has 8 entries; expected 9 (M = 4)"  # 2 M + 1 = 9 for M = 4
+
+
+def test_scaled_fins_are_multiplied_entry_by_entry():
+    from bauv_gym.params import FINS_SEC_3_3
+
+    # scalar 0.5: f_b c0 = 68.9975 / 2 = 34.49875, m_b c0 = -0.4986 / 2 = -0.2493
+    half = FINS_SEC_3_3.scaled(0.5)
+    assert half.f_b[0] == pytest.approx(34.49875) and half.m_b[0] == pytest.approx(-0.2493)
+    # (9, 4) array: column f_a times 2 (f_a s1 -40.0893 -> -80.1786), the rest times 0.25 (f_b c0 -> 17.249375)
+    factors = np.full((9, 4), 0.25)
+    factors[:, 0] = 2.0
+    mixed = FINS_SEC_3_3.scaled(factors)
+    assert mixed.f_a[1] == pytest.approx(-80.1786) and mixed.f_b[0] == pytest.approx(17.249375)
+
+
+def test_with_fins_swaps_only_the_fin_set():
+    from bauv_gym.params import FINS_SEC_3_3, FINS_SEC_6_4, DivePlant
+
+    plant = DivePlant(fin_frequency=6.0).with_fins(FINS_SEC_6_4)
+    assert plant.fins == FINS_SEC_6_4 and plant.fins != FINS_SEC_3_3 and plant.fin_frequency == 6.0
+
+
+def test_dive_coefficients_carry_the_hull_inertia():
+    from bauv_gym.params import DivePlant, dive_coefficients
+
+    assert dive_coefficients(DivePlant()).inertia_y == 0.5732  # I_y, App. I.1, copied unchanged
