@@ -215,8 +215,8 @@ def _assemble_stages(out: str, n_stages: int) -> str:
 
 def _assemble_tune(out: str) -> str:
     """The shipped layout of a multi-seed model in `<out>/model`: the median seed's trial folder
-    (model.zip, trial.json, curve, evaluation), the summary over seeds, and every seed's records
-    (without their models) under seeds/."""
+    (model.zip, trial.json, curve, evaluation), the summary over seeds, and every seed's model and
+    records under seeds/ (benchmarks.compare scores every seed)."""
     sweep = os.path.join(REPO, out, "tune")
     with open(os.path.join(sweep, "summary.json")) as fh:
         rows = json.load(fh)["rows"]
@@ -232,7 +232,7 @@ def _assemble_tune(out: str) -> str:
     for seed in row["seeds"]:
         target = os.path.join(model, "seeds", f"seed{seed}")
         os.makedirs(target)
-        for name in ("trial.json", "evaluation.json", "curve.json"):
+        for name in ("model.zip", "trial.json", "evaluation.json", "curve.json"):
             shutil.copy(os.path.join(seeds_dir, f"seed{seed}", name), target)
     return model
 

@@ -116,15 +116,19 @@ def evaluate_model(model_path: str, spec: TrialSpec) -> dict[str, Any]:
         rows.append({"seed": seed, "target": traj.target,
                      **episode_metrics(traj, env.spec_plane.name, env.control_period, env.episode_duration)})
     env.close()
-    steady = np.array([r["rms_error_steady"] for r in rows])
-    summary = {
+    return {"seeds": seeds, "fin_uncertainty": spec.eval_fin_uncertainty, "summary": episode_summary(rows), "episodes": rows}
+
+
+def episode_summary(rows: list[dict[str, Any]]) -> dict[str, float]:
+    """One seed's score of each agents.aggregate metric from its episodes' metrics (also benchmarks.compare's seeds rows)."""
+    steady = np.array([r["rms_error_steady"] for r in rows], dtype=float)
+    return {
         "return": float(np.mean([r["return"] for r in rows])),  # the raw env's return, as benchmarks.compare
         "reached_5pct": float(np.mean([r["reached_5pct"] for r in rows])),
         "failed": float(np.mean([r["failed"] for r in rows])),
         # over the completed episodes; nan when every episode failed
         "rms_error_steady_median": float(np.nanmedian(steady)) if np.isfinite(steady).any() else math.nan,
     }
-    return {"seeds": seeds, "fin_uncertainty": spec.eval_fin_uncertainty, "summary": summary, "episodes": rows}
 
 
 def run_trial(spec: TrialSpec, folder: str) -> dict[str, Any]:

@@ -10,7 +10,8 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-RECIPES = {"dive": "agents/recipes/dive.json", "yaw": "agents/recipes/yaw.json"}
+RECIPES = {"dive": "agents/recipes/dive.json", "yaw": "agents/recipes/yaw.json"}  # staged (agents.train) recipes
+TUNE_RECIPES = {"dive-rl": "agents/recipes/dive-rl.json", "yaw-rl": "agents/recipes/yaw-rl.json"}  # agents.tune, 5 seeds
 TINY = ["total_timesteps=256", "n_envs=1", "subproc=false", "n_steps=128", "batch_size=64", "n_epochs=1",
         "eval_freq=128", "n_eval_episodes=1", "checkpoint_freq=128", "episode_duration=2.0"]
 
@@ -18,8 +19,8 @@ TINY = ["total_timesteps=256", "n_envs=1", "subproc=false", "n_steps=128", "batc
 def test_every_shipped_model_has_a_recipe():
     shipped = sorted(d for d in os.listdir(os.path.join(ROOT, "agents", "models"))
                      if os.path.isfile(os.path.join(ROOT, "agents", "models", d, "model.zip")))
-    assert shipped == sorted(RECIPES)
-    for name, path in RECIPES.items():
+    assert set(shipped) <= set(RECIPES) | set(TUNE_RECIPES) and set(RECIPES) <= set(shipped)
+    for name, path in {**RECIPES, **TUNE_RECIPES}.items():
         with open(os.path.join(ROOT, path)) as fh:
             assert json.load(fh)["model"] == f"agents/models/{name}"
 
@@ -47,6 +48,36 @@ def test_recipe_stages_are_the_recorded_runs(name, tmp_path):
         args = parse_args(train_argv(stage["args"], str(tmp_path / f"stage{k}"), stand_in))
         parsed = {key: list(v) if isinstance(v, tuple) else v for key, v in dataclasses.asdict(args).items()}
         assert {key: parsed[key] for key in stage["args"]} == stage["args"]
+
+
+@pytest.mark.parametrize("name", sorted(TUNE_RECIPES))
+def test_tune_recipes_train_stock_ppo_at_the_acceptance_budget(name, tmp_path):
+    """The multi-seed recipes parse in agents.tune to five stock-PPO trials, seeds 0-4, at docs/rl.md's acceptance
+    budget (200k steps, 4 vehicles of the native VecEnv, 20 nominal validation episodes from seed 500) on one CPU;
+    an installed folder holds every seed's model and records and ships the summary's median seed."""
+    from agents.recipe import load_recipe
+    from agents.tune import parse_args
+
+    recipe = load_recipe(os.path.join(ROOT, TUNE_RECIPES[name]))
+    assert recipe["model"] == f"agents/models/{name}"
+    args, specs = parse_args([*recipe["tune"], "--out", str(tmp_path / "out")])
+    plane = name.split("-")[0]
+    assert args.num_cpus == 1
+    assert [s.seed for s in specs] == [0, 1, 2, 3, 4]
+    for s in specs:
+        assert (s.env_id, s.algo, s.hyperparams, s.env_kwargs) == (f"BAUV{plane.capitalize()}RL-v0", "ppo", {}, {})
+        assert (s.total_timesteps, s.n_envs, s.eval_episodes, s.eval_seed, s.eval_fin_uncertainty) == (200_000, 4, 20, 500, 0.0)
+    folder = os.path.join(ROOT, recipe["model"])
+    if not os.path.isdir(folder):
+        pytest.skip(f"{recipe['model']} not installed")
+    with open(os.path.join(folder, "summary.json")) as fh:
+        (row,) = json.load(fh)["rows"]
+    with open(os.path.join(folder, "trial.json")) as fh:
+        assert json.load(fh)["spec"]["seed"] == row["median_seed"]
+    assert row["seeds"] == [0, 1, 2, 3, 4]
+    for seed in row["seeds"]:
+        for part in ("model.zip", "trial.json", "evaluation.json", "curve.json"):
+            assert os.path.isfile(os.path.join(folder, "seeds", f"seed{seed}", part))
 
 
 # Each stage (each Ray trial) is a fresh Python process: on the numpy path it skips numba's compilation
@@ -123,7 +154,7 @@ def test_a_tune_recipe_ships_the_median_seed(capsys, monkeypatch):
         assert shipped["spec"]["seed"] == row["median_seed"] and shipped["timesteps"] >= 128
         assert os.path.getsize(os.path.join(model, "model.zip")) > 1000
         assert sorted(os.listdir(os.path.join(model, "seeds"))) == ["seed0", "seed1"]
-        assert not os.path.exists(os.path.join(model, "seeds", "seed0", "model.zip"))
+        assert os.path.getsize(os.path.join(model, "seeds", "seed0", "model.zip")) > 1000  # every seed's model (benchmarks.compare)
         with open(os.path.join(ROOT, out, "recipe_run.json")) as fh:
             run = json.load(fh)
         assert run["runs"][0]["command"].startswith("python -m agents.tune --env-id BAUVYawRL-v0")
