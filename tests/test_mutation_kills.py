@@ -921,3 +921,34 @@ def test_dive_coefficients_carry_the_hull_inertia():
     from bauv_gym.params import DivePlant, dive_coefficients
 
     assert dive_coefficients(DivePlant()).inertia_y == 0.5732  # I_y, App. I.1, copied unchanged
+
+
+# ----- baselines/_design.py (run 4) -----
+def test_unknown_design_keys_list_every_valid_key_with_its_meaning():
+    from baselines._design import check_design_keys
+
+    with pytest.raises(ValueError) as err:
+        check_design_keys("servo", {"q": 1, "kk": 2, "k": 0}, {"k": "internal-model order", "r": "effort weight"})
+    # unknown keys sorted, the valid ones joined by ", " as "key (meaning)"
+    assert str(err.value) == ("unknown design argument(s) ['kk', 'q'] for controller 'servo'; "
+                              "valid: k (internal-model order), r (effort weight)")
+
+
+def test_positive_float_is_an_open_interval():
+    from baselines._design import positive_float
+
+    assert positive_float("r", "0.5", upper=1.0) == 0.5
+    for bad in (0.0, 1.0):  # both ends are outside (0, 1)
+        with pytest.raises(ValueError, match=rf"^r={bad!r} is not valid; it must be a finite number in \(0, 1.0\)$"):
+            positive_float("r", bad, upper=1.0)
+    with pytest.raises(ValueError, match=r"^r='x' is not valid; it must be a number in \(0, inf\)$"):
+        positive_float("r", "x")
+
+
+def test_non_negative_int_is_a_closed_integer_range():
+    from baselines._design import non_negative_int
+
+    assert non_negative_int("k", 3, 3) == 3 and non_negative_int("k", 2.0, 3) == 2 and non_negative_int("k", 0, 3) == 0
+    for bad in (True, 1.5, 4, -1):  # a bool, a non-integral float, above and below [0, 3]
+        with pytest.raises(ValueError, match=rf"^k={bad!r} is not valid; it must be an integer in \[0, 3\]$"):
+            non_negative_int("k", bad, 3)
