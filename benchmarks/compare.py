@@ -45,10 +45,13 @@ import numpy as np  # noqa: E402
 from bauv_gym.evaluation import effort_metrics, episode_metrics, run_episode  # noqa: E402
 
 from . import atomic, cli, tracks  # noqa: E402
-from .compare_report import DOCS_PATH, FIGURES_DIR, README_PATH, aggregate, markdown, plots_for, readme_section, write_readme_section  # noqa: E402
+from .compare_report import (DOCS_PATH, FIGURES_DIR, README_PATH, aggregate, markdown, plots_for, readme_section,  # noqa: E402
+                             seed_aggregate, write_readme_section)
 from .tracks import ENV_IDS, TRACKS  # noqa: E402
 
 MODEL_DIRS = {"BAUVDive-v0": "dive", "BAUVYaw-v0": "yaw"}  # under --models
+# multi-seed agents (agents/recipes/{dive,yaw}-rl.json, stock PPO on the RL ids over 5 training seeds) under --models
+SEED_MODEL_DIRS = {"BAUVDive-v0": "dive-rl", "BAUVYaw-v0": "yaw-rl"}
 
 
 @dataclass(frozen=True)
@@ -63,6 +66,10 @@ class PolicySpec:
     reference: bool = False  # thesis settings of a controller that has a tuned row: shown, ranked through its tuned row
     # (track, k): on that track only the first k cases of each env configuration (a documented subset, for cost)
     subset: tuple[tuple[str, int], ...] = ()
+    # a multi-seed agent (SEED_MODEL_DIRS): every training seed runs every case; the tables show the shipped
+    # (median) seed's episodes and the IQM over seeds (compare_report.seed_aggregate). train_seed: one seed's job
+    seeds: bool = False
+    train_seed: int | None = None
 
     @property
     def ranked(self) -> bool:
@@ -80,6 +87,7 @@ POLICIES = (
     PolicySpec("servo k=0 tuned", "servo", tuned_row="servo k=0"),
     PolicySpec("servo k=2 tuned", "servo", tuned_row="servo k=2"),
     PolicySpec("ppo", "ppo"),
+    PolicySpec("ppo-rl", "ppo-rl", seeds=True),
     # realistic track: OSQP runs on most steps (the rate limit binds under sensor noise), 2-4 s of controller
     # CPU an episode (python -m benchmarks.mpc_check --cost --per-group 2 --tracks realistic, at 98f4e33),
     # so there the MPCs run a subset: the first 10 cases of each fin frequency, 20 per plane
@@ -113,6 +121,13 @@ def make_policy(spec: PolicySpec, env, case: tracks.Case, models_dir: str):
 
             path = os.path.join(models_dir, MODEL_DIRS[case.env_id], "model.zip")
             _POLICY_CACHE[key] = PPOPolicy(env, model_path=path)
+        elif spec.controller == "ppo-rl":
+            from agents.seeds import RLViewPolicy, seed_models
+
+            models = seed_models(os.path.join(models_dir, SEED_MODEL_DIRS[case.env_id]))
+            if spec.train_seed not in models:
+                raise ValueError(f"training seed {spec.train_seed} is not among {sorted(models)}")
+            _POLICY_CACHE[key] = RLViewPolicy(env, model_path=models[spec.train_seed])
         else:
             from baselines import make_controller
 
@@ -121,7 +136,7 @@ def make_policy(spec: PolicySpec, env, case: tracks.Case, models_dir: str):
 
 
 def observation_mode(spec: PolicySpec) -> str:
-    if spec.controller == "ppo":
+    if spec.controller in ("ppo", "ppo-rl"):
         return "state"
     from baselines import controller_class
 
@@ -136,6 +151,19 @@ def _make_env(case: tracks.Case, mode: str, num_envs: int | None = None):
 
     kwargs = dict(fin_frequency=case.fin_frequency, observation=mode, **dict(case.env_kwargs))
     return gym.make(case.env_id, **kwargs) if num_envs is None else gym.make_vec(case.env_id, num_envs=num_envs, **kwargs)
+
+
+def per_seed(spec: PolicySpec, env_id: str, models_dir: str) -> list[PolicySpec]:
+    """`spec`, or for a multi-seed agent one spec per training seed found under `models_dir` (none
+    found: `spec` itself, whose job then reports the agent unavailable)."""
+    if not spec.seeds:
+        return [spec]
+    from agents.seeds import seed_models
+
+    try:
+        return [dataclasses.replace(spec, train_seed=k) for k in seed_models(os.path.join(models_dir, SEED_MODEL_DIRS[env_id]))]
+    except ValueError:
+        return [spec]
 
 
 def group_cases(cases: list[tracks.Case]) -> list[list[tracks.Case]]:
@@ -159,6 +187,13 @@ def run_job(job: tuple[PolicySpec, list[tracks.Case], str, str]) -> list[dict]:
     try:
         env = _make_env(first, observation_mode(spec))
         policy = make_policy(spec, env, first, models_dir)
+        shipped = True
+        if spec.seeds:  # which training seed; the shipped one's episodes are the agent's row in the tables
+            from agents.seeds import shipped_seed
+
+            shipped = spec.train_seed == shipped_seed(os.path.join(models_dir, SEED_MODEL_DIRS[first.env_id]))
+            for row in rows:
+                row.update(train_seed=spec.train_seed, shipped=shipped)
     except (ValueError, FileNotFoundError, ImportError) as err:
         return [dict(row, unavailable=str(err)) for row in rows]
     with warnings.catch_warnings():
@@ -181,10 +216,13 @@ def run_job(job: tuple[PolicySpec, list[tracks.Case], str, str]) -> list[dict]:
                        solve_steps=solve["steps"], osqp_fraction=solve.get("osqp_fraction", float("nan")))
         observes = policy.observes + (f"; design tuned on the validation split of the {TUNED_FOR[case.track]} track "
                                       "(baselines/tuned.py)" if spec.tuned_row else "")
+        if spec.seeds:
+            observes += ("; stock PPO on the RL id, one model per training seed: the tables show the shipped (median) "
+                         "seed's episodes, the IQM over seeds its own table")
         row.update(target=traj.target, fin_scale=float(np.mean(traj.fin_scale)), observes=observes)
         row.update(episode_metrics(traj, base.spec_plane.name, base.control_period, base.episode_duration))
         row.update(effort_metrics(traj, base.control_period, base.fin_frequency, base.episode_duration))
-        if case.keep:
+        if case.keep and shipped:
             row["trajectory"] = {"t": traj.t.tolist(), "output": traj.output.tolist(), "reference": traj.reference.tolist(),
                                  "beta": traj.fin_angle.tolist(), "fin_frequency": base.fin_frequency,
                                  "control_period": base.control_period, "case": case.name}
@@ -205,7 +243,7 @@ def git_commit() -> str:
 
 
 # rough CPU s per episode (scheduling only: the costliest jobs start first; mpc_check --cost for the MPCs)
-JOB_COST = {"adaptive-dive": 0.1, "ppo": 0.05, "mpc": 0.3, "mpc-oracle": 0.3, ("mpc", "realistic"): 3.5,
+JOB_COST = {"adaptive-dive": 0.1, "ppo": 0.05, "ppo-rl": 0.05, "mpc": 0.3, "mpc-oracle": 0.3, ("mpc", "realistic"): 3.5,
             ("mpc-oracle", "realistic"): 3.5}
 DEFAULT_OUT = "results/compare"
 MAX_FIN_FREQUENCY = 20.0  # Hz; the thesis runs 6 and 8 Hz: a CLI sanity bound, not a model limit
@@ -249,7 +287,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                              "(default); single: one gym.make env, episode after episode (the same numbers, slower)")
     parser.add_argument("--policies", type=_policy_name, nargs="+", default=None,
                         help="policy labels or controller names (default: all)")
-    parser.add_argument("--models", default="agents/models", help="folder with dive/ and yaw/ PPO models")
+    parser.add_argument("--models", default="agents/models", help="folder with dive/ and yaw/ PPO models (and the multi-seed dive-rl/, yaw-rl/)")
     parser.add_argument("--episode-duration", type=cli.number(0, low_open=True), default=None,
                         help="seconds, > 0 (default: the env's 60 s)")
     parser.add_argument("--write-docs", action="store_true",
@@ -329,8 +367,8 @@ def main(argv: list[str] | None = None) -> int:
     named = args.policies
     specs = [p for p in POLICIES if (p.default if named is None else (p.label in named or p.controller in named))]
     cases = build_cases(args)
-    jobs = [(s, group[: dict(s.subset).get(group[0].track)], args.models, args.driver) for group in group_cases(cases)
-            for s in specs if group[0].env_id in s.env_ids]
+    jobs = [(k, group[: dict(s.subset).get(group[0].track)], args.models, args.driver) for group in group_cases(cases)
+            for s in specs if group[0].env_id in s.env_ids for k in per_seed(s, group[0].env_id, args.models)]
     start = time.perf_counter()
     rows = run_jobs(jobs, args.workers)
     wall = time.perf_counter() - start
@@ -341,6 +379,7 @@ def main(argv: list[str] | None = None) -> int:
     rows.sort(key=lambda r: (TRACKS.index(r["track"]), r["env_id"], r["fin_frequency"], r["case"], r["seed"],
                              POLICY_ORDER.index(r["policy"])))
     aggs, rankings = aggregate(rows, POLICY_ORDER, n_resamples=args.bootstrap)
+    seed_aggs = seed_aggregate(rows, POLICY_ORDER, n_resamples=args.bootstrap)
     command = "python -m benchmarks.compare " + " ".join(argv if argv is not None else sys.argv[1:])
     settings = {"git_commit": git_commit(), "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
                 "command": command.strip(), "track": args.track, "quick": args.quick, "draws": args.draws,
@@ -352,13 +391,14 @@ def main(argv: list[str] | None = None) -> int:
                 "policies": [dataclasses.asdict(s) for s in specs], "wall_time_s": wall, "episodes": len(rows),
                 "subsets": [f"{s.label} on the {track} track: the first {k} cases of each plane and fin frequency"
                             for s in specs for track, k in s.subset if track in {c.track for c in cases}]}
-    text = markdown(aggs, rankings, rows, settings)
+    text = markdown(aggs, rankings, rows, settings, seed_aggs)
     with atomic.atomic_folder(args.out) as work:  # tables and figures of one run, swapped in together
         with open(os.path.join(work, "compare.md"), "w") as fh:
             fh.write(text)
         episodes = [{k: v for k, v in r.items() if k != "trajectory"} for r in rows]
         with open(os.path.join(work, "compare.json"), "w") as fh:
-            json.dump({"settings": settings, "aggregates": aggs, "rankings": rankings, "episodes": episodes},
+            json.dump({"settings": settings, "aggregates": aggs, "rankings": rankings, "seed_aggregates": seed_aggs,
+                       "episodes": episodes},
                       fh, indent=1, default=float)
         fieldnames = sorted({k for r in episodes for k in r})
         with open(os.path.join(work, "compare.csv"), "w", newline="") as fh:
@@ -373,7 +413,7 @@ def main(argv: list[str] | None = None) -> int:
                 with open(os.path.join(args.out, name), "rb") as src, atomic.atomic_path(os.path.join(FIGURES_DIR, name)) as tmp:
                     with open(tmp, "wb") as dst:
                         dst.write(src.read())
-        write_readme_section(README_PATH, readme_section(aggs, rankings, settings))
+        write_readme_section(README_PATH, readme_section(aggs, rankings, settings, seed_aggs))
     print(text)
     print(f"{len(rows)} episodes in {wall:.0f} s -> {args.out}/")
     return 0

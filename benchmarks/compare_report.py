@@ -63,14 +63,20 @@ def _unit(env_id: str) -> str:
     return "m" if env_id == "BAUVDive-v0" else "deg"
 
 
+def _shown(r: dict) -> bool:
+    """An episode of the per-episode tables: it ran, and (a multi-seed agent) it is the shipped seed's."""
+    return "unavailable" not in r and r.get("shipped", True)
+
+
 def aggregate(rows: list[dict], order: list[str], n_resamples: int = 2000) -> tuple[list[dict], list[dict]]:
     """Per (track, env, policy): every metric's Summary (raw units: m, rad, rad/s), failures with a Wilson
-    interval, the CVaR of the worst 10 % steady RMS errors with its bootstrap CI; and the rankings."""
+    interval, the CVaR of the worst 10 % steady RMS errors with its bootstrap CI; and the rankings.
+    A multi-seed agent's row is its shipped seed's episodes (its IQM over seeds: `seed_aggregate`)."""
     aggs = []
-    keys = sorted({(r["track"], r["env_id"], r["policy"]) for r in rows if "unavailable" not in r},
+    keys = sorted({(r["track"], r["env_id"], r["policy"]) for r in rows if _shown(r)},
                   key=lambda k: (TRACKS.index(k[0]), ENV_IDS.index(k[1]), order.index(k[2])))
     for i, (track, env_id, label) in enumerate(keys):
-        sel = [r for r in rows if (r["track"], r["env_id"], r["policy"]) == (track, env_id, label) and "unavailable" not in r]
+        sel = [r for r in rows if (r["track"], r["env_id"], r["policy"]) == (track, env_id, label) and _shown(r)]
         failures = int(sum(r["failed"] for r in sel))
         steady = np.array([r["rms_error_steady"] for r in sel], dtype=float)
         steady = steady[np.isfinite(steady)]
@@ -86,6 +92,64 @@ def aggregate(rows: list[dict], order: list[str], n_resamples: int = 2000) -> tu
                                     "median_ci": list(s.median_ci)}
         aggs.append(agg)
     return aggs, rankings(aggs)
+
+
+def seed_aggregate(rows: list[dict], order: list[str], n_resamples: int = 2000) -> list[dict]:
+    """Per (track, env, multi-seed policy): each training seed's score over the track's episodes and the
+    IQM over seeds with rliable's 95 % stratified-bootstrap CI (agents.seeds.over_seeds, the
+    aggregation of agents.aggregate), the median seed by return and the shipped seed."""
+    seeded = [r for r in rows if "train_seed" in r and "unavailable" not in r]
+    if not seeded:
+        return []
+    from agents.seeds import over_seeds
+
+    out = []
+    for track, env_id, label in sorted({(r["track"], r["env_id"], r["policy"]) for r in seeded},
+                                       key=lambda k: (TRACKS.index(k[0]), ENV_IDS.index(k[1]), order.index(k[2]))):
+        by_seed: dict[int, list[dict]] = {}
+        for r in seeded:
+            if (r["track"], r["env_id"], r["policy"]) == (track, env_id, label):
+                by_seed.setdefault(r["train_seed"], []).append(r)
+        shipped = sorted({r["train_seed"] for rs in by_seed.values() for r in rs if r["shipped"]})
+        out.append({"track": track, "env_id": env_id, "policy": label, "shipped_seed": shipped[0] if shipped else None,
+                    **over_seeds(by_seed, reps=n_resamples)})
+    return out
+
+
+SEED_METRICS = (("return", "return", 1.0, ".4g"), ("rms_error_steady_median", "steady RMS ({u}), median of episodes", None, ".3g"),
+                ("failed", "failed", 1.0, ".2f"), ("reached_5pct", "reached 5 %", 1.0, ".2f"))  # name, header, scale (None: error)
+
+
+def _iqm(est: dict | None, scale: float, fmt: str) -> str:
+    if est is None:
+        return "-"
+    return f"{est['iqm'] * scale:{fmt}} [{est['low'] * scale:{fmt}}, {est['high'] * scale:{fmt}}]"
+
+
+def seed_table(seed_aggs: list[dict], track: str, with_track: bool = False) -> str:
+    """The multi-seed agents on `track` (every track when `with_track`): IQM [95 % CI] over training seeds."""
+    sel = [a for a in seed_aggs if with_track or a["track"] == track]
+    if not sel:
+        return ""
+    lead = "| track | plane | policy" if with_track else "| policy | plane"
+    buf = io.StringIO()
+    buf.write(f"{lead} | seeds | episodes per seed | "
+              + " | ".join(f"{h.format(u='m / deg')} IQM [95 % CI]" for _, h, _, _ in SEED_METRICS)
+              + " | shipped seed | per-seed return |\n|" + "---|" * (len(SEED_METRICS) + 6 + with_track) + "\n")
+    for a in sel:
+        scale_e = _scale(a["env_id"], "error")
+        cells = [_iqm(a[m], scale_e if k is None else k, fmt) + (f" {_unit(a['env_id'])}" if k is None else "")
+                 for m, _, k, fmt in SEED_METRICS]
+        head = (f"| {a['track']} | {tracks.PLANE[a['env_id']]} | {a['policy']}" if with_track
+                else f"| {a['policy']} | {tracks.PLANE[a['env_id']]}")
+        buf.write(f"{head} | {len(a['seeds'])} | {min(a['episodes_per_seed'])} | " + " | ".join(cells)
+                  + f" | {a['shipped_seed']} | " + ", ".join(_f(v, 4) for v in a["per_seed"]["return"]) + " |\n")
+    return buf.getvalue()
+
+
+def _seed_method(seed_aggs: list[dict]) -> str:
+    methods = sorted({a[m]["method"] for a in seed_aggs for m, _, _, _ in SEED_METRICS if a[m] is not None})
+    return ", ".join(methods) or "-"
 
 
 def _overlap(a: list[float], b: list[float]) -> bool:
@@ -186,7 +250,14 @@ def stamp(settings: dict) -> str:
             f"episodes in {settings['wall_time_s']:.0f} s with {settings['workers']} worker(s)")
 
 
-def markdown(aggs: list[dict], ranks: list[dict], rows: list[dict], settings: dict) -> str:
+SEED_TEXT = ("IQM over training seeds (the mean of the middle 50 % of the seeds' scores) with its 95 % stratified-bootstrap CI "
+             "({method}, {resamples} resamples; agents.aggregate). Each seed's score is over this track's episodes of the plane: "
+             "mean return, median steady RMS error of the completed episodes, failed and reached fractions. Every seed runs "
+             "the same cases as the other rows; the per-episode table above shows the shipped seed's episodes (the median "
+             "seed by return on the validation episodes, agents.recipe)")
+
+
+def markdown(aggs: list[dict], ranks: list[dict], rows: list[dict], settings: dict, seed_aggs: list[dict] = ()) -> str:
     buf = io.StringIO()
     buf.write("# Same-reward comparison on three tracks (`python -m benchmarks.compare`)\n\n")
     buf.write(stamp(settings) + ".\n\n")
@@ -205,6 +276,11 @@ def markdown(aggs: list[dict], ranks: list[dict], rows: list[dict], settings: di
             names = [c[0] for c in tracks.held_out_conditions(ENV_IDS[0])]
             buf.write(f"Conditions ({settings['held_out_per_condition']} episodes each, per plane): " + "; ".join(names) + ".\n\n")
         buf.write(track_tables(aggs, ranks, track))
+        table = seed_table(seed_aggs, track)
+        if table:
+            buf.write(f"### {track}: multi-seed agents over their training seeds\n\n"
+                      + SEED_TEXT.format(method=_seed_method(seed_aggs), resamples=settings["bootstrap_resamples"])
+                      + ".\n\n" + table + "\n")
     buf.write(solve_time_table(rows))
     buf.write("## What each policy observes\n\n")
     for label, observes in dict((a["policy"], a["observes"]) for a in aggs).items():
@@ -265,7 +341,7 @@ def verdict(aggs: list[dict], track: str, env_id: str) -> str:
     return text
 
 
-def readme_section(aggs: list[dict], ranks: list[dict], settings: dict) -> str:
+def readme_section(aggs: list[dict], ranks: list[dict], settings: dict, seed_aggs: list[dict] = ()) -> str:
     buf = io.StringIO()
     buf.write(f"{stamp(settings)} (`make benchmark`). Every policy runs the same cases, seeds and draws within a "
               "track (the subsets named below aside); per (policy, plane, track) the episodes shown. Median steady RMS error (last 20 s, completed "
@@ -282,6 +358,10 @@ def readme_section(aggs: list[dict], ranks: list[dict], settings: dict) -> str:
                   f"| {_f(m['rms_beta_rate']['mean'] * d)} | {_f(m['beta_p2p_steady']['median'] * d)} |\n")
     if settings.get("subsets"):
         buf.write("\nOn a subset of a track (not ranked there): " + "; ".join(settings["subsets"]) + ".\n")
+    if seed_aggs:
+        buf.write("\nMulti-seed agents (the table above: their shipped, median, seed): IQM over training seeds with its "
+                  f"95 % stratified-bootstrap CI ({_seed_method(seed_aggs)}), each seed scored on the track's episodes:\n\n")
+        buf.write(seed_table(seed_aggs, "", with_track=True))
     buf.write("\nIn one line per track and plane (computed from the table; among the ranked rows: the tuned ones stand for "
               "their controller, thesis settings and upper bounds are for reference):\n\n")
     for track in TRACKS:
@@ -351,7 +431,7 @@ def plots_for(rows: list[dict], out: str, order: list[str]) -> None:
             ax, e = axes[row, col], _scale(env_id, "error")
             data, names = [], []
             for label in order:
-                sel = [r for r in rows if (r["track"], r["env_id"], r["policy"]) == (track, env_id, label) and "unavailable" not in r]
+                sel = [r for r in rows if (r["track"], r["env_id"], r["policy"]) == (track, env_id, label) and _shown(r)]
                 if not sel:
                     continue
                 vals = [r["rms_error_steady"] * e for r in sel if np.isfinite(r["rms_error_steady"])]

@@ -145,12 +145,14 @@ def training_seeds(models_dir: str = "agents/models") -> set[int]:
 
     agents/train.py seeds training env i with `seed + i` (SB3 VecEnv.seed) and the evaluation env
     with `seed + 10_000`; later resets continue each env's generator. Read from every train.json
-    (final and staged) under `models_dir`, plus the validation seeds of agents/README.md.
+    (final and staged) and agents.tune trial.json (vehicle i: `seed + i`) under `models_dir`, plus
+    the validation seeds of agents/README.md.
     """
     seeds = set(AGENT_VALIDATION_SEEDS)
     for path in glob.glob(os.path.join(models_dir, "**", "*.json"), recursive=True):
         with open(path) as fh:
-            args = json.load(fh).get("args", {})
+            record = json.load(fh)
+        args = record.get("args") or record.get("spec", {})  # agents.train's train.json; agents.tune's trial.json
         if "seed" in args:
             s, n = int(args["seed"]), int(args.get("n_envs", 1))
             seeds.update(range(s, s + n))
