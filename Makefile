@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto --dist loadgroup  # pytest-xdist, one worker a core (tests/conftest.py groups the files)
 
 benchmark: $(STAMP)
 	$(PY) -m benchmarks.compare --out results/compare
