@@ -952,3 +952,122 @@ def test_non_negative_int_is_a_closed_integer_range():
     for bad in (True, 1.5, 4, -1):  # a bool, a non-integral float, above and below [0, 3]
         with pytest.raises(ValueError, match=rf"^k={bad!r} is not valid; it must be an integer in \[0, 3\]$"):
             non_negative_int("k", bad, 3)
+
+
+# ----- bauv_gym/wrappers.py (run 4) -----
+def _raw_dive(**kwargs):
+    from bauv_gym.envs import BAUVDiveEnv
+
+    return BAUVDiveEnv(observation="state", **kwargs)
+
+
+def test_bias_angle_rounds_once_from_the_float64_product():
+    from bauv_gym.wrappers import bias_angle
+
+    # a float32 action is widened to float64, multiplied, then rounded to float32 once: for these three
+    # actions that differs in the last bit from a product taken in float32 (float32(0.1) is not 0.1)
+    a = np.float32([-0.918053, 0.4589931, 0.87014484])
+    expected = np.float32([float(v) * 0.1 for v in a])
+    np.testing.assert_array_equal(bias_angle(a, 0.1), expected)
+    assert not np.array_equal(expected, a * np.float32(0.1))  # the check can tell the two apart
+
+
+def test_features_and_the_integral_are_clipped_at_both_signs():
+    from bauv_gym.wrappers import FEATURE_SPECS, integrate_error, rl_features
+
+    spec = FEATURE_SPECS["dive"]  # e_s 0.5 m, T_i 5 s: the integral saturates at 10 * 0.5 * 5 = 25
+    obs = np.float32([0.0, 0.0, -100.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0])  # error -100 m
+    assert integrate_error(np.float32(-24.99), obs, 1.0, spec) == -25.0
+    assert rl_features(obs, np.float32(0.0), spec)[0] == -10.0  # -100 / 0.5 = -200, clipped to -10
+
+
+def test_applied_angle_feature_is_the_last_entry_over_the_scale():
+    from bauv_gym.wrappers import FEATURE_SPECS, rl_features
+
+    # y, r, e, sin, cos, w, q, z, theta, applied beta = 0.05 rad; scale 0.1 rad -> 0.5 (theta 0.03 and r 1.0 are
+    # the neighbours a wrong index would read; 0.05 * 0.1 = 0.005 the product a wrong operator would give)
+    obs = np.float32([1.2, 1.0, 0.2, 0.6, 0.8, 0.1, -0.2, 1.2, 0.03, 0.05])
+    f = rl_features(obs, np.float32(0.0), FEATURE_SPECS["dive"], applied_scale=0.1)
+    assert f.shape == (10,) and f[-1] == pytest.approx(0.5, rel=1e-6)
+
+
+def test_env_kind_learner_reward_is_linear_in_the_cost_rate():
+    from bauv_gym.wrappers import RLConfig, RLWrapper, RewardParams, learner_reward
+
+    p = RewardParams("env", 0.01, 1.0, 0.0, 0.01)
+    # env reward -0.5 over 5 steps of 0.01 s: cost rate 0.5 / 0.05 = 10 /s -> 1 - 0.01 * 10 = 0.9 (sqrt would give 0.968)
+    assert learner_reward(-0.5, 5, False, p) == pytest.approx(0.9)
+    env = RLWrapper(_raw_dive(), RLConfig(bias_limit=0.1, repeat=2, reward_kind="env", reward_scale=0.01))
+    assert env.reward_params.kind == "env"
+    env.reset(seed=0)
+    _, reward, _, _, info = env.step(np.array([0.5], dtype=np.float32))
+    dt = env.unwrapped.control_period
+    assert reward == pytest.approx(1.0 - 0.01 * (-info["env_reward"] / (2 * dt)))
+
+
+def test_env_reward_is_summed_over_the_repeat_and_the_last_repeat_is_cut_short():
+    from bauv_gym.wrappers import RLConfig, RLWrapper
+
+    # 0.125 s at 1/128 s a step = 16 control steps; repeat 3 -> agent steps of 3, 3, 3, 3, 3, 1
+    env = RLWrapper(_raw_dive(episode_duration=0.125), RLConfig(bias_limit=0.1, repeat=3))
+    ref = _raw_dive(episode_duration=0.125)
+    env.reset(seed=4)
+    ref.reset(seed=4)
+    taken, truncated = [], False
+    while not truncated:
+        _, _, _, truncated, info = env.step(np.array([0.5], dtype=np.float32))
+        rewards = [ref.step(np.float32([0.05]))[1] for _ in range(info["env_steps"])]
+        assert info["env_reward"] == pytest.approx(sum(rewards), rel=1e-12)
+        taken.append(info["env_steps"])
+    assert taken == [3, 3, 3, 3, 3, 1]
+
+
+def test_rl_config_checks_each_bound_and_message():
+    from bauv_gym.wrappers import RLConfig
+
+    env = _raw_dive(max_bias_angle=1.0)
+    assert RLConfig(bias_limit=1.0, repeat=1).checked(env).bias_limit == 1.0  # (0, 1] includes 1, repeat >= 1 includes 1
+    checked = RLConfig(bias_limit=0.1, repeat=2.0).checked(env)
+    assert checked.repeat == 2 and type(checked.repeat) is int
+    assert RLConfig(bias_limit=0.1, reward_kind="env").checked(env).reward_kind == "env"
+    for config, message in [
+        (RLConfig(bias_limit=0.0), "bias_limit=0.0 is not valid; it must lie in (0, 1.0] rad"),
+        (RLConfig(bias_limit=0.1, reward_kind="log"), "reward_kind='log' is not valid; choose 'env' or 'sqrt'"),
+        (RLConfig(bias_limit=0.1, reward_offset=math.inf), "reward_offset=inf is not valid; it must be finite"),
+        (RLConfig(bias_limit=0.1, observe_applied=True),
+         "observe_applied=True needs a raw env that observes the applied angle (a realistic actuator)"),
+    ]:
+        with pytest.raises(ValueError) as err:
+            config.checked(env)
+        assert str(err.value) == message
+
+
+def test_observe_applied_follows_the_env_unless_set():
+    from bauv_gym.wrappers import RLConfig
+
+    realistic = _raw_dive(realism="realistic")
+    assert realistic.observes_applied_angle
+    assert RLConfig(bias_limit=0.1).checked(realistic).observe_applied is True  # None: as the env
+    assert RLConfig(bias_limit=0.1, observe_applied=True).checked(realistic).observe_applied is True
+    assert RLConfig(bias_limit=0.1, observe_applied=False).checked(realistic).observe_applied is False
+
+
+def test_rl_wrapper_defaults_overrides_spaces_and_messages():
+    from bauv_gym.envs import BAUVDiveEnv
+    from bauv_gym.wrappers import RLWrapper, make_rl_env, plane_defaults, split_kwargs
+
+    env = RLWrapper(_raw_dive())  # no config: the plane's defaults (dive: 0.1 rad, repeat 8)
+    assert env.config == plane_defaults("dive").checked(env.unwrapped) and env.config.bias_limit == 0.1
+    assert RLWrapper(_raw_dive(), repeat=2).config.repeat == 2
+    assert env.action_space.shape == (1,) and env.action_space.dtype == np.float32
+    assert isinstance(make_rl_env().unwrapped, BAUVDiveEnv)  # the default plane is dive
+    for call, message in [
+        (lambda: plane_defaults("roll"), "plane='roll' is not valid; choose one of ('dive', 'yaw')"),
+        (lambda: make_rl_env("roll"), "plane='roll' is not valid; choose one of ('dive', 'yaw')"),
+        (lambda: RLWrapper(BAUVDiveEnv()), "RLWrapper needs a BAUV env made with observation='state'"),
+        (lambda: split_kwargs("dive", {"observation": "output"}),
+         "the RL view is built on observation='state'; leave `observation` out"),
+    ]:
+        with pytest.raises(ValueError) as err:
+            call()
+        assert str(err.value) == message
