@@ -1071,3 +1071,173 @@ def test_rl_wrapper_defaults_overrides_spaces_and_messages():
         with pytest.raises(ValueError) as err:
             call()
         assert str(err.value) == message
+
+
+# ----- bauv_gym/sb3.py (run 4) -----
+@pytest.mark.parametrize("env_id", ["BAUVDiveRL-v0", "BAUVDiveRealisticRL-v0"])
+def test_sb3_vec_env_equals_dummy_vec_env_on_short_episodes(env_id):
+    """A fast form of tests/test_sb3_vecenv.py's parity test. At bias_limit 1.2 rad a dive vehicle held
+    at +-1 leaves its envelope within about 24 control steps (terminations, not at a multiple of the
+    repeat); a 0.5 s episode is 64 steps, not a multiple of repeat 5 (truncation mid-repeat)."""
+    pytest.importorskip("stable_baselines3")
+    from test_sb3_vecenv import _compare, _pair
+
+    n = 3
+    native, dummy = _pair(env_id, n, seed=11, repeat=5, episode_duration=0.5, bias_limit=1.2)
+    rng = np.random.default_rng(1)
+    actions = rng.choice([-1.0, 1.0], size=(40, n, 1)).astype(np.float32)
+    actions[:, 0] = 0.01  # vehicle 0 stays in: its episodes truncate
+    dones, truncs, mid_repeat = _compare(native, dummy, actions)
+    assert dones >= 4 and truncs >= 2 and mid_repeat >= 2, (dones, truncs, mid_repeat)
+
+
+@pytest.mark.parametrize("n, actions, repeat, duration", [
+    # every vehicle truncates at step 64 of 0.5 s, mid-repeat (64 = 12 x 5 + 4): the repeat stops for all
+    (2, [0.01, 0.01], 5, 0.5),
+    # 0.25 s = 32 steps, repeat 10: vehicle 0 truncates 2 steps into an agent step (steps 3, 7, ...) in
+    # which a vehicle held at +1 (terminating about every 12 steps) ends later (agent step 7: at 4 steps)
+    (3, [0.01, 1.0, 1.0], 10, 0.25),
+])
+def test_sb3_vec_env_repeat_ends_as_dummy_vec_env(n, actions, repeat, duration):
+    pytest.importorskip("stable_baselines3")
+    from test_sb3_vecenv import _compare, _pair
+
+    native, dummy = _pair("BAUVDiveRL-v0", n, seed=11, repeat=repeat, episode_duration=duration, bias_limit=1.2)
+    steps = np.tile(np.float32(actions)[None, :, None], (20, 1, 1))
+    dones, truncs, mid_repeat = _compare(native, dummy, steps)
+    assert truncs >= 2 and mid_repeat >= 2, (dones, truncs, mid_repeat)
+    assert set(native.last_infos) >= {"time", "bias_angle"} and native.last_infos["time"].shape == (n,)
+
+
+def test_sb3_vec_env_rl_ids_and_their_kwargs():
+    pytest.importorskip("stable_baselines3")
+    from bauv_gym.sb3 import BAUVVecEnv, rl_id_kwargs
+
+    # the id's own kwargs, then the caller's on top; the plane is taken out
+    assert rl_id_kwargs("BAUVDiveRealisticRL-v0", {"repeat": 2}) == ("dive", {"realism": "realistic", "repeat": 2})
+    assert rl_id_kwargs("BAUVDiveRealisticRL-v0", {"realism": "thesis"}) == ("dive", {"realism": "thesis"})
+    with pytest.raises(ValueError) as err:
+        BAUVVecEnv("BAUVDive-v0", num_envs=2)
+    assert str(err.value) == ("env_id='BAUVDive-v0' is not an RL id of bauv_gym (its entry point is "
+                              "'bauv_gym.envs:BAUVDiveEnv'); use BAUVDiveRL-v0, BAUVYawRL-v0 or a realistic variant")
+
+
+def test_sb3_vec_env_settings_spaces_and_attributes():
+    pytest.importorskip("stable_baselines3")
+    from bauv_gym.sb3 import BAUVVecEnv
+    from bauv_gym.wrappers import FEATURE_SPECS, RLConfig
+
+    default = BAUVVecEnv()
+    assert default.env_id == "BAUVDiveRL-v0" and default.num_envs == 64 and default.last_infos == {}
+    venv = BAUVVecEnv("BAUVDiveRealisticRL-v0", num_envs=3, repeat=4, episode_duration=1.0)
+    # the realistic env observes its applied angle: 9 dive features + 1; 8 Hz fins -> 1/128 s a control step
+    assert venv.num_envs == 3 and venv.observation_space.shape == (10,) and venv.action_space.shape == (1,)
+    assert venv.config == RLConfig(bias_limit=0.1, repeat=4, observe_applied=True) and venv.dt == 1 / 128
+    assert venv.render_mode is None and venv.spec_features == FEATURE_SPECS["dive"] and venv.env_id == "BAUVDiveRealisticRL-v0"
+    assert venv.reward_params.kind == "sqrt" and venv.reward_params.control_period == 1 / 128
+    assert venv.get_attr("config") == [venv.config] * 3 and venv.get_attr("dt", [0, 2]) == [1 / 128] * 2
+    assert venv.get_attr("render_mode", 1) == [None] and venv.get_attr("spec_features", [0]) == [FEATURE_SPECS["dive"]]
+    assert venv.get_attr("reward_params", [2]) == [venv.reward_params]
+    assert venv.get_attr("episode_duration") == [1.0] * 3  # anything else: the template env's
+    assert venv.env_is_wrapped(gym_wrapper()) == [False] * 3 and venv.get_images() == [None] * 3
+    assert venv.env_is_wrapped(gym_wrapper(), indices=[1]) == [False]
+    with pytest.raises(AttributeError) as err:
+        venv.set_attr("repeat", 2)
+    assert str(err.value) == "BAUVVecEnv: the vehicles share one configuration; make a new BAUVVecEnv instead of set_attr"
+    with pytest.raises(AttributeError) as err:
+        venv.env_method("reset")
+    assert str(err.value) == "BAUVVecEnv has no per-vehicle env to call 'reset' on; see `vector_env`"
+    with pytest.raises(RuntimeError, match=r"^call reset\(\) before step\(\)$"):
+        venv.step(np.zeros((3, 1), dtype=np.float32))
+
+
+def gym_wrapper():
+    import gymnasium as gym
+
+    return gym.Wrapper
+
+
+def test_sb3_vec_env_reset_seeds_once_applies_options_once_and_clears_the_integral():
+    pytest.importorskip("stable_baselines3")
+    import gymnasium as gym
+
+    from bauv_gym.sb3 import BAUVVecEnv
+
+    venv = BAUVVecEnv("BAUVDiveRL-v0", num_envs=2, seed=5)
+    singles = [gym.make("BAUVDiveRL-v0") for _ in range(2)]
+    first = venv.reset()
+    for i, single in enumerate(singles):  # vehicle i: seed 5 + i, then unseeded resets continue its generator
+        np.testing.assert_allclose(first[i], single.reset(seed=5 + i)[0], rtol=0, atol=1e-6)
+    assert venv.reset_infos == [{}, {}] and set(venv.last_infos) >= {"target"}
+    for _ in range(3):
+        venv.step(np.full((2, 1), 0.5, dtype=np.float32))
+    assert np.all(venv._error_integral != 0.0)
+    second = venv.reset()
+    assert np.all(second[:, 1] == 0.0)  # the error integral feature starts again at 0
+    for i, single in enumerate(singles):
+        np.testing.assert_allclose(second[i], single.reset()[0], rtol=0, atol=1e-6)
+    venv.set_options({"target": 2.0})
+    venv.reset()  # a 2 m set point for every vehicle, only at the next reset
+    np.testing.assert_array_equal(venv.last_infos["target"], [2.0, 2.0])
+    venv.reset()
+    assert not np.any(venv.last_infos["target"] == 2.0)  # drawn again
+    one = BAUVVecEnv("BAUVDiveRL-v0", num_envs=1)
+    one.set_options({"target": 3.0})
+    one.reset()
+    assert one.last_infos["target"][0] == 3.0
+
+
+def test_make_vec_env_monitors_unless_told_not_to():
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from bauv_gym.sb3 import BAUVVecEnv, make_vec_env
+
+    monitored = make_vec_env("BAUVYawRL-v0", n_envs=2, seed=3, repeat=2)
+    assert isinstance(monitored, VecMonitor) and isinstance(monitored.venv, BAUVVecEnv)
+    assert monitored.num_envs == 2 and monitored.venv.env_id == "BAUVYawRL-v0" and monitored.venv.config.repeat == 2
+    assert monitored.venv._seeds == [3, 4]
+    plain = make_vec_env(monitor=False)
+    assert type(plain) is BAUVVecEnv and plain.env_id == "BAUVDiveRL-v0" and plain.num_envs == 64
+
+
+def test_float32_observations_reach_adaptive_yaw_as_float64():
+    """Adaptive-yaw subtracts observation entries (psi - psi_r, the reference rate) before anything
+    float64 meets them, and accumulates K_hat and the integral: fed float32 it would compute in float32.
+    `act` and `BatchPolicy.act` convert first, so a float32 observation gives the bits of its float64 copy."""
+    ctrl = _adaptive_yaw()
+    rng = np.random.default_rng(0)
+    obs32 = (0.3 * rng.standard_normal((5, 2, 10))).astype(np.float32)  # 5 steps, 2 episodes, the yaw state layout
+    lone32 = [ctrl.act(o)[0] for o in obs32[:, 0]]
+    ctrl.reset()
+    np.testing.assert_array_equal([ctrl.act(o.astype(np.float64))[0] for o in obs32[:, 0]], lone32)
+    batch = ctrl.batch(2)
+    batch.reset()
+    got32 = [batch.act(o) for o in obs32]
+    batch.reset()
+    np.testing.assert_array_equal([batch.act(o.astype(np.float64)) for o in obs32], got32)
+    np.testing.assert_array_equal(np.array(got32)[:, 0], lone32)
+    # the check can tell: the same law computed on the float32 entries gives other bits on some step
+    ctrl.reset()
+    in_float32 = [np.float32(ctrl._act(o)) for o in obs32[:, 0]]
+    assert in_float32 != lone32
+
+
+def test_sb3_vec_env_features_are_the_single_wrappers_bit_for_bit():
+    """The error integral is accumulated in float32 in both (RLWrapper starts it as a float32 zero), so
+    30 random agent steps give the same feature bits; a float64 integral would drift in the last bits."""
+    pytest.importorskip("stable_baselines3")
+    import gymnasium as gym
+
+    from bauv_gym.sb3 import BAUVVecEnv
+
+    venv = BAUVVecEnv("BAUVYawRL-v0", num_envs=2, seed=3)
+    singles = [gym.make("BAUVYawRL-v0") for _ in range(2)]
+    venv.reset()
+    for i, single in enumerate(singles):
+        single.reset(seed=3 + i)
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        a = rng.uniform(-1, 1, (2, 1)).astype(np.float32)
+        obs = venv.step(a)[0]
+        np.testing.assert_array_equal(obs, np.stack([s.step(a[i])[0] for i, s in enumerate(singles)]))

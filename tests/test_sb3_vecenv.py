@@ -37,6 +37,8 @@ def _compare(native, dummy, actions):
             assert infos_n[i]["TimeLimit.truncated"] == infos_d[i]["TimeLimit.truncated"]
             assert infos_n[i]["env_steps"] == infos_d[i]["env_steps"]
             assert infos_n[i]["env_reward"] == pytest.approx(infos_d[i]["env_reward"], abs=1e-6)
+            assert set(infos_n[i]) == set(infos_d[i])  # the raw env's info keys of the last step, no vector-env "_" masks
+            assert infos_n[i]["time"] == pytest.approx(infos_d[i]["time"], abs=1e-9)
             truncs_seen += infos_d[i]["TimeLimit.truncated"]
             mid_repeat += infos_d[i]["env_steps"] < native.config.repeat
         dones_seen += int(dd.sum())
