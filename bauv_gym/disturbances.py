@@ -31,8 +31,9 @@ class Range(NamedTuple):
     low: float
     high: float
 
-    def draw(self, rng: np.random.Generator) -> float:
-        return self.low if self.low == self.high else float(rng.uniform(self.low, self.high))
+    def draw(self, rng):
+        """A float from a numpy Generator, an (N,) array from a realism.Generators (one draw each); a fixed range draws nothing."""
+        return self.low if self.low == self.high else rng.uniform(self.low, self.high)
 
 
 class DisturbanceSpec(NamedTuple):
@@ -62,7 +63,8 @@ class DisturbanceSpec(NamedTuple):
 
 
 class DisturbanceDraw(NamedTuple):
-    """One episode's disturbance (floats for one vehicle, (N,) arrays for N)."""
+    """One episode's disturbance (floats for one vehicle; for N, drawn by a realism.Generators, (N,) arrays where drawn and
+    floats where fixed: `draw_values` gives the (8, N) array)."""
 
     force: Any
     moment: Any
@@ -138,14 +140,18 @@ def disturbance_spec(value: dict[str, Any] | None) -> DisturbanceSpec:
     return DisturbanceSpec(**parts)
 
 
-def draw_disturbance(rng: np.random.Generator, spec: DisturbanceSpec, fin_omega: float) -> DisturbanceDraw:
-    """Per-episode draws, in a fixed order; a fixed (low == high) part draws nothing."""
-    omega = fin_omega if spec.wave_frequency is None else 2.0 * math.pi * spec.wave_frequency.draw(rng)
-    draws = [r.draw(rng) for r in (spec.force, spec.moment, spec.wave_force, spec.wave_moment)]
-    phase = spec.wave_phase.draw(rng)
-    mean = spec.current_speed.draw(rng)
-    start = mean + (spec.current_std * float(rng.standard_normal()) if spec.current_std > 0.0 else 0.0)  # stationary start
-    return DisturbanceDraw(*draws, omega, phase, mean, start)
+def draw_disturbance(rng, spec: DisturbanceSpec, fin_omega: float) -> DisturbanceDraw:
+    """Per-episode draws, in a fixed order; a fixed (low == high) part draws nothing. `rng`: a numpy Generator (floats) or
+    a realism.Generators (each vehicle's generator draws the same sequence; (N,) arrays)."""
+    frequency = Range(0.0, 0.0) if spec.wave_frequency is None else spec.wave_frequency
+    ranges = (frequency, spec.force, spec.moment, spec.wave_force, spec.wave_moment, spec.wave_phase, spec.current_speed)
+    drawn = [r for r in ranges if r.low != r.high]  # Range.draw of each in turn, as one call (the same numbers, in order)
+    values = rng.uniform([r.low for r in drawn], [r.high for r in drawn]) if drawn else None
+    column = iter(range(len(drawn)))
+    f, force, moment, wave_force, wave_moment, phase, mean = (r.low if r.low == r.high else values[..., next(column)] for r in ranges)
+    omega = fin_omega if spec.wave_frequency is None else 2.0 * math.pi * f
+    start = mean + (spec.current_std * rng.standard_normal() if spec.current_std > 0.0 else 0.0)  # stationary start
+    return DisturbanceDraw(force, moment, wave_force, wave_moment, omega, phase, mean, start)
 
 
 def wave_sine(time: float, wave_omega: float, wave_phase: float) -> float:
@@ -161,11 +167,19 @@ def disturbance_load(sine: float, force: float, moment: float, wave_force: float
 LOAD_FIELDS = ("force", "moment", "wave_force", "wave_moment", "wave_omega", "wave_phase")  # disturbance_load, then wave_sine
 
 
+def draw_values(draw: DisturbanceDraw, n: int) -> np.ndarray:
+    """The fields of a draw for n vehicles (floats, or (n,) arrays where drawn) as an (8, n) array, in DisturbanceDraw's order."""
+    values = np.empty((len(draw), n))
+    for row, value in zip(values, draw):
+        row[:] = value
+    return values
+
+
 def load_parameters(draw: DisturbanceDraw | None) -> np.ndarray:
-    """The draw's load parameters as a (6,) array in disturbance_load's order (zeros: no load)."""
+    """The draw's load parameters (one vehicle) as a (6,) array in disturbance_load's order (zeros: no load)."""
     if draw is None:
         return np.zeros(len(LOAD_FIELDS))
-    return np.array([getattr(draw, name) for name in LOAD_FIELDS], dtype=float)
+    return draw_values(draw, 1)[: len(LOAD_FIELDS), 0]  # LOAD_FIELDS are DisturbanceDraw's first fields
 
 
 def current_decay(spec: DisturbanceSpec, control_period: float) -> tuple[float, float]:

@@ -14,7 +14,7 @@ from gymnasium import spaces
 from .accel import net_fin_load_kernel, single_step_kernel, stage_inputs_kernel
 from .dynamics import DIVE_STATE_NAMES, YAW_STATE_NAMES, dive_derivatives, yaw_derivatives
 from .actuator import rest_state
-from .disturbances import LOAD_FIELDS, current_decay, current_step, disturbance_load, load_parameters, wave_sine
+from .disturbances import LOAD_FIELDS, DisturbanceDraw, current_decay, current_step, disturbance_load, draw_values, load_parameters, wave_sine
 from .fins import fin_load_table, fourier_basis
 from .integrate import BIAS_ANGLE, DISTURBANCE_FORCE, DISTURBANCE_MOMENT, N_WORK, held_inputs
 from .linearize import HoldTransition, exosystem_hold, harmonic_generator, linear_model
@@ -31,7 +31,7 @@ from .params import (
     dive_coefficients,
     yaw_coefficients,
 )
-from .realism import EpisodeRealism, draw_episode_realism, realism_config
+from .realism import EpisodeRealism, Generators, draw_episode_realism, realism_config
 from .references import REFERENCE_KINDS, Reference
 from .sensors import NOISE_BLOCK_STEPS, measured_state, noise_block
 from .task import COST_CAP, EFFORT_WEIGHT, HUGE_STATE, RewardParams, ScalarOps, finite_last_state, outside_envelope, step_reward  # noqa: F401  (re-exported)
@@ -137,15 +137,15 @@ def checked_actions(actions: Any, num_envs: int | None, max_bias_angle: float) -
 
 
 # ----- pure task functions, shared by the single env and the vector env (scalars or arrays; see also bauv_gym.task) -----
-def draw_episode(rng: np.random.Generator, target_range, fin_uncertainty: float, randomization: str):
+def draw_episode(rng, target_range, fin_uncertainty: float, randomization: str):
     """Reset draws in a fixed order, so that fixing one option does not shift the other draws.
 
-    Returns (target, fin_scale): a float and a float or a (9, 4) array.
+    Returns (target, fin_scale): a float and a float or a (9, 4) array; from a realism.Generators of N, (N,) and (N,) or (N, 9, 4).
     """
     target = rng.uniform(*target_range)
     u = fin_uncertainty
     if randomization == "scalar":
-        return target, float(rng.uniform(1.0 - u, 1.0 + u))
+        return target, rng.uniform(1.0 - u, 1.0 + u)
     return target, rng.uniform(1.0 - u, 1.0 + u, size=(NUM_FOURIER, 4))
 
 
@@ -245,7 +245,7 @@ def hold_phase_tables(hold: HoldTransition, omega: float, start_times: np.ndarra
 
 
 class Episode(NamedTuple):
-    """What one reset draws (see BAUVEnv._draw_episode)."""
+    """What one reset draws for one vehicle (Episodes.vehicle)."""
 
     target: float
     fin_scale: float | np.ndarray
@@ -254,6 +254,34 @@ class Episode(NamedTuple):
     linear_tables: tuple[HoldTransition, tuple[np.ndarray, np.ndarray] | None] | None  # model="linear"
     initial_state: np.ndarray
     realism: EpisodeRealism
+
+
+class Episodes(NamedTuple):
+    """What a reset draws for N vehicles (BAUVEnv._draw_episodes): Episode's fields with a leading vehicle axis (the
+    realism draws as realism.draw_episode_realism gives them from a Generators), the true fins as their (N, 9, 4) matrix."""
+
+    target: np.ndarray  # (N,)
+    fin_scale: np.ndarray  # (N,) or (N, 9, 4)
+    fins_matrix: np.ndarray  # (N, 9, 4), columns f_a, f_b, m_a, m_b
+    loads: np.ndarray  # (N, P, 2 substeps + 1, 4)
+    linear_tables: tuple[HoldTransition, tuple[np.ndarray, np.ndarray] | None] | None  # G_a, G_b (N, n, 9); B_d, D_d (N, P, n)
+    initial_state: np.ndarray  # (N, n)
+    realism: EpisodeRealism
+
+    def fin_scale_of(self, i: int) -> float | np.ndarray:
+        return float(self.fin_scale[i]) if self.fin_scale.ndim == 1 else self.fin_scale[i]
+
+    def vehicle(self, i: int, nominal_plant: DivePlant | YawPlant) -> Episode:
+        """Vehicle i's Episode (floats and arrays as a single env's reset keeps them)."""
+        fin_scale, linear = self.fin_scale_of(i), None
+        if self.linear_tables is not None:
+            hold, phase_tables = self.linear_tables
+            linear = (HoldTransition(hold.A_d, hold.G_a[i], hold.G_b[i]), None if phase_tables is None else tuple(t[i] for t in phase_tables))
+        r = self.realism
+        disturbance = None if r.disturbance is None else DisturbanceDraw(*draw_values(r.disturbance, len(self.target))[:, i].tolist())
+        realism = EpisodeRealism(disturbance, np.broadcast_to(r.sensor_bias, self.initial_state.shape)[i].copy(), None if r.noise is None else r.noise[i])
+        true_plant = nominal_plant.with_fins(nominal_plant.fins.scaled(fin_scale))
+        return Episode(float(self.target[i]), fin_scale, true_plant, self.loads[i], linear, self.initial_state[i].copy(), realism)
 
 
 def check_in_envelope(name: str, values: np.ndarray, state_names: tuple[str, ...], envelope: np.ndarray) -> None:
@@ -490,7 +518,7 @@ class BAUVEnv(gym.Env):
     # ----- Gymnasium API -----------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        episode = self._draw_episode(self.np_random, options)
+        episode = self._draw_episodes(Generators([self.np_random]), options).vehicle(0, self.nominal_plant)
         self.target, self.fin_scale, self._true_plant = episode.target, episode.fin_scale, episode.true_plant
         self._true_fins, self._loads, self._linear_tables = episode.true_plant.fins, episode.loads, episode.linear_tables
         self._x = episode.initial_state
@@ -555,47 +583,53 @@ class BAUVEnv(gym.Env):
         return plot_history(self._history, self.spec_plane.name, self.spec_plane.output_unit)
 
     # ----- helpers -------------------------------------------------------------
-    def _draw_episode(self, rng: np.random.Generator, options: dict[str, Any] | None) -> "Episode":
-        """Everything a reset decides, from `rng` and the reset options; the env itself is not changed
-        (except the flag of the one-time reference-rate warning and, model="linear", the cached linear_hold_map)."""
+    def _draw_episodes(self, rngs: Generators, options: dict[str, Any] | None) -> "Episodes":
+        """Everything a reset decides, for each generator of `rngs` (each draws what this env's reset draws from it, in the
+        same order: the single env's reset is the case of one, the vector env's resets the vehicles it resets), with the reset
+        options applied to all; the env itself is not changed (except the flag of the one-time reference-rate warning and,
+        model="linear", the cached linear_hold_map)."""
         if options is not None and not isinstance(options, dict):
             raise ValueError(f"options={options!r} is not valid; it must be a dict with keys from {RESET_OPTIONS}")
         options = {} if options is None else dict(options)
         unknown = set(options) - set(RESET_OPTIONS)
         if unknown:
             raise ValueError(f"unknown reset option(s) {sorted(unknown)}; valid keys are {RESET_OPTIONS}")
-        plane = self.spec_plane
-        drawn_target, drawn_scale = draw_episode(rng, self.target_range, self.fin_uncertainty, self.randomization)
-        target = checked_number("target", options["target"]) if "target" in options else float(drawn_target)
-        check_in_envelope("target", np.array([target]), (plane.state_names[plane.output_index],), self._envelope[plane.output_index : plane.output_index + 1])
-        self._warn_if_reference_too_fast(target)
-        fin_scale = self._validated_scale(options["fin_scale"]) if "fin_scale" in options else drawn_scale
-        true_plant = self.nominal_plant.with_fins(self.nominal_plant.fins.scaled(fin_scale))
-        loads = self._fin_tables(true_plant.fins)
+        plane, n = self.spec_plane, len(rngs)
+        drawn_target, drawn_scale = draw_episode(rngs, self.target_range, self.fin_uncertainty, self.randomization)
+        target = np.full(n, checked_number("target", options["target"])) if "target" in options else drawn_target
+        check_in_envelope("target", target[:1], (plane.state_names[plane.output_index],), self._envelope[plane.output_index : plane.output_index + 1])
+        self._warn_if_reference_too_fast(float(target[np.argmax(np.abs(target))]))  # (drawn targets lie in the checked target_range)
+        if "fin_scale" in options:
+            scale = self._validated_scale(options["fin_scale"])
+            drawn_scale = np.full(n, scale) if isinstance(scale, float) else np.broadcast_to(scale, (n,) + scale.shape).copy()
+        factors = drawn_scale.reshape(n, 1, 1) if drawn_scale.ndim == 1 else drawn_scale
+        fins_matrix = self.nominal_plant.fins.as_matrix() * factors  # FinCoefficients.scaled, per vehicle
+        loads = self._fin_tables(fins_matrix)
         linear_tables = None
         if self.model == "linear":
             if self._hold_map is None:  # once per env: each reset then sums, no exponential (a reset took ~9 ms under load)
                 self._hold_map = linear_hold_map(self.nominal_plant, self.control_period)
-            hold = hold_of_fins(self._hold_map, true_plant.fins.as_matrix())
+            hold = hold_of_fins(self._hold_map, fins_matrix)
             phase_tables = None
             if self._steps_per_fin_period is not None:
                 starts = np.arange(self._steps_per_fin_period) * self.control_period
                 phase_tables = hold_phase_tables(hold, self.nominal_plant.fin_omega, starts)
             linear_tables = (hold, phase_tables)
         n_state = len(plane.state_names)
-        x0 = np.zeros(n_state)  # thesis: x(0) = 0
+        x0 = np.zeros((n, n_state))  # thesis: x(0) = 0
         if self.realism.initial_low is not None:  # drawn even when the option fixes it, so other draws do not shift
-            x0 = rng.uniform(self.realism.initial_low, self.realism.initial_high)
+            x0 = rngs.uniform(self.realism.initial_low, self.realism.initial_high)
         if "initial_state" in options:
             try:
-                x0 = np.array(options["initial_state"], dtype=float)
+                given = np.array(options["initial_state"], dtype=float)
             except (TypeError, ValueError):
                 raise ValueError(f"initial_state must be {n_state} finite numbers {plane.state_names}; got {options['initial_state']!r}") from None
-            if x0.shape != (n_state,) or not np.all(np.isfinite(x0)):
-                raise ValueError(f"initial_state must be {n_state} finite numbers {plane.state_names}; got {x0!r}")
-            check_in_envelope("initial_state", x0, plane.state_names, self._envelope)
-        realism = draw_episode_realism(rng, self.realism, self.nominal_plant.fin_omega)
-        return Episode(target, fin_scale, true_plant, loads, linear_tables, x0, realism)
+            if given.shape != (n_state,) or not np.all(np.isfinite(given)):
+                raise ValueError(f"initial_state must be {n_state} finite numbers {plane.state_names}; got {given!r}")
+            check_in_envelope("initial_state", given, plane.state_names, self._envelope)
+            x0 = np.broadcast_to(given, (n, n_state)).copy()
+        realism = draw_episode_realism(rngs, self.realism, self.nominal_plant.fin_omega)
+        return Episodes(target, drawn_scale, fins_matrix, loads, linear_tables, x0, realism)
 
     def _warn_if_reference_too_fast(self, target: float) -> None:
         """One warning per env when the reference asks for a depth rate above the forward speed U (|z_dot| <= U)."""
@@ -632,12 +666,13 @@ class BAUVEnv(gym.Env):
             return math.copysign(self.max_bias_angle, beta), True
         return beta, False
 
-    def _fin_tables(self, fins: FinCoefficients) -> np.ndarray:
-        """Fin load tables at the RK4 stage times, one row block per control step of a fin period."""
+    def _fin_tables(self, fins_matrix: np.ndarray) -> np.ndarray:
+        """Fin load tables at the RK4 stage times, one row block per control step of a fin period, (N, P, S, 4) for the
+        (N, 9, 4) fin matrices (fins.fin_load_table of each vehicle's fins: phi(t) . (f_a, f_b, m_a, m_b))."""
         n_rows = self._steps_per_fin_period or 0
         offsets = np.arange(2 * self.substeps + 1) * (self._h / 2.0)
         starts = np.arange(n_rows) * self.control_period
-        return fin_load_table(fins, self.nominal_plant.fin_omega, starts[:, None] + offsets[None, :])
+        return np.matmul(fourier_basis(self.nominal_plant.fin_omega, starts[:, None] + offsets[None, :]), fins_matrix[:, None])
 
     def _stage_loads(self, step_index: int) -> np.ndarray:
         if self._steps_per_fin_period is not None:

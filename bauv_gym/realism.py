@@ -198,16 +198,41 @@ def realism_config(
     return RealismConfig(preset, actuator, noise, bias, disturbance, low, high)
 
 
+class Generators:
+    """N numpy Generators that draw as one: each method calls every generator once, in order, with the same arguments, and
+    stacks the results on a leading vehicle axis. The reset draws (envs.draw_episode, draw_episode_realism, ...) take one
+    generator or this: each vehicle's generator then draws exactly what a single env's reset would draw from it, in the same
+    order, while the arithmetic on the draws runs once on arrays (the vector env's batched autoresets)."""
+
+    def __init__(self, generators) -> None:
+        self.generators = tuple(generators)
+        if not self.generators or not all(isinstance(g, np.random.Generator) for g in self.generators):
+            raise ValueError(f"Generators needs one or more numpy Generators; got {generators!r}")
+
+    def __len__(self) -> int:
+        return len(self.generators)
+
+    def uniform(self, low=0.0, high=1.0, size=None) -> np.ndarray:
+        """Generator.uniform of each: low + (high - low) u, u = Generator.random, the very arithmetic numpy's uniform does
+        (bit for bit, tests/test_vector.py), at a third of its per-call cost."""
+        shape = np.broadcast_shapes(np.shape(low), np.shape(high)) if size is None else size
+        return low + (np.asarray(high) - low) * np.array([g.random(shape) for g in self.generators])
+
+    def standard_normal(self, size=None) -> np.ndarray:
+        return np.array([g.standard_normal(size) for g in self.generators])
+
+
 class EpisodeRealism(NamedTuple):
-    """What the realism layer draws at a reset (for one vehicle)."""
+    """What the realism layer draws at a reset (for one vehicle; from a Generators of N, arrays with a leading vehicle axis)."""
 
     disturbance: DisturbanceDraw | None  # None: no disturbance
-    sensor_bias: np.ndarray  # (n_state,)
-    noise: np.ndarray | None  # (NOISE_BLOCK_STEPS, n_state + 1) standard normals; last column drives the current
+    sensor_bias: np.ndarray  # (n_state,) (or (N, n_state); zeros (n_state,) when no bias is drawn)
+    noise: np.ndarray | None  # (NOISE_BLOCK_STEPS, n_state + 1) standard normals (or (N, ...)); last column drives the current
 
 
-def draw_episode_realism(rng: np.random.Generator, config: RealismConfig, fin_omega: float) -> EpisodeRealism:
-    """The layer's reset draws, in a fixed order, after the thesis's draws; nothing is drawn for a feature that is off."""
+def draw_episode_realism(rng, config: RealismConfig, fin_omega: float) -> EpisodeRealism:
+    """The layer's reset draws, in a fixed order, after the thesis's draws; nothing is drawn for a feature that is off.
+    `rng`: a numpy Generator or a Generators (one per vehicle)."""
     disturbance = None if config.disturbance.is_off else draw_disturbance(rng, config.disturbance, fin_omega)
     n = len(config.bias_std)
     bias = config.bias_std * rng.standard_normal(n) if np.any(config.bias_std > 0.0) else np.zeros(n)

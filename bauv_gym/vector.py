@@ -30,11 +30,11 @@ from gymnasium.vector.utils import batch_space
 
 from .accel import vector_step_kernel
 from .actuator import rest_state
-from .disturbances import LOAD_FIELDS, disturbance_load, load_parameters, wave_sine
-from .envs import BAUVDiveEnv, BAUVEnv, BAUVYawEnv, Episode, checked_actions
+from .disturbances import LOAD_FIELDS, DisturbanceDraw, disturbance_load, draw_values, wave_sine
+from .envs import BAUVDiveEnv, BAUVEnv, BAUVYawEnv, checked_actions
 from .fins import fourier_basis
 from .integrate import BIAS_ANGLE, DISTURBANCE_FORCE, DISTURBANCE_MOMENT, N_STAGE_INPUTS, N_WORK
-from .realism import StageSettings
+from .realism import Generators, StageSettings
 from .sensors import NOISE_BLOCK_STEPS, noise_block
 from .stepping import CHUNK, INFO_ROWS, TERMINATED, TRUNCATED, step_info
 from .task import ObservationSettings, write_observation
@@ -143,12 +143,16 @@ class BAUVVectorEnv(VectorEnv):
     @property
     def true_plants(self) -> tuple:
         """Each vehicle's randomised plant of its current episode (as the single env's `true_plant`)."""
+        nominal = self.template.nominal_plant
+        for i, plant in enumerate(self._true_plants):
+            if plant is None:  # built on first use after a reset (a plant costs more than the rest of a vehicle's reset)
+                self._true_plants[i] = nominal.with_fins(nominal.fins.scaled(self._fin_scale[i]))
         return tuple(self._true_plants)
 
     @property
     def true_disturbances(self) -> tuple:
         """Each vehicle's disturbance draw or None (as the single env's `true_disturbance`)."""
-        return tuple(self._true_disturbances)
+        return tuple(None if values is None else DisturbanceDraw(*values.tolist()) for values in self._true_disturbances)
 
     # ----- Gymnasium API -----------------------------------------------------------
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
@@ -225,38 +229,40 @@ class BAUVVectorEnv(VectorEnv):
 
     # ----- helpers -------------------------------------------------------------
     def _reset_envs(self, indices: np.ndarray, seeds: list[int | None], options: dict[str, Any]) -> None:
-        """Draw new episodes for `indices`, each from its own generator (as the single env's reset)."""
+        """Draw new episodes for `indices`, each from its own generator, in one batched call (the single env's reset draw,
+        BAUVEnv._draw_episodes, on a realism.Generators of the vehicles' generators)."""
         t = self.template
         shift = self._clock % t._steps_per_fin_period if t._steps_per_fin_period else 0
-        episodes: list[Episode] = []
         for i, seed in zip(indices, seeds):
             if seed is not None or self._rngs[i] is None:
                 self._rngs[i], _ = seeding.np_random(seed)
-            episodes.append(t._draw_episode(self._rngs[i], options))
-        for i, episode in zip(indices, episodes):
-            self._x[:, i] = episode.initial_state
-            realism = episode.realism
-            self._load_parameters[:, i] = load_parameters(realism.disturbance)
-            if realism.disturbance is not None:
-                self._current_mean[i] = realism.disturbance.current_mean
-                self._current[i] = realism.disturbance.current_start
-            self._sensor_bias[:, i] = realism.sensor_bias
-            if realism.noise is not None:
-                self._noise[i] = realism.noise
-            self._target[i] = episode.target
-            self._fin_scale[i] = episode.fin_scale
-            self._fin_scale_values[i] = episode.fin_scale
-            self._scalar_fin_scales[i] = isinstance(episode.fin_scale, float)
-            self._fin_scale_scalars[i] = self._fin_scale_values[i, 0, 0]
-            self._true_plants[i], self._true_disturbances[i] = episode.true_plant, realism.disturbance
-            self._fins_matrix[i] = episode.true_plant.fins.as_matrix()
-            self._loads[:, i] = np.roll(episode.loads, shift, axis=0)
-            if t.model == "linear":
-                hold, phase_tables = episode.linear_tables
-                self._A_d = hold.A_d  # the hull is not randomised: the same for every vehicle
-                self._G_a[i], self._G_b[i] = hold.G_a, hold.G_b
-                if phase_tables is not None:
-                    self._B_table[:, i], self._D_table[:, i] = (np.roll(table, shift, axis=0) for table in phase_tables)
+        e = t._draw_episodes(Generators([self._rngs[i] for i in indices]), options)
+        self._x[:, indices] = e.initial_state.T
+        realism = e.realism
+        if realism.disturbance is not None:
+            values = draw_values(realism.disturbance, len(indices))  # (8, k): the load parameters (LOAD_FIELDS), then the current's mean and start
+            self._load_parameters[:, indices] = values[: len(LOAD_FIELDS)]
+            self._current_mean[indices], self._current[indices] = values[len(LOAD_FIELDS)], values[len(LOAD_FIELDS) + 1]
+        self._sensor_bias[:, indices] = np.broadcast_to(realism.sensor_bias, e.initial_state.shape).T
+        if realism.noise is not None:
+            self._noise[indices] = realism.noise
+        self._target[indices] = e.target
+        scalar = e.fin_scale.ndim == 1
+        self._fin_scale_values[indices] = e.fin_scale[:, None, None] if scalar else e.fin_scale
+        self._scalar_fin_scales[indices] = scalar
+        self._fin_scale_scalars[indices] = self._fin_scale_values[indices, 0, 0]
+        for j, i in enumerate(indices):
+            self._fin_scale[i] = e.fin_scale_of(j)
+            self._true_plants[i] = None  # built when asked for (true_plants)
+            self._true_disturbances[i] = None if realism.disturbance is None else values[:, j]
+        self._fins_matrix[indices] = e.fins_matrix
+        self._loads[:, indices] = np.roll(e.loads, shift, axis=1).swapaxes(0, 1)
+        if t.model == "linear":
+            hold, phase_tables = e.linear_tables
+            self._A_d = hold.A_d  # the hull is not randomised: the same for every vehicle
+            self._G_a[indices], self._G_b[indices] = hold.G_a, hold.G_b
+            if phase_tables is not None:
+                self._B_table[:, indices], self._D_table[:, indices] = (np.roll(table, shift, axis=1).swapaxes(0, 1) for table in phase_tables)
         self._step_index[indices] = 0
         self._clipped_actions[indices] = 0
         for field in self._actuator:  # at rest
@@ -317,8 +323,7 @@ class BAUVVectorEnv(VectorEnv):
 
     def _refill_noise(self, envs) -> None:
         """A new block of normal draws, from its own generator, for each vehicle that used up its block."""
-        for i in envs:
-            self._noise[i] = noise_block(self._rngs[i], self._noise.shape[2])
+        self._noise[envs] = noise_block(Generators([self._rngs[i] for i in envs]), self._noise.shape[2])
 
     def _fin_scale_info(self) -> np.ndarray:
         """(N,) when every vehicle has a scalar fin scale, else (N, 9, 4) per-coefficient factors."""
