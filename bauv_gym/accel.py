@@ -149,7 +149,7 @@ def _library() -> dict[str, Any]:
             (task, "outside_envelope"), (task, "all_finite"), (task, "finite_last_state"), (task, "step_reward"), (task, "end_of_step"),
             (task, "measured"), (task, "observation_entry"), (task, "write_observation"),
             (realism, "vehicle_stage_inputs"), (realism, "fill_stage_inputs"),
-            (stepping, "end_fin_load"), (stepping, "nonlinear_step"), (stepping, "linear_step"),
+            (stepping, "end_fin_load"), (stepping, "nonlinear_step"), (stepping, "hold_update"), (stepping, "linear_step"),
             (stepping, "clipped_command"), (stepping, "step_info"),
         ):  # in call order: each clone sees the compiled versions of what it calls
             defaults = (scalar_ops,) if name in ("step_reward", "observation_entry") else None
@@ -222,6 +222,21 @@ def single_step_kernel(derivatives, coefficient_type: type[NamedTuple], model: s
 PARALLEL_MIN_VEHICLES = 1024  # below this a step is too short (< ~0.3 ms) to gain from a second thread
 
 
+def _threaded(func, lib: dict[str, Any], *bound) -> Callable:
+    """`func(*bound, x, ...)` (a loop over the vehicles of x (n, N)) compiled twice, on the calling thread and with prange over
+    numba's threads, and a caller that takes the second from PARALLEL_MIN_VEHICLES vehicles on with more than one thread.
+    nrt=False: no reference counting (each array or settings tuple handed to an inlined function cost atomic increments
+    and decrements, about 150 ns a vehicle for the observation alone); the kernels allocate nothing."""
+    serial = _compiled(func, nrt=False, **lib)
+    parallel = _compiled(func, parallel=True, nrt=False, prange=numba.prange, **lib)
+
+    def step(x, *args):
+        kernel = parallel if x.shape[1] >= PARALLEL_MIN_VEHICLES and numba.get_num_threads() > 1 else serial
+        return kernel(*bound, x, *args)
+
+    return step
+
+
 def vector_step_kernel(derivatives, jit: bool | None = None) -> Callable:
     """stepping.vector_step compiled (or stepping.batch_step, the numpy path), the plane's rates bound.
 
@@ -235,22 +250,24 @@ def vector_step_kernel(derivatives, jit: bool | None = None) -> Callable:
         rates_name = RATES[derivatives]
         if jit:
             lib = _library()
-            # nrt=False: no reference counting (each array or settings tuple handed to an inlined function cost atomic
-            # increments and decrements, about 150 ns a vehicle for the observation alone); the kernel allocates nothing
-            serial = _compiled(stepping.vector_step, nrt=False, **lib)
-            parallel = _compiled(stepping.vector_step, parallel=True, nrt=False, prange=numba.prange, **lib)
-            rates = lib[rates_name]
-
-            def step(x, *args):
-                kernel = parallel if x.shape[1] >= PARALLEL_MIN_VEHICLES and numba.get_num_threads() > 1 else serial
-                return kernel(rates, x, *args)
-
+            step = _threaded(stepping.vector_step, lib, lib[rates_name])
         else:
             rates = getattr(dynamics, rates_name)
 
             def step(*args):
                 return stepping.batch_step(rates, *args)
 
+        _KERNELS[key] = step
+    return _KERNELS[key]
+
+
+def hold_update_kernel(jit: bool | None = None) -> Callable:
+    """stepping.vector_hold_update compiled as vector_step_kernel compiles stepping.vector_step (prange from
+    PARALLEL_MIN_VEHICLES vehicles on), or the plain loop: the plant update of model="linear" alone (benchmarks.speed)."""
+    jit = _jit(jit)
+    key = ("hold_update", jit)
+    if key not in _KERNELS:
+        step = _threaded(stepping.vector_hold_update, _library()) if jit else stepping.vector_hold_update
         _KERNELS[key] = step
     return _KERNELS[key]
 

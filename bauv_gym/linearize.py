@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from typing import NamedTuple
 
 import numpy as np
@@ -113,8 +114,28 @@ def exosystem_hold(A: np.ndarray, forcing_a: np.ndarray, forcing_b: np.ndarray, 
     block[..., :n, n + k :] = forcing_b
     block[..., n : n + k, n : n + k] = S
     block[..., n + k :, n + k :] = S
-    transition = scipy.linalg.expm(block * period)
-    return HoldTransition(A_d=transition[..., :n, :n], G_a=transition[..., :n, n : n + k], G_b=transition[..., :n, n + k :])
+    transition = _cached_expm(block, float(period))
+    return HoldTransition(A_d=transition[..., :n, :n].copy(), G_a=transition[..., :n, n : n + k].copy(), G_b=transition[..., :n, n + k :].copy())
+
+
+HOLD_CACHE_SIZE = 16  # exponentials kept (least recently used out): an env or controller asks for the same plant again and again
+_HOLD_CACHE: OrderedDict[tuple, np.ndarray] = OrderedDict()
+
+
+def _cached_expm(block: np.ndarray, period: float) -> np.ndarray:
+    """scipy.linalg.expm(block * period), remembered by the exact bytes of block and period (the same plant, fins and
+    frequency give the same block): a 23 x 23 exponential took 20 ms on a loaded machine, a look-up a few microseconds.
+    The caller copies what it hands out, so the stored array is never written."""
+    key = (period, block.shape, block.tobytes())
+    transition = _HOLD_CACHE.get(key)
+    if transition is None:
+        transition = scipy.linalg.expm(block * period)
+        _HOLD_CACHE[key] = transition
+        while len(_HOLD_CACHE) > HOLD_CACHE_SIZE:
+            _HOLD_CACHE.popitem(last=False)
+    else:
+        _HOLD_CACHE.move_to_end(key)
+    return transition
 
 
 def sampled_model(plant: DivePlant | YawPlant, period: float | None = None, start_time: float = 0.0) -> SampledModel:

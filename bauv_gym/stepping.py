@@ -37,9 +37,8 @@ def nonlinear_step(rates, x, inputs, loads, h, coefficients, envelope, output_in
     return reward, terminated, f_p, m_p
 
 
-def linear_step(x, work, A_d, B_d, D_d, inputs, loads, envelope, output_index, reference, time, bias_angle, p: RewardParams, d_cg):
-    """The exact hold update x' = A_d x + B_d beta + D_d (beta held: stage 0's), then task.end_of_step."""
-    start, beta = work[0], inputs[0, BIAS_ANGLE]
+def hold_update(x, start, A_d, B_d, D_d, beta) -> None:
+    """Eq. 6.4, the exact hold update x' = A_d x + B_d beta + D_d, x in place (start: a buffer of x's length)."""
     n = x.shape[0]
     for r in range(n):
         start[r] = x[r]
@@ -48,6 +47,11 @@ def linear_step(x, work, A_d, B_d, D_d, inputs, loads, envelope, output_index, r
         for c in range(1, n):
             total = total + A_d[r, c] * start[c]
         x[r] = total + B_d[r] * beta + D_d[r]
+
+
+def linear_step(x, work, A_d, B_d, D_d, inputs, loads, envelope, output_index, reference, time, bias_angle, p: RewardParams, d_cg):
+    """hold_update with beta held (stage 0's), then task.end_of_step."""
+    hold_update(x, work[0], A_d, B_d, D_d, inputs[0, BIAS_ANGLE])
     reward, terminated = end_of_step(x, envelope, output_index, reference, time, bias_angle, p)
     f_p, m_p = end_fin_load(inputs, loads, d_cg)
     return reward, terminated, f_p, m_p
@@ -173,3 +177,17 @@ def batch_step(rates, x, actions, resetting, step_index, loads, column, end_inpu
         step_info(info, vehicles, x, kn, target, command, end_inputs[BIAS_ANGLE], f_p, m_p, end_inputs[DISTURBANCE_FORCE],
                   end_inputs[DISTURBANCE_MOMENT], acting, s.control_period, o.reference_shape, o.output_index)
         write_observation(obs, vehicles, x, sensor_bias, noise, kn, target, end_inputs[BIAS_ANGLE], o)
+
+
+def vector_hold_update(x, A_d, B_table, D_table, column, beta, scratch_state, scratch_work) -> None:
+    """hold_update alone for N vehicles (x (n, N) in place, beta (N,)), the loop of vector_step without the rest of the step:
+    what benchmarks.speed measures as the ceiling of model="linear" (no stage inputs, reward, observation or info)."""
+    n, n_vehicles = x.shape[0], x.shape[1]
+    for chunk in prange((n_vehicles + CHUNK - 1) // CHUNK):
+        state, work = scratch_state[chunk], scratch_work[chunk]
+        for i in range(chunk * CHUNK, min(n_vehicles, (chunk + 1) * CHUNK)):
+            for r in range(n):
+                state[r] = x[r, i]
+            hold_update(state, work[0], A_d, B_table[column, i], D_table[column, i], beta[i])
+            for r in range(n):
+                x[r, i] = state[r]

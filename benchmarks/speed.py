@@ -12,7 +12,8 @@ Measures (all with a fixed action, episodes reset when they end, as a training l
   * native vector env-steps/s at N = 1, 64, 1024, 4096, 16384 (and N = 4096 for yaw, linear, the
     numpy path and realism="realistic" in both planes), on 1 thread and on all of numba's threads
     (NUMBA_NUM_THREADS), the fused step kernel's own rate (the ceiling the env's bookkeeping leaves
-    room for), and SyncVectorEnv of Pendulum-v1 at N = 64;
+    room for), for model="linear" the plant update alone (stepping.vector_hold_update: the ceiling of the exact-LTI
+    mode), and SyncVectorEnv of Pendulum-v1 at N = 64;
   * stable-baselines3 PPO frames/s on BAUVDive-v0 and Pendulum-v1 with identical settings;
   * step cost against the number of RK4 sub-steps (single env and vector env).
 Single-env and PPO rates are the best of `--repeats` interleaved rounds, and vector rates the best
@@ -180,8 +181,28 @@ def vector_rate(env_id: str, num_envs: int, seconds: float, seed: int, numpy_pat
         clock.seconds = 0.0
         rate, _ = _timed_steps(env, action, burst)
         best, best_kernel = max(best, rate * num_envs), max(best_kernel, burst * num_envs / clock.seconds)
+    result = {"env_steps_per_s": best, "kernel_env_steps_per_s": best_kernel, "steps": rounds * burst, "burst_steps": burst, "reset_s": reset_s}
+    if kwargs.get("model") == "linear":
+        result["hold_update_env_steps_per_s"] = hold_update_rate(base, rounds, burst, jit=False if numpy_path else None)
     env.close()
-    return {"env_steps_per_s": best, "kernel_env_steps_per_s": best_kernel, "steps": rounds * burst, "burst_steps": burst, "reset_s": reset_s}
+    return result
+
+
+def hold_update_rate(base, rounds: int, burst: int, jit: bool | None = None) -> float:
+    """model="linear": env-steps/s of the plant update alone (stepping.vector_hold_update, eq. 6.4 for every vehicle, the
+    phase column turning as in the env) on the vector env's own arrays, best burst: the ceiling the rest of the step
+    (stage inputs, reward, termination, observation, info, bookkeeping) leaves."""
+    hold = accel.hold_update_kernel(jit)
+    x, beta, periods = base._x.copy(), np.zeros(base.num_envs), base._B_table.shape[0]
+    arrays = (base._A_d, base._B_table, base._D_table)
+    hold(x, *arrays, 0, beta, *base._scratch[1:])  # compiles on first use
+    best = 0.0
+    for _ in range(rounds):
+        start = time.perf_counter()
+        for k in range(burst):
+            hold(x, *arrays, k % periods, beta, *base._scratch[1:])
+        best = max(best, burst * base.num_envs / (time.perf_counter() - start))
+    return best
 
 
 BURST_S = 0.05  # seconds per timed burst of a vector env
@@ -329,6 +350,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "vector_n16384_vs_n4096": (vector["BAUVDive-v0"][max(vector["BAUVDive-v0"], key=int)]["env_steps_per_s"]
                                    / vector["BAUVDive-v0"][big]["env_steps_per_s"]),
         "vector_n4096_vs_fused_kernel": vector["BAUVDive-v0"][big]["env_steps_per_s"] / vector["BAUVDive-v0"][big]["kernel_env_steps_per_s"],
+        "vector_linear_vs_hold_update": vector["extra"][f"BAUVDive-v0 linear N={big}"]["env_steps_per_s"]
+        / vector["extra"][f"BAUVDive-v0 linear N={big}"]["hold_update_env_steps_per_s"],
         "vector_n4096_vs_pendulum_sync_n64": vector["BAUVDive-v0"][big]["env_steps_per_s"] / vector["Pendulum-v1 SyncVectorEnv N=64"]["env_steps_per_s"],
         "ppo_dive_vs_pendulum": ppo["frames_per_s"]["BAUVDive-v0"] / ppo["frames_per_s"]["Pendulum-v1"],
         "single_realistic_vs_pendulum": rates["BAUVDive-v0 realistic"] / rates["Pendulum-v1"],
@@ -410,7 +433,9 @@ def docs_table(p: dict[str, Any], big: str) -> str:
          f"{ratios['vector_realistic_vs_default_n4096']:.2f}x / {ratios['vector_yaw_realistic_vs_default_n4096']:.2f}x the default",
          f"dive {target('vector_realistic_vs_default_n4096')}; yaw {target('vector_yaw_realistic_vs_default_n4096')}"),
         (f"vector env `model=\"linear\"`, N = {big}, dive / yaw, {per_thread} threads",
-         f"{v(f'BAUVDive-v0 linear N={big}')} / {v(f'BAUVYaw-v0 linear N={big}')} env-steps/s", target("vector_linear_n4096_env_steps_per_s")),
+         f"{v(f'BAUVDive-v0 linear N={big}')} / {v(f'BAUVYaw-v0 linear N={big}')} env-steps/s; the plant update alone "
+         f"(`stepping.vector_hold_update`) {v(f'BAUVDive-v0 linear N={big}', 'hold_update_env_steps_per_s')} / "
+         f"{v(f'BAUVYaw-v0 linear N={big}', 'hold_update_env_steps_per_s')}", target("vector_linear_n4096_env_steps_per_s")),
         (f"fused step kernel alone (`stepping.vector_step`), dive N = {big}, {per_thread} threads",
          f"{v('dive', 'kernel_env_steps_per_s')} env-steps/s; the env reaches {ratios['vector_n4096_vs_fused_kernel']:.2f}x of it", ""),
         ("`SyncVectorEnv` of `Pendulum-v1`, N = 64", f"{vector['Pendulum-v1 SyncVectorEnv N=64']['env_steps_per_s']:,.0f} env-steps/s", ""),
@@ -443,6 +468,9 @@ def _print_report(p: dict[str, Any], big: str) -> None:
     for name in runs[0]["extra"]:
         cells = "  ".join(f"{run['extra'][name]['env_steps_per_s']:>12,.0f} ({run['extra'][name]['kernel_env_steps_per_s']:>12,.0f})" for run in runs)
         print(f"  {name:<24} {cells}")
+        if "hold_update_env_steps_per_s" in runs[0]["extra"][name]:
+            cells = "  ".join(f"{run['extra'][name]['hold_update_env_steps_per_s']:>12,.0f}" + " " * 15 for run in runs)
+            print(f"  {'  plant update alone':<24} {cells}")
     for name, r in vector["extra"].items():
         if name not in runs[0]["extra"]:
             print(f"  {name:<24} {r['env_steps_per_s']:>12,.0f}")

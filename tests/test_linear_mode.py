@@ -82,3 +82,31 @@ def test_yaw_position_follows_linearised_kinematics():
 def test_invalid_model_raises():
     with pytest.raises(ValueError, match="model"):
         BAUVDiveEnv(model="quadratic")
+
+
+def test_the_hold_exponential_is_cached_by_its_exact_inputs(monkeypatch):
+    """linearize.exosystem_hold computes each block exponential once (the same plant, fins and period again: a look-up),
+    hands out copies (writing into one does not change the next), tells different periods apart and keeps at most
+    HOLD_CACHE_SIZE."""
+    import scipy.linalg
+
+    from bauv_gym import linearize
+    from bauv_gym.params import DivePlant
+
+    calls = []
+    expm = scipy.linalg.expm
+    monkeypatch.setattr(scipy.linalg, "expm", lambda m: calls.append(m.shape) or expm(m))
+    monkeypatch.setattr(linearize, "_HOLD_CACHE", type(linearize._HOLD_CACHE)())
+    plant = DivePlant()
+    first = linearize.sampled_model(plant, 0.01)
+    first.A_d[0, 0] = 123.0  # the caller's copy
+    again = linearize.sampled_model(plant, 0.01)
+    assert len(calls) == 1 and again.A_d[0, 0] != 123.0
+    fresh = linearize.sampled_model(plant.with_fins(plant.fins.scaled(0.9)), 0.01)
+    other = linearize.sampled_model(plant, 0.02)
+    assert len(calls) == 3
+    np.testing.assert_array_equal(again.B_d, linearize.sampled_model(plant, 0.01).B_d)
+    assert not np.allclose(fresh.B_d, again.B_d) and not np.allclose(other.A_d, again.A_d)
+    for k in range(linearize.HOLD_CACHE_SIZE + 3):
+        linearize.sampled_model(plant, 0.001 * (k + 1))
+    assert len(linearize._HOLD_CACHE) == linearize.HOLD_CACHE_SIZE

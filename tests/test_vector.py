@@ -296,3 +296,97 @@ def test_hold_of_fins_equals_the_direct_exponential(env_id):
     direct, summed = linear_hold(plant, fins, period), hold_of_fins(linear_hold_map(plant, period), fins)
     for a, b in zip(direct, summed):
         np.testing.assert_allclose(np.broadcast_to(b, a.shape), a, rtol=1e-11, atol=1e-13 * np.abs(a).max())
+
+
+# ----- batched reset draws (realism.Generators) and the linear plant update alone -----
+@pytest.mark.parametrize(
+    "env_id, kwargs",
+    [
+        ("BAUVDive-v0", {"realism": "realistic", "observation": "state"}),
+        ("BAUVYaw-v0", {"realism": "realistic", "randomization": "per-coefficient"}),
+        ("BAUVDive-v0", {**ALL_FEATURES, "initial_state_range": [0.01] * 4, "control_period": 0.011}),
+        ("BAUVYaw-v0", {"disturbance": {"force": 1.0, "current": {"speed": 0.1}}, "sensor_bias_std": 0.01}),  # nothing drawn for it
+        ("BAUVDive-v0", {"model": "linear", "actuator_delay_steps": 2, "sensor_noise_std": 0.02, "initial_state_range": [0.01] * 4}),
+        ("BAUVYaw-v0", {"model": "linear", "control_period": 0.011, "randomization": "per-coefficient"}),
+        ("BAUVDive-v0", {}),
+    ],
+)
+def test_a_batched_reset_draws_what_each_single_reset_draws(env_id, kwargs):
+    """BAUVEnv._draw_episodes on a Generators of k generators == k single draws (one generator each), bit for bit, and
+    every generator is left in the same state."""
+    from bauv_gym.realism import Generators
+
+    env = gym.make(env_id, **kwargs).unwrapped
+    seeds = [3, 17, 99]
+    batch = env._draw_episodes(Generators([np.random.default_rng(s) for s in seeds]), {})
+    for i, seed in enumerate(seeds):
+        rng = np.random.default_rng(seed)
+        single = env._draw_episodes(Generators([rng]), {}).vehicle(0, env.nominal_plant)
+        mine = batch.vehicle(i, env.nominal_plant)
+        assert mine.target == single.target and mine.true_plant == single.true_plant
+        np.testing.assert_array_equal(mine.fin_scale, single.fin_scale)
+        np.testing.assert_array_equal(mine.loads, single.loads)
+        np.testing.assert_array_equal(mine.initial_state, single.initial_state)
+        assert mine.realism.disturbance == single.realism.disturbance
+        np.testing.assert_array_equal(mine.realism.sensor_bias, single.realism.sensor_bias)
+        if single.realism.noise is None:
+            assert mine.realism.noise is None
+        else:
+            np.testing.assert_array_equal(mine.realism.noise, single.realism.noise)
+        if single.linear_tables is not None:
+            for a, b in zip(mine.linear_tables[0], single.linear_tables[0]):
+                np.testing.assert_allclose(a, b, rtol=0, atol=1e-15 * np.abs(b).max())
+    states = [np.random.default_rng(s) for s in seeds]
+    env._draw_episodes(Generators(states), {})
+    for seed, g in zip(seeds, states):
+        alone = np.random.default_rng(seed)
+        env._draw_episodes(Generators([alone]), {})
+        assert g.random() == alone.random()  # the batch consumed each stream exactly as one reset does
+
+
+def test_generators_draw_as_numpy_generators_do():
+    """Generators.uniform is Generator.uniform bit for bit (scalars, arrays of bounds, sizes); standard_normal stacks."""
+    from bauv_gym.realism import Generators
+
+    low, high = np.array([-1.0, 0.0, -0.02, 3.0]), np.array([1.0, 10.0, 0.02, 3.5])
+    for seed in range(50):
+        batch = Generators([np.random.default_rng(seed), np.random.default_rng(seed + 1000)])
+        alone = [np.random.default_rng(seed), np.random.default_rng(seed + 1000)]
+        for args in ((-np.pi, np.pi, None), (low, high, None), (0.7, 1.3, (9, 4)), (low, high, (2, 4))):
+            np.testing.assert_array_equal(batch.uniform(*args), np.array([g.uniform(*args) for g in alone]))
+        np.testing.assert_array_equal(batch.standard_normal((256, 5)), np.array([g.standard_normal((256, 5)) for g in alone]))
+    assert len(batch) == 2
+
+
+@pytest.mark.parametrize("bad", [[], [0], [np.random.default_rng(0), None], "rng"])
+def test_generators_refuse_what_is_not_a_list_of_generators(bad):
+    from bauv_gym.realism import Generators
+
+    with pytest.raises(ValueError, match="Generators needs one or more numpy Generators"):
+        Generators(bad)
+
+
+def test_draw_values_broadcast_the_fixed_parts():
+    from bauv_gym.disturbances import LOAD_FIELDS, DisturbanceDraw, draw_values, load_parameters
+
+    assert DisturbanceDraw._fields[: len(LOAD_FIELDS)] == LOAD_FIELDS  # load_parameters reads the first fields
+    draw = DisturbanceDraw(1.0, np.array([2.0, 3.0]), 0.0, 0.0, 5.0, np.array([0.1, 0.2]), 0.0, 0.0)
+    np.testing.assert_array_equal(draw_values(draw, 2)[:, 1], [1.0, 3.0, 0.0, 0.0, 5.0, 0.2, 0.0, 0.0])
+    np.testing.assert_array_equal(load_parameters(DisturbanceDraw(*range(8))), np.arange(6.0))
+
+
+@pytest.mark.parametrize("env_id", ["BAUVDive-v0", "BAUVYaw-v0"])
+@pytest.mark.parametrize("jit", [True, False])
+def test_vector_hold_update_is_the_exact_hold_of_every_vehicle(env_id, jit):
+    """stepping.vector_hold_update (compiled and not) == A_d x + B_d beta + D_d per vehicle, at the given phase column."""
+    if jit and not accel.JIT_ENABLED:
+        pytest.skip("numba not installed or disabled")
+    env = gym.make_vec(env_id, num_envs=5, model="linear", randomization="per-coefficient").unwrapped
+    env.reset(seed=1)
+    x0 = np.random.default_rng(2).normal(size=env._x.shape) * 0.1
+    beta, column = np.linspace(-0.3, 0.3, 5), 3
+    x = x0.copy()
+    accel.hold_update_kernel(jit)(x, env._A_d, env._B_table, env._D_table, column, beta, *env._scratch[1:])
+    expected = env._A_d @ x0 + env._B_table[column].T * beta + env._D_table[column].T
+    np.testing.assert_allclose(x, expected, rtol=0, atol=1e-12)
+    assert np.abs(env._D_table[column]).max() > 0 and len({env._B_table[column, i].tobytes() for i in range(5)}) == 5
