@@ -1241,3 +1241,177 @@ def test_sb3_vec_env_features_are_the_single_wrappers_bit_for_bit():
         a = rng.uniform(-1, 1, (2, 1)).astype(np.float32)
         obs = venv.step(a)[0]
         np.testing.assert_array_equal(obs, np.stack([s.step(a[i])[0] for i, s in enumerate(singles)]))
+
+
+# ----- baselines/adaptive_dive.py (run 4) -----
+def _adaptive_dive(**design):
+    import gymnasium as gym
+
+    from baselines import make_controller
+
+    return make_controller("adaptive-dive", gym.make("BAUVDive-v0", fin_set="sec6.4"), **design)
+
+
+def test_companion_and_identifier_filters_by_hand():
+    from baselines.adaptive_dive import NormalisedGradientIdentifier, companion
+
+    # z^4 + 4 z^3 + 3 z^2 + 2 z + 1: ones above the diagonal, minus the ascending coefficients in the last row
+    np.testing.assert_array_equal(companion([1, 2, 3, 4]), [[0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [-1, -2, -3, -4]])
+    # Lambda(z) = z^4 + 0.5: w[k+1] = shift(w[k]) with last entry -0.5 w_0[k] + input[k]
+    ident = NormalisedGradientIdentifier(np.zeros(9), 0.1 * np.eye(9), 1.0, np.array([0.5, 0.0, 0.0, 0.0]))
+    for k in range(1, 6):  # beta_k = k, depth_k = 10 k
+        ident.advance(float(k), 10.0 * k)
+    # after 5 steps: w_u = [2, 3, 4, 5 - 0.5 x 1], w_y = [20, 30, 40, 50 - 0.5 x 10], the unit step [1, 1, 1, 1 - 0.5]
+    phi = np.array([2, 3, 4, 4.5, 20, 30, 40, 45, 1.0])
+    np.testing.assert_array_equal(ident.regressor(), phi)
+    step = ident.update(2.0)  # theta = 0: eps = -2, m^2 = 1 + phi.phi = 1 + 4975.25
+    m2 = 1.0 + 4975.25
+    assert step.estimation_error == -2.0 and step.normalised_error == pytest.approx(-2.0 / math.sqrt(m2))
+    np.testing.assert_array_equal(step.regressor, phi)
+    np.testing.assert_allclose(ident.theta, 0.1 * phi * 2.0 / m2, rtol=1e-15)  # theta - Gamma phi eps / m^2
+    ident.reset()
+    assert not ident.theta.any() and not ident.regressor().any()
+
+
+def _arx_with_poles(poles):
+    from baselines.adaptive_dive import ArxModel
+
+    a = np.real(np.poly(poles))[1:][::-1]  # ascending a_0..a_3 of P(z) = prod (z - p)
+    return ArxModel(a=a, b=np.array([0.1, 0.2, 0.3, 0.4]), d_star=0.0)
+
+
+def test_default_f_star_keeps_the_stable_poles_sorted_by_modulus_then_the_slow_and_fast_roots():
+    from baselines.adaptive_dive import default_f_star_roots
+
+    # stable poles 0.2 and -0.6 kept (|0.2| < |-0.6|), 2 and 3 dropped; 8 - 2 - 3 = 3 slow roots, 3 fast
+    roots = default_f_star_roots(_arx_with_poles([0.2, -0.6, 2.0, 3.0]))
+    assert roots == pytest.approx((0.2, -0.6, 0.96, 0.96, 0.96, 0.5, 0.5, 0.5))
+    assert all(type(r) is float for r in roots)
+    # a stable complex pair 0.5 +- 0.5j is kept as complex numbers, the negative imaginary part first
+    roots = default_f_star_roots(_arx_with_poles([0.5 + 0.5j, 0.5 - 0.5j, 2.0, 3.0]), slow_root=0.9, fast_root=0.4)
+    assert roots == pytest.approx((0.5 - 0.5j, 0.5 + 0.5j, 0.9, 0.9, 0.9, 0.4, 0.4, 0.4))
+    assert type(roots[0]) is complex and type(roots[2]) is float
+
+
+def test_pole_placement_guards_and_its_condition_number():
+    from baselines.adaptive_dive import THESIS_F_STAR_ROOTS, diophantine_by_convolution, solve_pole_placement
+
+    f_star = np.real(np.poly(THESIS_F_STAR_ROOTS))
+    arx = _arx_with_poles([0.2, -0.6, 2.0, 3.0])
+    stab = solve_pole_placement(arx, f_star)
+    # the Sylvester matrix and eq. 7.2's convolution matrix are the same matrix up to row / column order
+    assert 1.0 < stab.condition < 1e10
+    assert stab.condition == pytest.approx(diophantine_by_convolution(arx, f_star).condition, rel=1e-9)
+    # N(z) with the root z = 1 of Q_m(z) = z - 1: not coprime, S singular -> refused as ill-conditioned
+    singular = arx._replace(b=np.real(np.poly([1.0, 0.5, 0.3]))[::-1])
+    with pytest.raises(np.linalg.LinAlgError, match=r"^Sylvester matrix condition .* > 1e\+10$"):
+        solve_pole_placement(singular, f_star)
+    with pytest.raises(np.linalg.LinAlgError, match="^non-finite stabilizer$"):
+        solve_pole_placement(arx, np.append(f_star[:-1], np.inf))
+
+
+def test_adaptive_dive_design_ranges_and_messages():
+    from baselines.adaptive_dive import THESIS_F_STAR_ROOTS, AdaptiveDiveDesign
+
+    assert AdaptiveDiveDesign(slow_root=0.9).slow_root == 0.9  # no f_star_roots: slow / fast roots are free
+    assert AdaptiveDiveDesign(f_star_roots=THESIS_F_STAR_ROOTS).f_star_roots == THESIS_F_STAR_ROOTS
+    assert AdaptiveDiveDesign(initial_estimate_factor=0.5).initial_estimate_factor == 0.5
+    for design, message in [
+        ({"gamma_scale": 2.0}, "gamma_scale=2.0 is not valid; it must lie in (0.0, 2.0)"),
+        ({"gamma_scale": True}, "gamma_scale=True is not valid; it must lie in (0.0, 2.0)"),
+        ({"slow_root": -1.0}, "slow_root=-1.0 is not valid; it must lie in (-1.0, 1.0)"),
+        ({"slow_root": 1.0}, "slow_root=1.0 is not valid; it must lie in (-1.0, 1.0)"),
+        ({"fast_root": -1.0}, "fast_root=-1.0 is not valid; it must lie in (-1.0, 1.0)"),
+        ({"fast_root": 1.0}, "fast_root=1.0 is not valid; it must lie in (-1.0, 1.0)"),
+        ({"f_star_roots": THESIS_F_STAR_ROOTS, "slow_root": 0.9},
+         "slow_root=0.9 / fast_root=0.5 are not valid with f_star_roots; they place default_f_star_roots' roots, "
+         "so give one or the other"),
+        ({"f_star_roots": (0.5,) * 7}, "f_star_roots=(0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5) is not valid; it must be 8 "
+         "roots of F*(z) inside the unit circle (|z| < 1; complex roots in conjugate pairs)"),
+        # an unpaired root 0.01j: F*'s coefficients get imaginary parts up to 0.01 x 35 / 8 = 0.044 > 1e-9
+        ({"f_star_roots": (0.01j,) + (0.5,) * 7}, "f_star_roots=(0.01j, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5) is not valid; "
+         "complex roots must come in conjugate pairs"),
+        ({"adapt": 1}, "adapt=1 is not valid; it must be True or False"),
+    ]:
+        with pytest.raises(ValueError) as err:
+            AdaptiveDiveDesign(**design)
+        assert str(err.value) == message, design
+
+
+def test_adaptive_dive_controller_takes_its_design_arguments():
+    import gymnasium as gym
+
+    from baselines import make_controller
+    from baselines.adaptive_dive import THESIS_F_STAR_ROOTS
+
+    thesis = _adaptive_dive(f_star_roots=list(THESIS_F_STAR_ROOTS), initial_estimate_scope="theta")
+    assert thesis.settings.f_star_roots == THESIS_F_STAR_ROOTS and all(type(r) is float for r in thesis.settings.f_star_roots)
+    assert thesis.f_star_roots == THESIS_F_STAR_ROOTS
+    np.testing.assert_allclose(thesis.f_star, np.poly(THESIS_F_STAR_ROOTS), rtol=1e-12)
+    np.testing.assert_allclose(thesis.theta0, 1.2 * thesis.theta_star, rtol=1e-15)  # "theta": all of theta_p*, a-part too
+    pair = (0.5 + 0.1j, 0.5 - 0.1j) + (0.5,) * 6
+    assert _adaptive_dive(f_star_roots=np.array(pair)).f_star_roots == pair
+    assert _adaptive_dive(fast_root=0.4).f_star_roots[-3:] == (0.4, 0.4, 0.4)
+    with pytest.raises(ValueError) as err:
+        _adaptive_dive(f_star_roots="roots")
+    assert str(err.value) == "f_star_roots='roots' is not valid; it must be 8 numbers, the roots of F*(z)"
+    # control period = the fin period 1/8 s: one env step a fin period
+    assert make_controller("adaptive-dive", gym.make("BAUVDive-v0", control_period=0.125)).hold_steps == 1
+    with pytest.raises(ValueError) as err:
+        make_controller("adaptive-dive", gym.make("BAUVDive-v0", control_period=0.01))
+    assert str(err.value) == ("control_period=0.01 s does not divide the fin period 0.125 s; the ch. 6 controller holds "
+                              "beta over whole fin periods (eq. 6.3), so use fin_period / n, n = 1, 2, ...")
+    # b and d* of theta_p(0) scaled by 1e-12: N(z) ~ 0, the Sylvester matrix is ill-conditioned
+    with pytest.raises(ValueError, match=r"^no pole-placement solution at the initial estimate theta_p\(0\): Sylvester matrix condition"):
+        _adaptive_dive(initial_estimate_factor=1e-12)
+
+
+def test_adaptive_dive_trace_clip_input_unit_and_guard_count():
+    ctrl = _adaptive_dive(input_unit=0.5)
+    ctrl.reset()
+    betas = [ctrl.update(0.0, r) for r in (0.01, 0.02, 0.03)]
+    for k, (entry, r) in enumerate(zip(ctrl.trace, (0.01, 0.02, 0.03))):
+        assert entry.time == k * 0.125 and entry.depth == 0.0 and entry.reference == r and entry.bias_angle == betas[k]
+        assert entry.kept_previous is False and math.isnan(entry.normalised_error)  # no adaptation before instant 4
+        np.testing.assert_array_equal(entry.theta, ctrl.theta0)
+    assert ctrl.identifier.w_u[-1] == betas[-1] / 0.5  # the identifier sees beta in regressor units
+    for reference in (1e3, -1e3):  # a 1 km error: beta saturates at +-max_bias_angle either way
+        ctrl.reset()
+        assert abs(ctrl.update(0.0, reference)) == ctrl.max_bias_angle
+    assert {np.sign(_adaptive_dive().update(0.0, r)) for r in (1e3, -1e3)} == {-1.0, 1.0}
+    # every redesign fails (an infinite F*): each adapting instant keeps the last stabilizer and counts
+    ctrl.reset()
+    ctrl.f_star = np.full(9, np.inf)
+    for _ in range(7):
+        ctrl.update(0.0, 0.01)
+    assert ctrl.guard_hits == 3 and [e.kept_previous for e in ctrl.trace] == [False] * 4 + [True] * 3
+    assert ctrl.stabilizer is ctrl.initial_stabilizer
+
+
+@pytest.mark.parametrize("fin_scale, target, design", [(1.0, 2.0, {}), (0.75, 0.5, {"input_unit": 1e-3, "gamma_scale": 0.1})])
+def test_adaptive_dive_run_episode_summarises_its_trajectory(fin_scale, target, design):
+    """`run_episode`'s record, each field recomputed from the same episode run through the evaluator
+    (the definitions in EpisodeResult's comments: the steps taken, a 5 % band, the last 10 s)."""
+    import gymnasium as gym
+
+    from baselines import make_controller
+    from baselines.adaptive_dive import run_episode
+    from bauv_gym import evaluation
+
+    duration = 12.0
+    r = run_episode("exponential", fin_scale, target=target, label="x", duration=duration, **design)
+    env = gym.make("BAUVDive-v0", fin_set="sec6.4", reference="exponential", episode_duration=duration)
+    ctrl = make_controller("adaptive-dive", env, **design)
+    traj = evaluation.run_episode(env, ctrl, seed=None, options={"target": target, "fin_scale": fin_scale})
+    t, z, beta, error = traj.t[1:], traj.output[1:], traj.beta[1:], traj.error[1:]
+    assert (r.reference, r.fin_scale, r.label) == ("exponential", fin_scale, "x")
+    assert not traj.terminated and r.terminated_at is None and t[-1] == pytest.approx(duration)
+    outside = np.flatnonzero(np.abs(z - target) > 0.05 * target)
+    assert r.settle_time == (None if outside[-1] == t.size - 1 else t[outside[-1] + 1])
+    assert r.max_bias_angle_deg == pytest.approx(math.degrees(np.max(np.abs(beta))), rel=1e-12)
+    assert r.max_pitch_deg == pytest.approx(math.degrees(np.max(np.abs(traj.state[1:, 3]))), rel=1e-12)
+    assert r.max_tracking_error == pytest.approx(np.max(np.abs(error)), rel=1e-12)
+    assert r.steady_error == pytest.approx(np.mean(np.abs(error[t >= duration - 10.0])), rel=1e-12)
+    assert r.guard_hits == ctrl.guard_hits
+    theta0, theta = ctrl.theta0[:4], ctrl.identifier.theta[:4]
+    assert r.parameter_drift == pytest.approx(np.max(np.abs(theta - theta0) / np.abs(theta0)), rel=1e-12)
