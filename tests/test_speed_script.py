@@ -54,3 +54,21 @@ def test_speed_quick_writes_json(tmp_path):
         written, committed = (docs_root / name).read_text(), (ROOT / name).read_text()
         assert _table_rows(written) == _table_rows(committed)
         assert "--quick: a tiny budget" in written and payload["git_commit"][:7] in written
+
+
+def test_linear_bounds_prints_the_parts_of_a_linear_step(capsys):
+    """benchmarks.linear_bounds: every part measured, finite and positive, and the plant update alone cheaper than the
+    whole kernel (its no-op clones run the same loop); bad arguments are refused before anything runs."""
+    import pytest
+
+    from bauv_gym import accel
+    from benchmarks import linear_bounds
+
+    with pytest.raises(SystemExit):
+        linear_bounds.main(["--rounds", "0"])
+    if not accel.JIT_ENABLED:
+        pytest.skip("needs numba")
+    results = linear_bounds.main(["--rounds", "1", "--num-envs", "1024"])
+    assert len(results) == 6 and all(math.isfinite(v) and v > 0 for v in results.values())
+    assert results["plant update alone (vector_hold_update)"] < results["step kernel alone"]
+    assert "ns of CPU per vehicle" in capsys.readouterr().out
