@@ -44,7 +44,7 @@ MODELS = {"dive": "agents/models/dive/model.zip", "yaw": "agents/models/yaw/mode
 
 
 def policies(plane: str) -> dict:
-    """label -> maker(env): servo k = 0 / 2 at the package defaults and tuned per track, and PPO."""
+    """label -> maker(env): servo k = 0 / 2 and the MPC at the package defaults and tuned per track (baselines/tuned.py), and PPO."""
     from baselines import make_controller
 
     rows = {}
@@ -52,14 +52,19 @@ def policies(plane: str) -> dict:
         from baselines.tuned import TUNED
     except ImportError:
         TUNED = {}
+
+    def tuned(row: str, controller: str) -> None:
+        for track in splits.TRACK_KWARGS:
+            design = TUNED.get((row, plane, track))
+            if design is not None:
+                rows[f"{row} tuned ({track})"] = lambda env, d=design: make_controller(controller, env, **d)
+
     for k in (0, 2):
         rows[f"servo k={k} (thesis)"] = lambda env, k=k: make_controller("servo", env, k=k)
-        for track in splits.TRACK_KWARGS:
-            design = TUNED.get((f"servo k={k}", plane, track))
-            if design is not None:
-                rows[f"servo k={k} tuned ({track})"] = lambda env, d=design: make_controller("servo", env, **d)
+        tuned(f"servo k={k}", "servo")
     rows["ppo"] = lambda env: _ppo(env, plane)
     rows["mpc"] = lambda env: make_controller("mpc", env)  # default design; it reads the env's delay (baselines/mpc.py)
+    tuned("mpc", "mpc")
     return rows
 
 

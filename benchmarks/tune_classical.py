@@ -1,6 +1,7 @@
 """Budgeted tuning of the classical controllers on the validation split (issue 15), on Ray Tune.
 
     python -m benchmarks.tune_classical --num-cpus 2 --out results/tune_classical.json --write-module   # baselines/tuned.py
+    python -m benchmarks.tune_classical --rows mpc --workers 1 --num-cpus 1 --out results/tune_mpc.json --write-module
     python -m benchmarks.tune_classical --out results/tune_classical.json --render         # tuned.py from that JSON
     python -m benchmarks.tune_classical --rows "servo k=0" --planes dive --tracks nominal --candidates 4 4 --out /tmp/t.json
     python -m benchmarks.tune_classical ... --address auto      # an existing Ray cluster; --workers 0: no Ray at all
@@ -8,14 +9,17 @@
 Rows: "servo k=0" and "servo k=2" (k fixed, the benchmark's two servo rows) over r, q_plant,
 q_internal (log-uniform), anti_windup and its gain; "adaptive-yaw" over lam, mu, k_hat0, gamma;
 "adaptive-dive" over gamma_scale, k0 (log-uniform) and the F* roots of `default_f_star_roots`
-(`slow_root`, `fast_root`: log-uniform in 1 - z; the nominal plant's stable poles stay).
-Each (row, plane, track) gets the same budget, spent in three stages with common random numbers
-(every candidate sees the same seeds; a stage's candidates run side by side on vector envs):
+(`slow_root`, `fast_root`: log-uniform in 1 - z; the nominal plant's stable poles stay); "mpc"
+over horizon_periods (log-uniform, rounded), effort_scale, observer_gain, rate_weight (only where a
+rate limit or lag makes it enter: the realistic preset) and state_weight (off, or log-uniform).
+Each (row, plane, track) of a row gets the same budget (`BUDGET`; the MPC, whose realistic episodes
+cost ~50x the servo's, `ROW_BUDGET`), spent in three stages with common random numbers (every
+candidate sees the same seeds; a stage's candidates run side by side on vector envs):
 
 1. screening: the package default (the benchmark's "thesis settings" row) and `random` log-uniform
    draws over the box below, each on `--screen` validation episodes;
-2. local: `local` perturbations (log-normal, sigma `--sigma` decades; anti-windup flipped with
-   probability 0.2) of the best three so far, in two generations, on the same screening episodes;
+2. local: `local` perturbations (log-normal, sigma `--sigma` decades; anti-windup / state_weight
+   switched on or off with probability 0.2) of the best three so far, in two generations, on the same screening episodes;
 3. confirmation: the best `--finalists` on `--confirm` fresh validation episodes; the winner is the
    best mean return over screening + confirmation episodes (the default always a finalist, so a
    tuned row is never chosen over it on fewer episodes).
@@ -23,13 +27,15 @@ Each (row, plane, track) gets the same budget, spent in three stages with common
 The score is the benchmark's own return (the env reward summed over the episode), on the nominal
 track's conditions (`realism="thesis"`) or on `realism="realistic"`. Designs that the controller
 refuses (no stabilising LQR gain) cost no episode and score -inf. Validation seeds: benchmarks/splits.py
-(`check_disjoint` is asserted before any episode). Episodes spent are counted and written.
+(`check_disjoint` is asserted before any episode). Episodes and control steps spent are counted
+and written. `--write-module` merges the run's (row, plane, track) keys into baselines/tuned.py
+and keeps every other key as it was (benchmarks/tuned_module.py), so one row can be (re)tuned alone.
 
 Engine: one Ray Tune run (benchmarks/tune_ray.py) on a local instance of --num-cpus CPUs (default
 --workers) or the cluster at --address, the Ray start shared with the agents' sweeps
 (`benchmarks.cli.start_ray`, agents/tune.py). Each stage's candidates are cut into --workers
-slices, one Ray Tune trial each; the searches run in the order above on one random stream (--seed),
-so the candidates, scores and winners are those of `--workers 0` (everything in this process, no
+slices, one Ray Tune trial each; the searches of the first four rows run in the order above on one
+random stream (--seed), each MPC search on its own (`stream`: the same alone or after the others), so the candidates, scores and winners are those of `--workers 0` (everything in this process, no
 Ray needed) whatever the slicing or the trials' order (tests/test_tune_classical.py).
 Full run (the defaults, the first command above, from a fresh clone, --num-cpus 2): 12 searches x
 636 = 7632 episodes in 2020 s on the shared 2-core machine at load ~9-10 (2026-12-13, git 462967e);

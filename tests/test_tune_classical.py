@@ -11,8 +11,12 @@ from baselines.adaptive_dive import FAST_F_STAR_ROOTS, SLOW_F_STAR_ROOT, default
 from benchmarks import splits, tune_classical, tuned_checks
 
 # the default and 1 random design on 2 screening episodes, 1 local step, the best and the default on 2 more
-TINY = ["--rows", "servo k=0", "--planes", "yaw", "--tracks", "nominal", "--screen", "2", "--confirm", "2",
-        "--candidates", "1", "1", "--finalists", "1", "--episode-duration", "4"]
+def tiny(row: str = "servo k=0", track: str = "nominal", seconds: str = "4") -> list[str]:
+    return ["--rows", row, "--planes", "yaw", "--tracks", track, "--screen", "2", "--confirm", "2",
+            "--candidates", "1", "1", "--finalists", "1", "--episode-duration", seconds]
+
+
+TINY = tiny()
 
 
 def test_ray_tune_search_is_the_in_process_search(tmp_path):
@@ -79,3 +83,73 @@ def test_preview_runs_every_realistic_tuned_row_on_the_realistic_track(capsys):
     assert set(scores) == {(plane, row) for (row, plane, track) in TUNED if track == "realistic"}
     assert all(s.episodes == 2 for s in scores.values())  # the first 2 cases a plane (6 and 8 Hz)
     assert capsys.readouterr().out.count("tuned (realistic)") == len(scores)
+
+
+def _mpc_env(plane: str, track: str):
+    return splits._single_env(splits.PLANES[plane], 8.0, {**splits.TRACK_KWARGS[track], "episode_duration": 2.0}, "state")
+
+
+def test_mpc_search_space_validates_and_every_draw_builds():
+    from baselines.mpc import DESIGN_ARGUMENTS
+
+    name, box, flags = tune_classical.SWITCHED["mpc"]
+    assert set(tune_classical.SPACES["mpc"]) | {name} <= set(DESIGN_ARGUMENTS) and not flags  # names the MPC takes
+    spaces = {track: tune_classical.Tuner("mpc", "yaw", track, 2.0).space() for track in splits.TRACK_KWARGS}
+    # the rate weight enters only with a rate limit (or lag): the realistic preset's, not the thesis env
+    assert "rate_weight" not in spaces["nominal"] and spaces["realistic"] == tune_classical.SPACES["mpc"]
+    rng = np.random.default_rng(3)
+    for track, space in spaces.items():
+        corners = [{n: lo for n, (lo, hi) in space.items()} | {name: box[0]}, {n: hi for n, (lo, hi) in space.items()} | {name: box[1]}]
+        default = tune_classical.Tuner("mpc", "yaw", track, 2.0).default_numbers()
+        draws = [tune_classical.random_design(rng, "mpc", space) for _ in range(3)]
+        draws += [tune_classical.perturbed(rng, "mpc", d, 0.5, default, space) for d in draws]
+        for design in corners + draws:
+            assert set(design) - {name} == set(space) and isinstance(design["horizon_periods"], int)
+            built = make_controller("mpc", _mpc_env("yaw", track), **design)  # ValueError if the box held a bad value
+            assert built.horizon_periods == design["horizon_periods"] and built.effort_scale == design["effort_scale"]
+    # the box edges are the MPC's own: one step past them is refused
+    with pytest.raises(ValueError, match="observer_gain"):
+        make_controller("mpc", _mpc_env("yaw", "nominal"), observer_gain=1.5)
+    with pytest.raises(ValueError, match="horizon_periods=0"):
+        make_controller("mpc", _mpc_env("yaw", "nominal"), horizon_periods=0)
+
+
+def test_mpc_streams_are_per_search_and_the_budget_is_the_rows():
+    key = ("mpc", "dive", "realistic")
+    assert tune_classical.stream(0, key).random() == tune_classical.stream(0, key).random()
+    assert tune_classical.stream(0, key).random() != tune_classical.stream(0, ("mpc", "yaw", "realistic")).random()
+    args = tune_classical.parse_args(["--out", "x.json"])
+    assert tune_classical.budget(args, "mpc") == {**tune_classical.BUDGET, **tune_classical.ROW_BUDGET["mpc"]}
+    assert tune_classical.budget(args, "servo k=0") == {"screen": 12, "confirm": 36, "candidates": [20, 20], "finalists": 3}
+    given = tune_classical.parse_args(["--screen", "2", "--out", "x.json"])
+    assert tune_classical.budget(given, "mpc")["screen"] == tune_classical.budget(given, "servo k=2")["screen"] == 2
+
+
+def test_tiny_mpc_search_runs_end_to_end_and_merges_into_the_module(tmp_path):
+    from benchmarks import tuned_module
+
+    out = tmp_path / "mpc.json"
+    assert tune_classical.main([*tiny("mpc", "realistic", "2"), "--workers", "0", "--out", str(out)]) == 0
+    result = json.loads(out.read_text())["results"][0]
+    assert (result["row"], result["controller"], len(result["candidates"])) == ("mpc", "mpc", 3)
+    assert all(c["screen"] for c in result["candidates"])  # no MPC design of the box is refused
+    assert result["episodes"] == 2 * 3 + 2 * 2  # 3 screened, the default + 1 finalist confirmed
+    # every episode is stepped to its end (2 s: 192 steps at 6 Hz, 256 at 8 Hz; one of each per 2 episodes)
+    assert result["control_steps"] == result["episodes"] // 2 * (192 + 256)
+    # merged into a copy of the shipped module: the MPC key added, every other key's text and values kept
+    module = tmp_path / "tuned.py"
+    module.write_text(open(tuned_module.MODULE_PATH).read())
+    before = tuned_module.read(str(module))
+    tuned_module.write([result], "python -m benchmarks.tune_classical ...", "stamp", str(module))
+    after = tuned_module.read(str(module))
+    key = ("mpc", "yaw", "realistic")
+    assert after["tuned"][key] == result["design"] and after["runs"][after["source"][key]][1] == "stamp"
+    assert after["validation"][key]["control_steps"] == result["control_steps"]
+    for name in ("tuned", "validation"):
+        assert {k: v for k, v in after[name].items() if k != key} == {k: v for k, v in before[name].items() if k != key}
+    old_lines = set(open(tuned_module.MODULE_PATH).read().splitlines())
+    kept = [line for line in old_lines if line.startswith("    (") and "'mpc'" not in line]
+    assert kept and set(kept) <= set(module.read_text().splitlines())  # the other rows' lines, bit for bit
+    namespace: dict = {}
+    exec(module.read_text(), namespace)
+    assert namespace["tuned_design"](*key) == result["design"]

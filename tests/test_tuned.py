@@ -25,3 +25,19 @@ def test_tuned_design_builds_on_its_track(key):
 def test_unknown_row_names_what_is_tuned():
     with pytest.raises(KeyError, match="no tuned design"):
         tuned_design("servo k=9", "dive", "nominal")
+
+
+def test_the_mpc_tuned_row_is_what_the_benchmark_builds():
+    from benchmarks import compare, tracks
+
+    assert {(p, t) for (r, p, t) in TUNED if r == "mpc"} == {(p, t) for p in splits.PLANES for t in splits.TRACK_KWARGS}
+    spec = compare.PolicySpec("mpc tuned", "mpc", tuned_row="mpc")
+    cases = [c for c in tracks.nominal_cases(1, (8.0,)) if c.name == "scale 1.0"] + tracks.realistic_cases(1)
+    for case in cases:
+        design = TUNED[("mpc", tracks.PLANE[case.env_id], compare.TUNED_FOR[case.track])]
+        assert compare.design_of(spec, case) == design
+        env = gym.make(case.env_id, fin_frequency=case.fin_frequency, observation="state", **dict(case.env_kwargs))
+        built = compare.make_policy(spec, env, case, "agents/models")
+        assert built.name == "mpc"
+        for name, value in design.items():
+            assert getattr(built, name) == value, (case.track, case.env_id, name)
