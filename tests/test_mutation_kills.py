@@ -1259,13 +1259,14 @@ def test_companion_and_identifier_filters_by_hand():
     np.testing.assert_array_equal(companion([1, 2, 3, 4]), [[0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [-1, -2, -3, -4]])
     # Lambda(z) = z^4 + 0.5: w[k+1] = shift(w[k]) with last entry -0.5 w_0[k] + input[k]
     ident = NormalisedGradientIdentifier(np.zeros(9), 0.1 * np.eye(9), 1.0, np.array([0.5, 0.0, 0.0, 0.0]))
-    for k in range(1, 6):  # beta_k = k, depth_k = 10 k
+    for k in range(1, 9):  # beta_k = k, depth_k = 10 k
         ident.advance(float(k), 10.0 * k)
-    # after 5 steps: w_u = [2, 3, 4, 5 - 0.5 x 1], w_y = [20, 30, 40, 50 - 0.5 x 10], the unit step [1, 1, 1, 1 - 0.5]
-    phi = np.array([2, 3, 4, 4.5, 20, 30, 40, 45, 1.0])
+    # the feedback enters at step 5 (w_0 = input 1): w_u = [4.5, 5, 5.5, 6] after 8 steps (steps 5..8 each take
+    # 0.5 x the input of 4 steps before), w_y = 10 x that, the unit step [0.5, 0.5, 0.5, 0.5]
+    phi = np.array([4.5, 5, 5.5, 6, 45, 50, 55, 60, 0.5])
     np.testing.assert_array_equal(ident.regressor(), phi)
-    step = ident.update(2.0)  # theta = 0: eps = -2, m^2 = 1 + phi.phi = 1 + 4975.25
-    m2 = 1.0 + 4975.25
+    step = ident.update(2.0)  # theta = 0: eps = -2, m^2 = 1 + phi.phi = 1 + 11261.75
+    m2 = 1.0 + 11261.75
     assert step.estimation_error == -2.0 and step.normalised_error == pytest.approx(-2.0 / math.sqrt(m2))
     np.testing.assert_array_equal(step.regressor, phi)
     np.testing.assert_allclose(ident.theta, 0.1 * phi * 2.0 / m2, rtol=1e-15)  # theta - Gamma phi eps / m^2
@@ -1388,8 +1389,12 @@ def test_adaptive_dive_trace_clip_input_unit_and_guard_count():
     assert ctrl.stabilizer is ctrl.initial_stabilizer
 
 
-@pytest.mark.parametrize("fin_scale, target, design", [(1.0, 2.0, {}), (0.75, 0.5, {"input_unit": 1e-3, "gamma_scale": 0.1})])
-def test_adaptive_dive_run_episode_summarises_its_trajectory(fin_scale, target, design):
+@pytest.mark.parametrize("fin_scale, target, duration, design", [
+    (0.75, 0.5, 12.0, {"input_unit": 1e-3, "gamma_scale": 0.1}),  # the identifier acts: b drifts
+    (1.0, 2.0, 40.0, {}),  # settles (docs/controllers.md: at 33.2 s of 60)
+    (1.0, 2.0, 60.0, {"f_star_roots": (0.0,) * 4 + (0.1, -0.1, 0.3, -0.2), "initial_estimate_scope": "theta"}),  # ends at 0.25 s
+])
+def test_adaptive_dive_run_episode_summarises_its_trajectory(fin_scale, target, duration, design):
     """`run_episode`'s record, each field recomputed from the same episode run through the evaluator
     (the definitions in EpisodeResult's comments: the steps taken, a 5 % band, the last 10 s)."""
     import gymnasium as gym
@@ -1398,20 +1403,165 @@ def test_adaptive_dive_run_episode_summarises_its_trajectory(fin_scale, target, 
     from baselines.adaptive_dive import run_episode
     from bauv_gym import evaluation
 
-    duration = 12.0
     r = run_episode("exponential", fin_scale, target=target, label="x", duration=duration, **design)
     env = gym.make("BAUVDive-v0", fin_set="sec6.4", reference="exponential", episode_duration=duration)
     ctrl = make_controller("adaptive-dive", env, **design)
     traj = evaluation.run_episode(env, ctrl, seed=None, options={"target": target, "fin_scale": fin_scale})
     t, z, beta, error = traj.t[1:], traj.output[1:], traj.beta[1:], traj.error[1:]
     assert (r.reference, r.fin_scale, r.label) == ("exponential", fin_scale, "x")
-    assert not traj.terminated and r.terminated_at is None and t[-1] == pytest.approx(duration)
-    outside = np.flatnonzero(np.abs(z - target) > 0.05 * target)
-    assert r.settle_time == (None if outside[-1] == t.size - 1 else t[outside[-1] + 1])
+    if traj.terminated:
+        assert r.terminated_at == t[-1] < 1.0 and r.settle_time is None and math.isnan(r.steady_error)
+    else:
+        assert r.terminated_at is None and t[-1] == pytest.approx(duration)
+        outside = np.flatnonzero(np.abs(z - target) > 0.05 * target)
+        assert r.settle_time == (None if outside[-1] == t.size - 1 else t[outside[-1] + 1])
+        assert r.steady_error == pytest.approx(np.mean(np.abs(error[t >= duration - 10.0])), rel=1e-12)
+    assert (r.settle_time is not None) == (duration == 40.0)
     assert r.max_bias_angle_deg == pytest.approx(math.degrees(np.max(np.abs(beta))), rel=1e-12)
     assert r.max_pitch_deg == pytest.approx(math.degrees(np.max(np.abs(traj.state[1:, 3]))), rel=1e-12)
     assert r.max_tracking_error == pytest.approx(np.max(np.abs(error)), rel=1e-12)
-    assert r.steady_error == pytest.approx(np.mean(np.abs(error[t >= duration - 10.0])), rel=1e-12)
     assert r.guard_hits == ctrl.guard_hits
     theta0, theta = ctrl.theta0[:4], ctrl.identifier.theta[:4]
     assert r.parameter_drift == pytest.approx(np.max(np.abs(theta - theta0) / np.abs(theta0)), rel=1e-12)
+
+
+def test_adaptive_dive_run_episode_defaults_are_the_sec_6_4_case():
+    import inspect
+
+    from baselines.adaptive_dive import run_episode
+
+    defaults = {k: p.default for k, p in inspect.signature(run_episode).parameters.items() if k != "design"}
+    assert defaults == {"reference": "exponential", "fin_scale": 1.0, "target": 2.0, "label": "ours", "duration": 60.0}
+
+
+# ----- baselines/_periodic_lq.py (run 4) -----
+GOLDEN = (1.0 + math.sqrt(5.0)) / 2.0  # p^2 - p - 1 = 0: the DARE of a = b = q = r = 1
+
+
+def _scalar_model(steps=2, a=1.0, b=(1.0, 1.0), d=(0.0, 0.0), T=0.5):
+    from baselines._periodic_lq import PeriodicModel
+
+    return PeriodicModel(np.full((steps, 1, 1), a), np.array(b, dtype=float).reshape(steps, 1),
+                         np.array(d, dtype=float).reshape(steps, 1), np.array([1.0]), T)
+
+
+def test_steps_per_fin_period_and_the_two_weights():
+    from baselines._periodic_lq import effort_weight, output_weight, steps_per_fin_period
+
+    assert steps_per_fin_period(8.0, 1 / 128) == 16 and steps_per_fin_period(8.0, 0.125) == 1
+    with pytest.raises(ValueError) as err:
+        steps_per_fin_period(8.0, 0.01)
+    assert str(err.value) == "the MPC needs a control period that divides the fin period; got 12.5 steps per fin period"
+    with pytest.raises(ValueError, match="got 0.5 steps"):
+        steps_per_fin_period(8.0, 0.25)  # longer than a fin period
+    assert output_weight(0.5) == 4.0 and effort_weight(0.1, 2.0) == 0.025  # 1 / e_s^2, w_e / beta_max^2
+
+
+def test_scalar_riccati_gains_and_floquet_radius_by_hand():
+    from baselines._periodic_lq import floquet_radius, periodic_gains, periodic_riccati, riccati_step
+
+    Q = np.eye(1)
+    # one step: P = q + a^2 p - (a p b)^2 / (r + b^2 p) at a = 2, b = 1, p = 3, q = 1, r = 1: 1 + 12 - 36 / 4 = 4
+    assert riccati_step(np.array([[3.0]]), np.array([[2.0]]), np.array([1.0]), Q, 1.0)[0, 0] == pytest.approx(4.0)
+    model = _scalar_model()
+    P = periodic_riccati(model, Q, 1.0)  # a = b = 1 at both phases: the time-invariant DARE, p = golden ratio
+    np.testing.assert_allclose(P[:, 0, 0], [GOLDEN, GOLDEN], rtol=1e-12)
+    K = periodic_gains(model, P, 1.0)  # k = b p a / (r + b^2 p) = phi / (1 + phi) = 1 / phi
+    np.testing.assert_allclose(K[:, 0], [1 / GOLDEN, 1 / GOLDEN], rtol=1e-12)
+    assert floquet_radius(model, K) == pytest.approx((1 - 1 / GOLDEN) ** 2, rel=1e-12)  # |a - b k|^P
+
+
+def test_periodic_riccati_is_the_limit_of_backward_steps_on_a_time_varying_model():
+    from baselines._periodic_lq import periodic_gains, periodic_riccati, riccati_step
+
+    # b alternates 1, 0.5: iterate P[p] = step(P[p + 1], A, b[p]) backward over many periods from 0
+    model = _scalar_model(b=(1.0, 0.5), a=1.1)
+    Q = np.eye(1)
+    P_next = np.zeros((1, 1))
+    iterated = [None, None]
+    for _ in range(200):
+        for p in (1, 0):
+            P_next = riccati_step(P_next, model.A[p], model.B[p], Q, 2.0)
+            iterated[p] = P_next[0, 0]
+    P = periodic_riccati(model, Q, 2.0)
+    np.testing.assert_allclose(P[:, 0, 0], iterated, rtol=1e-10)
+    # the gain at phase p uses the cost-to-go of phase p + 1 (mod 2)
+    K = periodic_gains(model, P, 2.0)
+    for p in (0, 1):
+        p_next, b = P[(p + 1) % 2, 0, 0], model.B[p, 0]
+        assert K[p, 0] == pytest.approx(b * p_next * 1.1 / (2.0 + b * b * p_next), rel=1e-12)
+
+
+def test_rate_and_lag_augmented_models_by_hand():
+    from baselines._periodic_lq import lag_augmented, rate_augmented
+
+    model = _scalar_model(a=0.9, b=(2.0, 3.0), d=(0.1, 0.2))
+    rate = rate_augmented(model)
+    # [x; beta]' = [[a, b_p], [0, 1]] [x; beta] + [b_p; 1] dbeta + [d_p; 0]
+    np.testing.assert_array_equal(rate.A[1], [[0.9, 3.0], [0.0, 1.0]])
+    np.testing.assert_array_equal(rate.B, [[2.0, 1.0], [3.0, 1.0]])
+    np.testing.assert_array_equal(rate.D, [[0.1, 0.0], [0.2, 0.0]])
+    np.testing.assert_array_equal(rate.C, [1.0, 0.0])
+    assert rate.control_period == 0.5
+    lag, phi, gamma = lag_augmented(model, time_constant=0.25)
+    # T / tau = 2: phi = e^-2, gamma = tau / T (1 - phi) = (1 - e^-2) / 2
+    assert phi == pytest.approx(math.exp(-2.0)) and gamma == pytest.approx((1 - math.exp(-2.0)) / 2)
+    np.testing.assert_allclose(lag.A[0], [[0.9, gamma * 2.0], [0.0, phi]], rtol=1e-15)
+    np.testing.assert_allclose(lag.B, [[(1 - gamma) * 2.0, 1 - phi], [(1 - gamma) * 3.0, 1 - phi]], rtol=1e-15)
+    np.testing.assert_array_equal(lag.D, [[0.1, 0.0], [0.2, 0.0]])
+    np.testing.assert_array_equal(lag.C, [1.0, 0.0])
+    assert lag.control_period == 0.5
+
+
+def test_optimal_orbit_of_an_integrator_by_hand():
+    from baselines._periodic_lq import optimal_orbit_map, orbit_response
+
+    # x' = x + u + w, cost q (x - r)^2 + r_u u^2 over a period of 2: with no forcing the orbit holds x = r, u = 0
+    model = _scalar_model()
+    orbit = optimal_orbit_map(model, np.eye(1), 1.0, 0.1)
+    np.testing.assert_allclose(orbit.x_r[:, 0], [1.0, 1.0], atol=1e-12)
+    np.testing.assert_allclose(orbit.u_r, [0.0, 0.0], atol=1e-12)
+    x, u = orbit.orbit(2.0, np.array([[0.3], [0.0]]))
+    # w_0 = 0.3: periodicity needs u_0 + u_1 = -0.3; with delta = x_1 - x_0 = u_0 + 0.3 (u_1 = -delta) the best
+    # x_0 = r - delta / 2 costs q delta^2 / 2, so minimise delta^2 / 2 + 0.1 ((delta - 0.3)^2 + delta^2):
+    # 1.4 delta = 0.06, delta = 3/70 -> u = (-9/35, -3/70), x = (r - 3/140, r + 3/140)
+    np.testing.assert_allclose(u, [-9 / 35, -3 / 70], atol=1e-12)
+    np.testing.assert_allclose(x[:, 0], [2.0 - 3 / 140, 2.0 + 3 / 140], atol=1e-12)
+    response = orbit_response(orbit, np.array([[0.3], [0.0]]), model.C, 1)
+    np.testing.assert_allclose(response.base_u, [-9 / 35, -3 / 70], atol=1e-12)
+    np.testing.assert_allclose(response.base_x[:, 0], [-3 / 140, 3 / 140], atol=1e-12)  # the orbit of D alone, r = 0
+
+
+def test_free_response_of_a_scalar_periodic_loop_by_hand():
+    from baselines._periodic_lq import free_response
+
+    model = _scalar_model()  # a = b = 1
+    k0, k1 = 0.25, 0.5
+    c0, c1 = 1 - k0, 1 - k1  # closed loop a - b k at phases 0, 1
+    gains = np.array([[k0], [k1]])
+    F = free_response(model, gains, 3, [1, 3], np.array([2.0]), angle_rows=False)
+    # from phase 0: moves -k0, -k1 c0, -k0 c1 c0; envelope rows (state / 2) after steps 1 and 3: c0 / 2, c0 c1 c0 / 2
+    np.testing.assert_allclose(F[0, :, 0], [-k0, -k1 * c0, -k0 * c1 * c0, c0 / 2, c0 * c1 * c0 / 2], rtol=1e-15)
+    # from phase 1: the gains taken in the other order
+    np.testing.assert_allclose(F[1, :, 0], [-k1, -k0 * c1, -k1 * c0 * c1, c1 / 2, c1 * c0 * c1 / 2], rtol=1e-15)
+    with_angles = free_response(model, gains, 3, [], np.array([2.0]), angle_rows=True)
+    # angle rows: the last model state after each step (here the only state): c0, c0 c1, c0 c1 c0; no envelope rows
+    np.testing.assert_allclose(with_angles[0, :, 0], [-k0, -k1 * c0, -k0 * c1 * c0, c0, c0 * c1, c0 * c1 * c0], rtol=1e-15)
+
+
+def test_known_load_without_a_draw_is_zero_per_phase_and_state():
+    from baselines._periodic_lq import known_load_forcing
+    from bauv_gym.params import DivePlant, YawPlant
+
+    np.testing.assert_array_equal(known_load_forcing(DivePlant(), 1 / 128, None), np.zeros((16, 4)))
+    np.testing.assert_array_equal(known_load_forcing(YawPlant(), 1 / 64, None), np.zeros((8, 3)))  # v, r, psi
+
+
+def test_arx_from_theta_reads_the_three_parts():
+    from baselines.adaptive_dive import arx_from_theta
+
+    theta = np.arange(1.0, 10.0)  # b = 1..4, lambda - a = 5..8, d* = 9
+    arx = arx_from_theta(theta, np.full(4, 10.0))
+    np.testing.assert_array_equal(arx.b, [1, 2, 3, 4])
+    np.testing.assert_array_equal(arx.a, [5, 4, 3, 2])  # a = lambda - theta[4:8]
+    assert arx.d_star == 9.0 and type(arx.d_star) is float
