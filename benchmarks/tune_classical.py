@@ -94,8 +94,8 @@ SWITCHED = {"servo": ("anti_windup_gain", ANTI_WINDUP_GAIN, {"anti_windup": True
             "mpc": ("state_weight", (1e-3, 10.0), {})}
 # the budget of each search: screening episodes, confirmation episodes, (random, local) candidates,
 # finalists; the command-line options, where given, override it for every row. The MPC's episodes
-# cost 0.4-6 CPU s (nominal / realistic, horizon 3-6: OSQP on most realistic steps) against the
-# servo's 0.05 s, so it gets a smaller budget (docs/controllers.md, "Tuning with a budget")
+# cost 0.2-0.8 / 2.5-6 CPU s (thesis env / realistic preset, horizon 3-6: OSQP on most realistic
+# steps) against the servo's 0.05 s, so it gets a smaller budget (docs/controllers.md, "Tuning with a budget")
 BUDGET = {"screen": 12, "confirm": 36, "candidates": [20, 20], "finalists": 3}
 ROW_BUDGET = {"mpc": {"screen": 4, "confirm": 8, "candidates": [10, 10], "finalists": 2}}
 
