@@ -10,7 +10,10 @@ edge and small set points, fin set sec6.4; seeds disjoint from training and vali
 realistic (`realism="realistic"`). Every policy runs the same cases, seeds and draws within a
 track; >= 100 episodes per (policy, plane, track) by default. Per metric: mean and median with 95 %
 bootstrap CIs; failure rate with a Wilson 95 % interval; CVaR of the worst 10 % steady RMS errors;
-a ranking per track by return and by steady RMS that says where CIs overlap.
+a ranking per track by return and by steady RMS that says where CIs overlap. A multi-seed agent
+(`ppo-rl`: agents/models/{dive,yaw}-rl, stock PPO over 5 training seeds) runs every case with every
+seed's model: its per-episode row is the shipped (median) seed's episodes, and a table per track gives
+the interquartile mean over seeds with rliable's 95 % stratified-bootstrap CI (agents.aggregate).
 
 Writes compare.md, compare.csv (one row per episode), compare.json (settings, git commit, seeds,
 aggregates, episodes) and figures (precision_effort.png, rms_steady.png, trajectories*.png).
