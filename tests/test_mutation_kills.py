@@ -1272,6 +1272,12 @@ def test_companion_and_identifier_filters_by_hand():
     np.testing.assert_allclose(ident.theta, 0.1 * phi * 2.0 / m2, rtol=1e-15)  # theta - Gamma phi eps / m^2
     ident.reset()
     assert not ident.theta.any() and not ident.regressor().any()
+    # unit inputs for 11 steps: the entries shifted in are 1 (steps 1-4), 1 - 0.5 x 1 (5-8), 1 - 0.5 x 0.5 (9-12),
+    # so each filter holds [0.5, 0.75, 0.75, 0.75]; the regressor's last entry is the unit step's w_0 = 0.5
+    for _ in range(11):
+        ident.advance(1.0, 10.0)
+    np.testing.assert_array_equal(ident.regressor(), [0.5, 0.75, 0.75, 0.75, 5.0, 7.5, 7.5, 7.5, 0.5])
+    np.testing.assert_array_equal(ident.w_one, [0.5, 0.75, 0.75, 0.75])
 
 
 def _arx_with_poles(poles):
@@ -1565,3 +1571,53 @@ def test_arx_from_theta_reads_the_three_parts():
     np.testing.assert_array_equal(arx.b, [1, 2, 3, 4])
     np.testing.assert_array_equal(arx.a, [5, 4, 3, 2])  # a = lambda - theta[4:8]
     assert arx.d_star == 9.0 and type(arx.d_star) is float
+
+
+# ----- baselines/_mpc_batch.py (run 4) -----
+def test_mpc_batch_solve_time_stats_by_hand():
+    pytest.importorskip("osqp")
+    import gymnasium as gym
+
+    from baselines import make_controller
+
+    batch = make_controller("mpc", gym.make("BAUVDive-v0", observation="state")).batch(2)
+    assert batch.solve_time_stats() == []  # nothing run yet
+    batch.reset()
+    ep = batch._episodes
+    empty = ep.solve_time_stats(0)
+    assert empty["steps"] == 0 and empty["osqp_calls"] == 0 and empty["failures"] == 0
+    assert all(math.isnan(empty[k]) for k in ("median", "p99", "cpu_median", "cpu_p99", "osqp_fraction", "osqp_cpu_median"))
+    # 3 steps of the batch's closed-form part (wall, CPU), shared equally by its 2 episodes; episode 0 ran OSQP at step 1
+    ep.shared_times = [(0.2, 0.1), (0.4, 0.3), (0.6, 0.5)]
+    ep.osqp_times = [[(1, 0.05, 0.04)], []]
+    ep.failures[0] = 1
+    s0, s1 = batch.solve_time_stats()
+    # episode 0: wall (0.1, 0.2 + 0.05, 0.3), CPU (0.05, 0.15 + 0.04, 0.25); p99 by linear interpolation at 1.98 of 2
+    assert s0["median"] == pytest.approx(0.25) and s0["p99"] == pytest.approx(0.25 + 0.98 * 0.05)
+    assert s0["cpu_median"] == pytest.approx(0.19) and s0["cpu_p99"] == pytest.approx(0.19 + 0.98 * 0.06)
+    assert (s0["steps"], s0["osqp_calls"], s0["failures"]) == (3, 1, 1) and s0["osqp_fraction"] == pytest.approx(1 / 3)
+    assert s0["osqp_cpu_median"] == pytest.approx(0.04) and s0["osqp_cpu_p99"] == pytest.approx(0.04)
+    # episode 1: only its share, no OSQP call
+    assert s1["median"] == pytest.approx(0.2) and s1["cpu_p99"] == pytest.approx(0.15 + 0.98 * 0.1)
+    assert (s1["osqp_calls"], s1["osqp_fraction"], s1["failures"]) == (0, 0.0, 0) and math.isnan(s1["osqp_cpu_p99"])
+
+
+def test_mpc_batch_reset_refusals_and_shared_design():
+    pytest.importorskip("osqp")
+    import gymnasium as gym
+
+    from baselines import make_controller
+
+    batch = make_controller("mpc", gym.make("BAUVDive-v0", observation="state")).batch(3)
+    batch.reset()
+    ep = batch._episodes
+    assert ep.n == 3 and ep.shared and ep.A.shape[0] == 3 and ep.d.shape == (3, 16, 4)
+    assert not ep.commands.any() and ep.previous is None and ep.warm == [None] * 3
+    oracle = make_controller("mpc-oracle", gym.make("BAUVDive-v0", observation="state")).batch(2)
+    with pytest.raises(ValueError) as err:
+        oracle.reset()
+    assert str(err.value) == ("controller 'mpc-oracle' designs each episode on its vehicle's true plant: "
+                              "call reset(vector_env) with the vector env the batch runs on")
+    with pytest.raises(ValueError) as err:
+        oracle.reset(gym.make_vec("BAUVDive-v0", num_envs=3, observation="state"))
+    assert str(err.value) == "a batch of 2 episodes cannot run on a vector env of num_envs=3"
