@@ -1460,7 +1460,7 @@ def test_steps_per_fin_period_and_the_two_weights():
     assert str(err.value) == "the MPC needs a control period that divides the fin period; got 12.5 steps per fin period"
     with pytest.raises(ValueError, match="got 0.5 steps"):
         steps_per_fin_period(8.0, 0.25)  # longer than a fin period
-    assert output_weight(0.5) == 4.0 and effort_weight(0.1, 2.0) == 0.025  # 1 / e_s^2, w_e / beta_max^2
+    assert output_weight(0.25) == 16.0 and effort_weight(0.1, 2.0) == 0.025  # 1 / e_s^2, w_e / beta_max^2
 
 
 def test_scalar_riccati_gains_and_floquet_radius_by_hand():
@@ -1536,6 +1536,20 @@ def test_optimal_orbit_of_an_integrator_by_hand():
     response = orbit_response(orbit, np.array([[0.3], [0.0]]), model.C, 1)
     np.testing.assert_allclose(response.base_u, [-9 / 35, -3 / 70], atol=1e-12)
     np.testing.assert_allclose(response.base_x[:, 0], [-3 / 140, 3 / 140], atol=1e-12)  # the orbit of D alone, r = 0
+    # the ramp's forcing -C at both phases: u_0 + u_1 = 2 and the cost is least at delta = 0: u = (1, 1), x = 0 (r = 0)
+    np.testing.assert_allclose(response.ramp_u, [1.0, 1.0], atol=1e-12)
+    np.testing.assert_allclose(response.ramp_x[:, 0], [0.0, 0.0], atol=1e-12)
+    # a unit d[0] (as w_0 = 0.3 above, scaled): delta = 1/7, u = (-6/7, -1/7), x = (-1/14, 1/14); a unit d[1] mirrors it
+    np.testing.assert_allclose(response.step_u[0, :, 0], [-6 / 7, -1 / 7], atol=1e-12)
+    np.testing.assert_allclose(response.step_x[0, :, 0, 0], [-1 / 14, 1 / 14], atol=1e-12)
+    np.testing.assert_allclose(response.step_u[1, :, 0], [-1 / 7, -6 / 7], atol=1e-12)
+    # every d[p] at once by one: the sum of the two, x unchanged, u = -1 at each phase
+    assert response.const_x.shape == (2, 1, 1) and response.const_u.shape == (2, 1)
+    np.testing.assert_allclose(response.const_x, 0.0, atol=1e-12)
+    np.testing.assert_allclose(response.const_u[:, 0], [-1.0, -1.0], atol=1e-12)
+    # the set point's gradient term scales with q as Q does: the orbit's output is the set point for any q
+    heavy = optimal_orbit_map(model, 2.0 * np.eye(1), 2.0, 0.1)
+    np.testing.assert_allclose(heavy.x_r[:, 0], [1.0, 1.0], atol=1e-12)
 
 
 def test_free_response_of_a_scalar_periodic_loop_by_hand():
@@ -1589,14 +1603,16 @@ def test_mpc_batch_solve_time_stats_by_hand():
     assert all(math.isnan(empty[k]) for k in ("median", "p99", "cpu_median", "cpu_p99", "osqp_fraction", "osqp_cpu_median"))
     # 3 steps of the batch's closed-form part (wall, CPU), shared equally by its 2 episodes; episode 0 ran OSQP at step 1
     ep.shared_times = [(0.2, 0.1), (0.4, 0.3), (0.6, 0.5)]
-    ep.osqp_times = [[(1, 0.05, 0.04)], []]
+    ep.osqp_times = [[(1, 0.05, 0.04), (2, 0.01, 0.02)], []]
     ep.failures[0] = 1
     s0, s1 = batch.solve_time_stats()
-    # episode 0: wall (0.1, 0.2 + 0.05, 0.3), CPU (0.05, 0.15 + 0.04, 0.25); p99 by linear interpolation at 1.98 of 2
-    assert s0["median"] == pytest.approx(0.25) and s0["p99"] == pytest.approx(0.25 + 0.98 * 0.05)
-    assert s0["cpu_median"] == pytest.approx(0.19) and s0["cpu_p99"] == pytest.approx(0.19 + 0.98 * 0.06)
-    assert (s0["steps"], s0["osqp_calls"], s0["failures"]) == (3, 1, 1) and s0["osqp_fraction"] == pytest.approx(1 / 3)
-    assert s0["osqp_cpu_median"] == pytest.approx(0.04) and s0["osqp_cpu_p99"] == pytest.approx(0.04)
+    assert set(s0) == set(empty) == set(s1)
+    # episode 0: wall (0.1, 0.2 + 0.05, 0.3 + 0.01), CPU (0.05, 0.15 + 0.04, 0.25 + 0.02); p99 by linear interpolation
+    # at 1.98 of 2; its two OSQP calls' CPU (0.04, 0.02): median 0.03, p99 at 0.99 of 1
+    assert s0["median"] == pytest.approx(0.25) and s0["p99"] == pytest.approx(0.25 + 0.98 * 0.06)
+    assert s0["cpu_median"] == pytest.approx(0.19) and s0["cpu_p99"] == pytest.approx(0.19 + 0.98 * 0.08)
+    assert (s0["steps"], s0["osqp_calls"], s0["failures"]) == (3, 2, 1) and s0["osqp_fraction"] == pytest.approx(2 / 3)
+    assert s0["osqp_cpu_median"] == pytest.approx(0.03) and s0["osqp_cpu_p99"] == pytest.approx(0.02 + 0.99 * 0.02)
     # episode 1: only its share, no OSQP call
     assert s1["median"] == pytest.approx(0.2) and s1["cpu_p99"] == pytest.approx(0.15 + 0.98 * 0.1)
     assert (s1["osqp_calls"], s1["osqp_fraction"], s1["failures"]) == (0, 0.0, 0) and math.isnan(s1["osqp_cpu_p99"])
@@ -1611,8 +1627,14 @@ def test_mpc_batch_reset_refusals_and_shared_design():
     batch = make_controller("mpc", gym.make("BAUVDive-v0", observation="state")).batch(3)
     batch.reset()
     ep = batch._episodes
+    design = batch.controller.nominal_design
+    assert batch.observes == batch.controller.observes
     assert ep.n == 3 and ep.shared and ep.A.shape[0] == 3 and ep.d.shape == (3, 16, 4)
-    assert not ep.commands.any() and ep.previous is None and ep.warm == [None] * 3
+    np.testing.assert_array_equal(ep.const_x, np.broadcast_to(design.orbit.const_x, (3, *design.orbit.const_x.shape)))
+    np.testing.assert_array_equal(ep.const_u, np.broadcast_to(design.orbit.const_u, (3, *design.orbit.const_u.shape)))
+    assert ep.commands.shape == (3, batch.controller.delay_steps + 1) and not ep.commands.any()
+    assert ep.previous is None and ep.warm == [None] * 3 and ep.osqp_times == [[], [], []]
+    assert len(ep.qps) == 3 and len({id(q) for q in ep.qps}) == 3 and ep.qps[0]._phases is design.qp._phases
     oracle = make_controller("mpc-oracle", gym.make("BAUVDive-v0", observation="state")).batch(2)
     with pytest.raises(ValueError) as err:
         oracle.reset()
@@ -1621,3 +1643,76 @@ def test_mpc_batch_reset_refusals_and_shared_design():
     with pytest.raises(ValueError) as err:
         oracle.reset(gym.make_vec("BAUVDive-v0", num_envs=3, observation="state"))
     assert str(err.value) == "a batch of 2 episodes cannot run on a vector env of num_envs=3"
+    oracle = make_controller("mpc-oracle", gym.make("BAUVDive-v0", observation="state", realism="realistic")).batch(2)
+    vector_env = gym.make_vec("BAUVDive-v0", num_envs=2, observation="state", realism="realistic")
+    vector_env.reset(seed=[10, 11])
+    oracle.reset(vector_env)  # two vehicles, two true plants: the stacked arrays are each episode's own
+    ep = oracle._episodes
+    assert not ep.shared
+    for i in range(2):
+        np.testing.assert_array_equal(ep.B[i], ep.designs[i].model.B)
+    assert not np.array_equal(ep.B[0], ep.B[1])
+
+
+def test_mpc_batch_act_gives_each_episode_the_single_controllers_first_move():
+    pytest.importorskip("osqp")
+    import gymnasium as gym
+
+    from baselines import make_controller
+
+    env = gym.make("BAUVDive-v0", observation="state")
+    controller = make_controller("mpc", env)
+    obs = np.stack([env.reset(seed=s, options={"target": t})[0] for s, t in ((1, 1.0), (2, -3.0))])
+    obs[1, 5:9] += [0.05, -0.02, 0.3, 0.01]  # episode 1 off its rest state (w, q, z, theta)
+    batch = controller.batch(2)  # not reset: act resets it first
+    got = batch.act(obs)
+    assert got.dtype == np.float32 and got.shape == (2,)
+    for i in range(2):
+        controller.reset()
+        np.testing.assert_array_equal(got[i], controller.act(obs[i])[0])
+    assert got[0] != got[1]
+
+
+def _rk4_load(A, forcing_of_t, t0, T, steps=400):
+    """x' = A x + f(t) from x(t0) = 0 over one control step, classical RK4 (an independent integration)."""
+    x, h = np.zeros(A.shape[0]), T / steps
+    for k in range(steps):
+        t = t0 + k * h
+        k1 = A @ x + forcing_of_t(t)
+        k2 = A @ (x + h / 2 * k1) + forcing_of_t(t + h / 2)
+        k3 = A @ (x + h / 2 * k2) + forcing_of_t(t + h / 2)
+        k4 = A @ (x + h * k3) + forcing_of_t(t + h)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return x
+
+
+@pytest.mark.parametrize("plane", ["dive", "yaw"])
+def test_known_load_of_a_wave_and_a_current_against_an_rk4_integration(plane):
+    """D_load[p] = what a wave at the fin frequency, a constant load and a mean current add over one control
+    step from phase p, integrated here with RK4 on the linear model: rows 0, 1 get M^-1 (F(t), M(t)) with
+    F(t) = F_0 + F_w sin(w t + phi), and the current -V_c times A's first column (its first two rows)."""
+    from baselines._periodic_lq import known_load_forcing
+    from bauv_gym.disturbances import DisturbanceDraw
+    from bauv_gym.linearize import linear_model
+    from bauv_gym.params import DivePlant, YawPlant, dive_coefficients, yaw_coefficients
+
+    plant = DivePlant() if plane == "dive" else YawPlant()
+    c = dive_coefficients(plant) if plane == "dive" else yaw_coefficients(plant)
+    inverse = np.array([[c.inv11, c.inv12], [c.inv21, c.inv22]])
+    A, T, w = linear_model(plant).A, 1 / 128, plant.fin_omega
+    draw = DisturbanceDraw(force=2.0, moment=-0.3, wave_force=4.0, wave_moment=0.5, wave_omega=w, wave_phase=0.7,
+                           current_mean=0.2, current_start=0.0)
+
+    def forcing(t, wave=True):
+        f = np.zeros(A.shape[0])
+        sine = math.sin(w * t + 0.7) if wave else 0.0
+        f[:2] = inverse @ [2.0 + 4.0 * sine, -0.3 + 0.5 * sine] - 0.2 * A[:2, 0]
+        return f
+
+    load = known_load_forcing(plant, T, draw)
+    assert load.shape == (16, A.shape[0])
+    for p in (0, 5, 11):
+        np.testing.assert_allclose(load[p], _rk4_load(A, forcing, p * T, T), rtol=1e-9, atol=1e-15)
+    # a wave 0.5 rad/s off the fin frequency is not periodic in the fin period: left out, the rest kept
+    off = known_load_forcing(plant, T, draw._replace(wave_omega=w + 0.5))
+    np.testing.assert_allclose(off[3], _rk4_load(A, lambda t: forcing(t, wave=False), 3 * T, T), rtol=1e-9, atol=1e-15)
