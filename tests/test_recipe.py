@@ -19,7 +19,7 @@ TINY = ["total_timesteps=256", "n_envs=1", "subproc=false", "n_steps=128", "batc
 def test_every_shipped_model_has_a_recipe():
     shipped = sorted(d for d in os.listdir(os.path.join(ROOT, "agents", "models"))
                      if os.path.isfile(os.path.join(ROOT, "agents", "models", d, "model.zip")))
-    assert set(shipped) <= set(RECIPES) | set(TUNE_RECIPES) and set(RECIPES) <= set(shipped)
+    assert shipped == sorted({**RECIPES, **TUNE_RECIPES})
     for name, path in {**RECIPES, **TUNE_RECIPES}.items():
         with open(os.path.join(ROOT, path)) as fh:
             assert json.load(fh)["model"] == f"agents/models/{name}"
