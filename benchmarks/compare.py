@@ -66,7 +66,7 @@ class PolicySpec:
     default: bool = True  # in the run unless --policies names others
     upper_bound: bool = False  # an oracle: shown next to the others, never ranked
     tuned_row: str | None = None  # baselines.tuned row: the design tuned for the track (TUNED_FOR), on top of `design`
-    reference: bool = False  # thesis settings of a controller that has a tuned row: shown, ranked through its tuned row
+    reference: bool = False  # thesis (or default) settings of a controller that has a tuned row: shown, ranked through its tuned row
     # (track, k): on that track only the first k cases of each env configuration (a documented subset, for cost)
     subset: tuple[tuple[str, int], ...] = ()
     # a multi-seed agent (SEED_MODEL_DIRS): every training seed runs every case; the tables show the shipped
@@ -94,7 +94,8 @@ POLICIES = (
     # realistic track: OSQP runs on most steps (the rate limit binds under sensor noise), 2-4 s of controller
     # CPU an episode (python -m benchmarks.mpc_check --cost --per-group 2 --tracks realistic, at 98f4e33),
     # so there the MPCs run a subset: the first 10 cases of each fin frequency, 20 per plane
-    PolicySpec("mpc", "mpc", subset=(("realistic", 10),)),
+    PolicySpec("mpc", "mpc", subset=(("realistic", 10),), reference=True),
+    PolicySpec("mpc tuned", "mpc", tuned_row="mpc", subset=(("realistic", 10),)),
     PolicySpec("mpc-oracle (true plant; upper bound)", "mpc-oracle", upper_bound=True, subset=(("realistic", 10),)),
 )
 POLICY_ORDER = [p.label for p in POLICIES]

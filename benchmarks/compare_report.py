@@ -227,7 +227,7 @@ def track_tables(aggs: list[dict], ranks: list[dict], track: str, details: bool 
                       f"| {_f(a['cvar10_rms_error_steady'] * e)} | {m['reached_5pct']['mean'] * 100:.0f} % "
                       f"| {_f(m['rms_beta']['mean'] * d)} | {_f(m['rms_beta_rate']['mean'] * d)} "
                       f"| {_f(m['beta_p2p_steady']['median'] * d)} | {_f(m['beta_p5']['mean'] * d)}..{_f(m['beta_p95']['mean'] * d)} |\n")
-        buf.write("\nRanking (`>`: 95 % CIs apart, `~`: they overlap; thesis settings that have a tuned row, and upper "
+        buf.write("\nRanking (`>`: 95 % CIs apart, `~`: they overlap; thesis (or default) settings that have a tuned row, and upper "
                   "bounds, are shown for reference and not ranked):\n\n")
         for r in ranks:
             if r["track"] == track and r["env_id"] == env_id:
@@ -363,7 +363,7 @@ def readme_section(aggs: list[dict], ranks: list[dict], settings: dict, seed_agg
                   f"95 % stratified-bootstrap CI ({_seed_method(seed_aggs)}), each seed scored on the track's episodes:\n\n")
         buf.write(seed_table(seed_aggs, "", with_track=True))
     buf.write("\nIn one line per track and plane (computed from the table; among the ranked rows: the tuned ones stand for "
-              "their controller, thesis settings and upper bounds are for reference):\n\n")
+              "their controller, thesis (or default) settings and upper bounds are for reference):\n\n")
     for track in TRACKS:
         for env_id in ENV_IDS:
             v = verdict(aggs, track, env_id)
