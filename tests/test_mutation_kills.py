@@ -1716,3 +1716,150 @@ def test_known_load_of_a_wave_and_a_current_against_an_rk4_integration(plane):
     # a wave 0.5 rad/s off the fin frequency is not periodic in the fin period: left out, the rest kept
     off = known_load_forcing(plant, T, draw._replace(wave_omega=w + 0.5))
     np.testing.assert_allclose(off[3], _rk4_load(A, lambda t: forcing(t, wave=False), 3 * T, T), rtol=1e-9, atol=1e-15)
+
+
+# ----- baselines/_mpc_qp.py (run 4) -----
+def _horizon_cost(model, Q, r, P_end, p0, dx0, du):
+    """sum_k dx_k' Q dx_k + r du_k^2 + dx_N' P_end dx_N along dx_{k+1} = A[p] dx_k + B[p] du_k (p = p0 + k mod P)."""
+    steps = model.B.shape[0]
+    x, cost = np.array(dx0, dtype=float), 0.0
+    for k, u in enumerate(du):
+        p = (p0 + k) % steps
+        cost += x @ Q @ x + r * u * u
+        x = model.A[p] @ x + model.B[p] * u
+    return cost + x @ P_end @ x
+
+
+def _states_along(model, p0, dx0, du):
+    steps = model.B.shape[0]
+    xs, x = [np.array(dx0, dtype=float)], np.array(dx0, dtype=float)
+    for k, u in enumerate(du):
+        x = model.A[(p0 + k) % steps] @ x + model.B[(p0 + k) % steps] * u
+        xs.append(x)
+    return np.array(xs)
+
+
+def _brute_force_qp(model, Q, r, P_end, p0, dx0, rows):
+    """The exact minimiser of the horizon cost over du subject to lo <= a . du + c <= hi for each (a, c, lo, hi) in
+    `rows`, by trying every set of active bounds (the convex QP's optimum is one of these candidates)."""
+    import itertools
+
+    N = len(rows[0][0])
+    basis = np.eye(N)
+    c0 = _horizon_cost(model, Q, r, P_end, p0, dx0, np.zeros(N))
+    # the cost is quadratic in du: read H and f off exact evaluations (J(e_i), J(e_i + e_j), J(0))
+    single = [_horizon_cost(model, Q, r, P_end, p0, dx0, e) for e in basis]
+    H = np.array([[(_horizon_cost(model, Q, r, P_end, p0, dx0, basis[i] + basis[j]) - single[i] - single[j] + c0) / 2
+                   for j in range(N)] for i in range(N)])
+    f = np.array([(single[i] - c0 - H[i, i]) / 2 for i in range(N)])  # J = du'H du + 2 f'du + c0
+    best, best_cost = None, math.inf
+    for active in itertools.product((None, 0, 1), repeat=len(rows)):
+        A_eq = [row[0] for row, a in zip(rows, active) if a is not None]
+        b_eq = [(row[2] if a == 0 else row[3]) - row[1] for row, a in zip(rows, active) if a is not None]
+        k = len(A_eq)
+        kkt = np.zeros((N + k, N + k))
+        kkt[:N, :N] = 2 * H
+        if k:
+            kkt[:N, N:], kkt[N:, :N] = np.array(A_eq).T, np.array(A_eq)
+        rhs = np.concatenate([-2 * f, b_eq])
+        try:
+            du = np.linalg.solve(kkt, rhs)[:N]
+        except np.linalg.LinAlgError:
+            continue
+        if all(lo - 1e-12 <= a @ du + c <= hi + 1e-12 for a, c, lo, hi in rows):
+            cost = du @ H @ du + 2 * f @ du
+            if cost < best_cost - 1e-15:
+                best, best_cost = du, cost
+    return best
+
+
+def _linear_rows_of_state(model, p0, dx0, N, k, index):
+    """(a, c) with dx_k[index] = a . du + c."""
+    c = _states_along(model, p0, dx0, np.zeros(N))[k][index]
+    a = np.array([_states_along(model, p0, dx0, e)[k][index] - c for e in np.eye(N)])
+    return a, c
+
+
+@pytest.mark.parametrize("prestabilised", [True, False])
+def test_condensed_qp_moves_are_the_constrained_optimum(prestabilised, monkeypatch):
+    """The QP (bounds on the moves; the soft envelope binding, or not) against an exact active-set search on
+    the uncondensed horizon cost, for a scalar periodic plant with b alternating 1, 0.5, from both start phases.
+    The iteration budget is raised so that OSQP converges: the optimum is what is checked here."""
+    pytest.importorskip("osqp")
+    from baselines import _mpc_qp
+    from baselines._periodic_lq import periodic_gains, periodic_riccati
+
+    monkeypatch.setattr(_mpc_qp, "ITERATION_BUDGET", 5000)
+    model = _scalar_model(a=1.05, b=(1.0, 0.5))
+    Q, r, N, limit = np.eye(1), 0.5, 3, 0.4
+    P = periodic_riccati(model, Q, r)
+    K = periodic_gains(model, P, r)
+    # (start phase, dx0, orbit moves, orbit state at k = N, envelope, does the envelope bind)
+    for p0, dx0, u_orbit, x_end, e_max, binds in ((0, 1.0, [0.1, -0.1, 0.0], 0.2, 0.25, True),
+                                                   (1, -0.6, [0.0, 0.05, 0.1], -0.3, 5.0, False)):
+        qp = _mpc_qp.CondensedQP(model, P, K, Q, r, N, limit, None, np.array([e_max]), N, 1e-10, prestabilised=prestabilised)
+        x_orbit = np.zeros((N + 1, 1))
+        x_orbit[N, 0] = x_end
+        rows = [(e, u_orbit[k], -limit, limit) for k, e in enumerate(np.eye(N))]  # |u_orbit + du| <= limit
+        a, c = _linear_rows_of_state(model, p0, [dx0], N, N, 0)
+        rows.append((a / e_max, (c + x_end) / e_max, -1.0, 1.0))  # |x_orbit + dx| <= e_max at k = N
+        expected = _brute_force_qp(model, Q, r, P[(p0 + N) % 2], p0, [dx0], rows)
+        du, ok = qp.solve(p0, np.array([dx0]), x_orbit, np.array(u_orbit), None)
+        assert ok
+        np.testing.assert_allclose(du, expected, atol=1e-6)
+        assert np.max(np.abs(np.array(u_orbit) + du)) == pytest.approx(limit, abs=1e-6)  # a move bound binds
+        assert (abs(a @ du + c + x_end) == pytest.approx(e_max, abs=1e-6)) == binds
+        # warm-started from its own answer, the same point gives the same moves; the warm starts' shapes
+        again, ok = qp.solve(p0, np.array([dx0]), x_orbit, np.array(u_orbit), (qp.last_v.copy(), qp.last_y.copy()))
+        np.testing.assert_allclose(again, expected, atol=1e-6)
+        for warm in (qp.shifted_warm_start(), qp.free_warm_start(du)):
+            assert warm[0].shape == (N + 1,) and warm[1].shape == (qp.n_rows,)
+
+
+def test_condensed_qp_warm_starts_by_hand():
+    pytest.importorskip("osqp")
+    from baselines._mpc_qp import SLACK_LINEAR, CondensedQP
+    from baselines._periodic_lq import periodic_gains, periodic_riccati
+
+    model = _scalar_model()
+    P = periodic_riccati(model, np.eye(1), 1.0)
+    K = periodic_gains(model, P, 1.0)
+    for prestabilised in (True, False):
+        qp = CondensedQP(model, P, K, np.eye(1), 1.0, 3, 0.5, None, np.array([1.0]), 3, 1e-8, prestabilised=prestabilised)
+        x, y = qp.free_warm_start(np.array([0.1, 0.2, 0.3]))
+        # prestabilised moves: v = 0 is the free optimum; plain: the free moves; the slack 0; only the slack row's dual set
+        np.testing.assert_array_equal(x, [0.0, 0.0, 0.0, 0.0] if prestabilised else [0.1, 0.2, 0.3, 0.0])
+        np.testing.assert_array_equal(y, [0.0] * (qp.n_rows - 1) + [-SLACK_LINEAR])
+    qp.last_v = np.array([1.0, 2.0, 3.0, 9.0])
+    qp.last_y = np.arange(qp.n_rows, dtype=float)
+    x, y = qp.shifted_warm_start()
+    np.testing.assert_array_equal(x, [2.0, 3.0, 0.0, 9.0])  # moves shift one step on, the new last move 0, the slack kept
+    # the 3 move rows shift (the last keeps its own), the envelope and slack rows keep theirs
+    np.testing.assert_array_equal(y, [1.0, 2.0, 2.0] + list(range(3, qp.n_rows)))
+
+
+def test_condensed_qp_with_an_angle_limit_is_the_constrained_optimum():
+    """The rate-augmented plant ([x; beta], input dbeta) with |beta_k| <= angle_limit on the angle rows."""
+    pytest.importorskip("osqp")
+    from baselines._mpc_qp import CondensedQP
+    from baselines._periodic_lq import periodic_gains, periodic_riccati, rate_augmented
+
+    model = rate_augmented(_scalar_model(a=1.05, b=(1.0, 0.5)))
+    Q, r, N = np.diag([1.0, 0.0]), 0.5, 3
+    P = periodic_riccati(model, Q, r)
+    K = periodic_gains(model, P, r)
+    rate, angle = 0.5, 0.35
+    qp = CondensedQP(model, P, K, Q, r, N, rate, angle, np.array([50.0]), N, 1e-10)
+    p0, dx0, u_orbit = 1, np.array([1.0, 0.1]), np.zeros(N)
+    x_orbit = np.zeros((N + 1, 2))
+    x_orbit[1:, 1] = 0.05  # the orbit's own angle along the horizon
+    rows = [(e, 0.0, -rate, rate) for e in np.eye(N)]
+    for k in range(1, N + 1):
+        a, c = _linear_rows_of_state(model, p0, dx0, N, k, 1)
+        rows.append((a, c + 0.05, -angle, angle))
+    expected = _brute_force_qp(model, Q, r, P[(p0 + N) % 2], p0, dx0, rows)
+    du, ok = qp.solve(p0, dx0, x_orbit, u_orbit, None)
+    assert ok
+    np.testing.assert_allclose(du, expected, atol=1e-6)
+    angles = _states_along(model, p0, dx0, du)[1:, 1] + 0.05
+    assert np.max(np.abs(angles)) == pytest.approx(angle, abs=1e-6)  # the angle limit binds
