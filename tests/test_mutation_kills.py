@@ -1863,3 +1863,52 @@ def test_condensed_qp_with_an_angle_limit_is_the_constrained_optimum():
     np.testing.assert_allclose(du, expected, atol=1e-6)
     angles = _states_along(model, p0, dx0, du)[1:, 1] + 0.05
     assert np.max(np.abs(angles)) == pytest.approx(angle, abs=1e-6)  # the angle limit binds
+
+
+@pytest.mark.parametrize("prestabilised", [True, False])
+def test_condensed_qp_trades_the_moves_off_against_a_binding_envelope(prestabilised, monkeypatch, capfd):
+    """Only the soft envelope binds (the move bounds are far away), on a plant with three phases (b = 1, 0.5, 0.8)
+    and a 2-step horizon: the optimum then depends on every move's weight and on the cost-to-go at phase p0 + 2."""
+    pytest.importorskip("osqp")
+    from baselines import _mpc_qp
+    from baselines._periodic_lq import periodic_gains, periodic_riccati
+
+    monkeypatch.setattr(_mpc_qp, "ITERATION_BUDGET", 5000)
+    model = _scalar_model(steps=3, a=1.05, b=(1.0, 0.5, 0.8), d=(0.0, 0.0, 0.0))
+    Q, r, N, limit = np.eye(1), 0.5, 2, 10.0
+    P = periodic_riccati(model, Q, r)
+    K = periodic_gains(model, P, r)
+    for p0, dx0, x_end in ((1, 1.0, 0.2), (2, -0.8, -0.1)):
+        x_orbit = np.zeros((N + 1, 1))
+        x_orbit[N, 0] = x_end
+        rows = [(e, 0.0, -limit, limit) for e in np.eye(N)]
+        a, c = _linear_rows_of_state(model, p0, [dx0], N, N, 0)
+        free = _brute_force_qp(model, Q, r, P[(p0 + N) % 3], p0, [dx0], rows)
+        e_max = 0.5 * abs(a @ free + c + x_end)  # half the unconstrained optimum's excursion: the envelope binds
+        rows.append((a / e_max, (c + x_end) / e_max, -1.0, 1.0))
+        expected = _brute_force_qp(model, Q, r, P[(p0 + N) % 3], p0, [dx0], rows)
+        qp = _mpc_qp.CondensedQP(model, P, K, Q, r, N, limit, None, np.array([e_max]), N, 1e-10, prestabilised=prestabilised)
+        qp.set_up(p0, envelope=True)  # both of the phase's solvers, before the step
+        assert set(qp.solvers) == {(p0, True), (p0, False)}
+        du, ok = qp.solve(p0, np.array([dx0]), x_orbit, np.zeros(N), None)
+        assert ok and abs(a @ du + c + x_end) == pytest.approx(e_max, abs=1e-7)
+        np.testing.assert_allclose(du, expected, atol=1e-7)
+    assert capfd.readouterr().out == ""  # OSQP set up quiet
+
+
+def test_condensed_qp_cut_short_by_the_iteration_budget_returns_its_last_iterate():
+    """The binding-envelope case of the first QP test takes about 270 ADMM iterations; within the default
+    budget of 150 the solve stops early, is reported not ok, and its moves are close to the optimum."""
+    pytest.importorskip("osqp")
+    from baselines._mpc_qp import CondensedQP
+    from baselines._periodic_lq import periodic_gains, periodic_riccati
+
+    model = _scalar_model(a=1.05, b=(1.0, 0.5))
+    Q, r, N = np.eye(1), 0.5, 3
+    P = periodic_riccati(model, Q, r)
+    qp = CondensedQP(model, P, periodic_gains(model, P, r), Q, r, N, 0.4, None, np.array([0.25]), N, 1e-10)
+    x_orbit = np.zeros((N + 1, 1))
+    x_orbit[N, 0] = 0.2
+    du, ok = qp.solve(0, np.array([1.0]), x_orbit, np.array([0.1, -0.1, 0.0]), None)
+    assert not ok and qp.last_info[0] == "maximum iterations reached" and qp.last_info[1] == 150
+    np.testing.assert_allclose(du, [-0.5, -0.3, -0.398875], atol=1e-3)
