@@ -22,7 +22,8 @@ OSQP_SETTINGS = {"verbose": False, "warm_starting": True, "polishing": False, "c
 # ADMM iterations a step may spend over its QP stages (the bounds-only solve, then the full one if the
 # envelope binds; each gets at least MIN_ITERATIONS): a bound on the per-step solve time that does not
 # depend on the machine's load. A solve cut short uses OSQP's last iterate, counted in `solver_failures`;
-# the applied command is clipped to the bias and rate limits in any case.
+# one with no usable iterate (infeasible, non-finite) falls back to v = 0 (the periodic LQR move for
+# prestabilised moves), counted too; the applied command is clipped to the bias and rate limits in any case.
 ITERATION_BUDGET, MIN_ITERATIONS = 150, 30
 INSTALL_HINT = 'the "mpc" controllers need the OSQP solver: pip install "bauv_gym[mpc]" (or pip install osqp)'
 
@@ -81,6 +82,10 @@ class CondensedQP:
         self._phases: dict[int, _PhaseQP] = {}  # shared by spawned instances
         self.solvers: dict[int, Any] = {}  # own
         self._osqp_solved = osqp.SolverStatus.OSQP_SOLVED
+        # an iterate worth applying: solved, solved inaccurate, cut short by the budget (never an
+        # infeasibility certificate; a solve without one falls back to v = 0, `solve`)
+        status = osqp.SolverStatus
+        self._osqp_usable = (status.OSQP_SOLVED, status.OSQP_SOLVED_INACCURATE, status.OSQP_MAX_ITER_REACHED)
         self.last_info: tuple[str, int] = ("", 0)
         self.last_v = np.zeros(horizon + 1)
         self.last_y = self.cold_dual()
@@ -146,7 +151,8 @@ class CondensedQP:
         if self.angle_limit is not None:
             blocks.append([np.vstack([Gams[k][-1] for k in range(1, N + 1)]), np.zeros((N, 1))])
             Phi_angle = np.vstack([Phis[k][-1] for k in range(1, N + 1)])
-        blocks += [[G, -ones], [G, ones], [np.zeros((1, N)), np.ones((1, 1))]]
+        # the envelope rows relax with s: G v + s >= -1 - free_x (lower row), G v - s <= 1 - free_x (upper row)
+        blocks += [[G, ones], [G, -ones], [np.zeros((1, N)), np.ones((1, 1))]]
         return _PhaseQP(Mx, Mv, Phi_rows, Phi_angle, linear, hessian, sp.csc_matrix(np.block(blocks)), G)
 
     def _solver(self, p0: int, box: bool = False):
@@ -177,8 +183,9 @@ class CondensedQP:
         solver.warm_start(x=warm[0], y=warm[1])
         result = solver.solve(raise_error=False)
         self.last_info = (result.info.status, self.last_info[1] + result.info.iter)
-        finite = result.x is not None and np.all(np.isfinite(result.x)) and np.all(np.isfinite(result.y))
-        return (result if finite else None), result.info.status_val == self._osqp_solved
+        usable = (result.info.status_val in self._osqp_usable and result.x is not None
+                  and np.all(np.isfinite(result.x)) and np.all(np.isfinite(result.y)))
+        return (result if usable else None), result.info.status_val == self._osqp_solved
 
     def solve(self, p0: int, dx0: np.ndarray, x_orbit: np.ndarray, u_orbit: np.ndarray,
               warm: tuple[np.ndarray, np.ndarray] | None, envelope: bool = False) -> tuple[np.ndarray, bool]:

@@ -273,7 +273,7 @@ class ModelPredictiveController(Controller):
 
     @property
     def solver_failures(self) -> int:
-        """Non-converged OSQP solves (their last iterate was used) since the last reset."""
+        """Non-converged OSQP solves (their last iterate was used; v = 0 where none was usable) since the last reset."""
         return int(self._episodes.failures[0])
 
     def solve_time_stats(self) -> dict[str, float]:
@@ -363,7 +363,7 @@ class ModelPredictiveController(Controller):
             wall_i, cpu_i = time.perf_counter(), time.thread_time()
             du, ok = member_qp.solve(int(p0[i]), dx0[i], x_along[i], u_along[i], warm, not envelope_ok[i])
             ep.osqp_times[i].append((step_number, time.perf_counter() - wall_i, time.thread_time() - cpu_i))
-            du0[i] = du[0]  # not solved to tolerance: OSQP's last iterate (v = 0 if not finite), counted
+            du0[i] = du[0]  # not solved to tolerance: OSQP's last iterate (v = 0 if none usable: infeasible, not finite), counted
             ep.failures[i] += not ok
             ep.warm[i] = member_qp.shifted_warm_start()
         for i in np.flatnonzero(feasible):

@@ -359,3 +359,52 @@ def test_rate_weight_auto_follows_the_declared_sensor_noise(osqp):
     for bad in ("high", -1.0):
         with pytest.raises(ValueError, match="rate_weight"):
             make_controller("mpc", noisy, rate_weight=bad)
+
+
+def _scalar_qp(monkeypatch, budget, horizon, input_limit, angle_limit, envelope, eps, prestabilised=True):
+    """A hand-checkable CondensedQP: x' = 1.05 x + b[p] u, b = (1, 0.5); with `angle_limit`, the
+    rate-augmented pair (x, angle), angle' = angle + u and x' = 1.05 x + b[p] angle."""
+    from baselines import _mpc_qp
+
+    monkeypatch.setattr(_mpc_qp, "ITERATION_BUDGET", budget)
+    if angle_limit is None:
+        A, B = np.full((2, 1, 1), 1.05), np.array([[1.0], [0.5]])
+    else:
+        A = np.array([[[1.05, 1.0], [0.0, 1.0]], [[1.05, 0.5], [0.0, 1.0]]])
+        B = np.array([[0.0, 1.0], [0.0, 1.0]])
+    model = PeriodicModel(A, B, np.zeros_like(B), np.eye(A.shape[1])[0], 0.5)
+    Q = np.eye(A.shape[1])
+    riccati = periodic_riccati(model, Q, 0.5)
+    return _mpc_qp.CondensedQP(model, riccati, periodic_gains(model, riccati, 0.5), Q, 0.5, horizon, input_limit,
+                               angle_limit, np.array(envelope), horizon, eps, prestabilised)
+
+
+@pytest.mark.parametrize("prestabilised", [True, False])
+def test_envelope_out_of_reach_is_met_with_positive_slack(osqp, monkeypatch, prestabilised):
+    """Regression: the slack entered the envelope rows with the wrong sign (s >= 0 tightened them), so an
+    envelope out of reach made the QP primal infeasible and `solve` returned OSQP's certificate (~2e9).
+    By hand: from dx0 = -1.5 at phase 1 (b = 0.5, 1, 0.5) the largest moves u = (0.4, 0.4, 0.4)
+    (du = 0.4 - u_orbit = (0.4, 0.35, 0.3)) reach x_3 = -0.3 + 1.05^3 (-1.5) + 1.05^2 0.2 + 1.05 0.35 + 0.15
+    = -1.2984375, beyond the envelope 1.2: every move at its bound (the 1e4 slack price dominates)
+    and s = 1.2984375 / 1.2 - 1 = 0.08203125."""
+    qp = _scalar_qp(monkeypatch, 20000, 3, 0.4, None, [1.2], 1e-9, prestabilised)
+    x_orbit = np.zeros((4, 1))
+    x_orbit[3, 0] = -0.3
+    u_orbit = np.array([0.0, 0.05, 0.1])
+    du, ok = qp.solve(1, np.array([-1.5]), x_orbit, u_orbit, None)
+    assert qp.last_info[0] != "primal infeasible"
+    np.testing.assert_allclose(du, [0.4, 0.35, 0.3], atol=1e-5)
+    assert np.all(np.abs(u_orbit + du) <= 0.4 + 1e-5)
+    assert qp.last_v[-1] == pytest.approx(1.2984375 / 1.2 - 1.0, abs=1e-5)
+
+
+def test_no_usable_solution_falls_back_to_the_lqr_move(osqp, monkeypatch):
+    """A genuinely infeasible hard set (the angle 0.3 cannot come within its limit 0.1 at rate 0.05 per
+    step): OSQP's infeasibility certificate is not applied; the move is v = 0's, the periodic LQR move
+    -K dx0, and the solve is reported as failed (counted in `solver_failures`)."""
+    qp = _scalar_qp(monkeypatch, 5000, 4, 0.05, 0.1, [10.0], 1e-6)
+    dx0 = np.array([0.0, 0.3])
+    du, ok = qp.solve(0, dx0, np.zeros((5, 2)), np.zeros(4), None)
+    assert "infeasible" in qp.last_info[0] and not ok
+    np.testing.assert_allclose(du, qp.phase(0).Mx @ dx0)
+    assert du[0] == pytest.approx(-qp.gains[0] @ dx0)
