@@ -1912,3 +1912,273 @@ def test_condensed_qp_cut_short_by_the_iteration_budget_returns_its_last_iterate
     du, ok = qp.solve(0, np.array([1.0]), x_orbit, np.array([0.1, -0.1, 0.0]), None)
     assert not ok and qp.last_info[0] == "maximum iterations reached" and qp.last_info[1] == 150
     np.testing.assert_allclose(du, [-0.5, -0.3, -0.398875], atol=1e-3)
+
+
+# ----- run 5: stepping.vector_step in plain Python (the compiled kernel's source; with the JIT off nothing else runs it) -----
+_RUN5_FEATURES = {  # every realism feature on, drawn per episode (as tests/test_vector.py's ALL_FEATURES)
+    "actuator_delay_steps": 3, "actuator_rate_limit": 4.0, "actuator_time_constant": 0.05, "sensor_bias_std": 0.01,
+    "disturbance": {"force": (-2.0, 2.0), "moment": (-0.2, 0.2),
+                    "wave": {"force": (0.0, 5.0), "moment": (0.0, 0.5), "frequency": (0.5, 9.0), "phase": (-3.0, 3.0)},
+                    "current": {"speed": (-0.05, 0.05), "std": 0.02, "time_constant": 3.0}},
+}
+
+
+@pytest.mark.parametrize("env_id, kwargs", [
+    ("BAUVDive-v0", {**_RUN5_FEATURES, "observation": "state", "episode_duration": 0.3}),
+    ("BAUVYaw-v0", {**_RUN5_FEATURES, "control_period": 0.011, "reference": "sinusoidal", "episode_duration": 0.25}),
+    ("BAUVDive-v0", {"model": "linear", "actuator_delay_steps": 2, "sensor_noise_std": 0.02, "episode_duration": 0.25}),
+])
+def test_python_vector_step_equals_batch_step(env_id, kwargs):
+    """stepping.vector_step (the loop numba compiles), run as plain Python, == stepping.batch_step (the numpy path) to
+    rounding (1e-9 relative; the flags exactly): obs, reward, flags, every info row and the state, through autoresets (|beta| up to 1.3 rad > beta_max, so the clip
+    and the clipped counter act) over 40 steps of 3 vehicles (episodes of 23 to 31 steps end inside)."""
+    import gymnasium as gym
+
+    import bauv_gym  # noqa: F401
+    from bauv_gym import accel, dynamics, stepping
+
+    rates, derivatives = {"BAUVDive-v0": (dynamics.dive_rates, dynamics.dive_derivatives),
+                          "BAUVYaw-v0": (dynamics.yaw_rates, dynamics.yaw_derivatives)}[env_id]
+
+    def python_kernel(*args):
+        with np.errstate(over="ignore", invalid="ignore"):
+            return stepping.vector_step(rates, *args)
+
+    envs = []
+    for kernel in (python_kernel, accel.vector_step_kernel(derivatives, jit=False)):
+        vector = gym.make_vec(env_id, num_envs=3, **kwargs).unwrapped
+        vector._step_kernel = kernel
+        envs.append(vector)
+    rng = np.random.default_rng(11)
+    first = [env.reset(seed=3)[0] for env in envs]
+    np.testing.assert_array_equal(first[0], first[1])
+    ends = clipped = 0
+    for step in range(40):
+        actions = rng.uniform(-1.3, 1.3, size=(3, 1))
+        (o1, r1, te1, tr1, i1), (o2, r2, te2, tr2, i2) = (env.step(actions) for env in envs)
+        np.testing.assert_array_equal(te1, te2, err_msg=f"step {step}")
+        np.testing.assert_array_equal(tr1, tr2, err_msg=f"step {step}")
+        for a, b in ((o1, o2), (r1, r2), (envs[0].state, envs[1].state)):  # scalar Python and numpy arrays may round apart
+            np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12, err_msg=f"step {step}")
+        for key in stepping.INFO_ROWS:
+            np.testing.assert_allclose(i1[key], i2[key], rtol=1e-9, atol=1e-12, err_msg=f"step {step} {key}")
+        np.testing.assert_array_equal(envs[0]._clipped_actions, envs[1]._clipped_actions)
+        ends += int(np.sum(te1 | tr1))
+        clipped += int(envs[0]._clipped_actions.sum())
+    assert ends >= 3 and clipped > 0
+
+
+# ----- run 5: linearize -----
+def test_dive_linear_model_with_an_offset_centre_of_gravity_matches_finite_differences():
+    """eq. 2.3 with x_G = 0.05 m (the thesis dive vehicle has x_G = 0, so the m x_G U term of the pitch row vanishes there):
+    the analytic Jacobian == central differences of dive_derivatives at the origin."""
+    from bauv_gym.dynamics import dive_derivatives
+    from bauv_gym.linearize import linear_model
+    from bauv_gym.params import DiveHull, DivePlant, dive_coefficients
+
+    plant = DivePlant(hull=DiveHull(x_g=0.05))
+    c = dive_coefficients(plant)
+    A = linear_model(plant).A
+    eps = 1e-6
+    for i in range(4):
+        dx = np.zeros(4)
+        dx[i] = eps
+        column = (dive_derivatives(dx, 0.0, 0.0, c) - dive_derivatives(-dx, 0.0, 0.0, c)) / (2 * eps)
+        np.testing.assert_allclose(A[:, i], column, rtol=1e-6, atol=1e-9)
+    # the pitch row's q entry carries -m x_G U: it moves when x_G does (inv is nearly diagonal, so by about m x_G U / I_y)
+    assert abs(A[1, 1] - linear_model(DivePlant()).A[1, 1]) > 1e-3
+
+
+def test_output_rows_pick_depth_and_yaw_alone():
+    # dive state (w, q, z, theta): y = z; yaw state (v, r, psi): y = psi
+    from bauv_gym.linearize import linear_model
+    from bauv_gym.params import DivePlant, YawPlant
+
+    assert linear_model(DivePlant()).C.tolist() == [0.0, 0.0, 1.0, 0.0]
+    assert linear_model(YawPlant()).C.tolist() == [0.0, 0.0, 1.0]
+
+
+def test_linear_model_refuses_other_plants_naming_the_type():
+    from bauv_gym.linearize import linear_model
+
+    with pytest.raises(TypeError, match=r"^expected DivePlant or YawPlant, got dict$"):
+        linear_model({})
+
+
+def test_exosystem_hold_broadcasts_a_batched_forcing_against_a_shared_one():
+    """forcing_a with a vehicle axis (2, n, k) and forcing_b without (n, k), and the other way round: each vehicle's
+    transition == the unbatched call with its own forcing (a scalar plant a = -1 driven by 3 Fourier terms)."""
+    from bauv_gym.linearize import exosystem_hold, harmonic_generator
+
+    A = np.array([[-1.0]])
+    S = harmonic_generator(2.0)[:3, :3]  # (1, sin 2t, cos 2t)
+    fa = np.array([[[1.0, 0.5, 0.0]], [[0.0, 0.0, 2.0]]])  # (2, 1, 3)
+    fb = np.array([[0.0, 1.0, -1.0]])  # (1, 3)
+    for batched_first in (True, False):
+        a, b = (fa, fb) if batched_first else (fb, fa)
+        out = exosystem_hold(A, a, b, S, 0.3)
+        assert out.A_d.shape == (2, 1, 1) and out.G_a.shape == (2, 1, 3) and out.G_b.shape == (2, 1, 3)
+        for v in range(2):
+            one = exosystem_hold(A, a[v] if batched_first else a, b if batched_first else b[v], S, 0.3)
+            np.testing.assert_allclose(out.G_a[v], one.G_a, rtol=1e-13, atol=1e-15)
+            np.testing.assert_allclose(out.G_b[v], one.G_b, rtol=1e-13, atol=1e-15)
+            np.testing.assert_allclose(out.A_d[v], [[np.exp(-0.3)]], rtol=1e-13)
+
+
+def test_hold_cache_drops_the_least_recently_used_not_the_newest(monkeypatch):
+    """HOLD_CACHE_SIZE + 1 different periods: the first one asked for is dropped, the newest is kept (asked again: no new
+    exponential)."""
+    import scipy.linalg
+
+    from bauv_gym import linearize
+    from bauv_gym.params import DivePlant
+
+    calls = []
+    expm = scipy.linalg.expm
+    monkeypatch.setattr(scipy.linalg, "expm", lambda m: calls.append(1) or expm(m))
+    monkeypatch.setattr(linearize, "_HOLD_CACHE", type(linearize._HOLD_CACHE)())
+    plant = DivePlant()
+    periods = [0.01 * (k + 1) for k in range(linearize.HOLD_CACHE_SIZE + 1)]
+    for T in periods:
+        linearize.sampled_model(plant, T)
+    assert len(calls) == len(periods)
+    linearize.sampled_model(plant, periods[-1])  # the newest: a look-up
+    assert len(calls) == len(periods)
+    linearize.sampled_model(plant, periods[1])  # the second oldest: still there
+    assert len(calls) == len(periods)
+    linearize.sampled_model(plant, periods[0])  # the oldest: dropped, computed again
+    assert len(calls) == len(periods) + 1
+
+
+def test_sampled_model_defaults_start_at_phase_zero_and_one_fin_period():
+    """At 2.5 Hz one second is 2.5 fin periods (phi(1 s) != phi(0)): the default start time is 0; the default period is
+    1 / f = 0.4 s and the returned period is the one used."""
+    from bauv_gym.linearize import sampled_model
+    from bauv_gym.params import DivePlant
+
+    plant = DivePlant(fin_frequency=2.5)
+    default, at_zero, at_one = sampled_model(plant), sampled_model(plant, 0.4, 0.0), sampled_model(plant, 0.4, 1.0)
+    np.testing.assert_array_equal(default.B_d, at_zero.B_d)
+    np.testing.assert_array_equal(default.D_d, at_zero.D_d)
+    assert not np.allclose(at_one.D_d, at_zero.D_d)
+    assert default.period == 0.4 and sampled_model(plant, 0.01).period == 0.01
+
+
+def test_sampled_model_refuses_a_zero_or_negative_period():
+    from bauv_gym.linearize import sampled_model
+    from bauv_gym.params import DivePlant
+
+    for period, shown in ((0.0, "0.0"), (-0.1, "-0.1")):
+        with pytest.raises(ValueError, match=rf"^period must be > 0, got {shown}$"):
+            sampled_model(DivePlant(), period)
+
+
+# ----- run 5: stepping -----
+def test_end_fin_load_reads_the_last_stage():
+    """5 stages whose angles differ (a rate-limited fin moves within a step): the end load is the last row's at the last
+    stage's angle. Row 4 = (f_a, f_b, m_a, m_b) = (1, 2, 3, 4), beta = 0.5: f = 1 + 0.5 * 2 = 2, m = 3 + 0.5 * 4 = 5;
+    both fins with d_cg = 0.1: f_p = -2 * 2 = -4, m_p = 2 (0.1 * 2 + 5) = 10.4."""
+    from bauv_gym.stepping import end_fin_load
+
+    inputs = np.zeros((5, 4))
+    inputs[:, 0] = [0.1, 0.2, 0.3, 0.4, 0.5]  # BIAS_ANGLE column
+    loads = np.zeros((5, 4))
+    loads[3] = [9.0, 9.0, 9.0, 9.0]
+    loads[4] = [1.0, 2.0, 3.0, 4.0]
+    f_p, m_p = end_fin_load(inputs, loads, 0.1)
+    assert f_p == -4.0 and m_p == pytest.approx(10.4, rel=1e-15)
+
+
+def test_linear_step_holds_the_first_stages_angle():
+    """Eq. 6.4 x' = A_d x + B_d beta + D_d with beta = stage 0's angle (0.3 of 0.3, 0.7, 0.9):
+    A_d = [[1, 0.5], [0, 1]], x = (1, 2), B_d = (0, 1), D_d = (0.1, 0): x' = (1 + 1 + 0.1, 2 + 0.3) = (2.1, 2.3)."""
+    from bauv_gym.stepping import linear_step
+    from bauv_gym.task import RewardParams
+
+    x, work = np.array([1.0, 2.0]), np.zeros((1, 2))
+    inputs = np.zeros((3, 4))
+    inputs[:, 0] = [0.3, 0.7, 0.9]
+    linear_step(x, work, np.array([[1.0, 0.5], [0.0, 1.0]]), np.array([0.0, 1.0]), np.array([0.1, 0.0]), inputs, np.zeros((3, 4)),
+                np.array([100.0, 100.0]), 0, 0.0, 0.1, 0.3, RewardParams(1.0, 1.0, 0.1, 10.0), 0.1)
+    np.testing.assert_allclose(x, [2.1, 2.3], rtol=1e-15)
+
+
+def test_clipped_command_limits_zeroes_resetting_vehicles_and_counts_only_beyond_the_limit():
+    # beta_max = 1: 2 -> +1 (clipped), -2 -> -1 (clipped), exactly +-1 kept and not counted, a resetting vehicle gets 0
+    from bauv_gym.stepping import clipped_command
+
+    beta, clipped = clipped_command(np.array([2.0, -2.0, 1.0, -1.0, 0.5, 3.0]),
+                                    np.array([False, False, False, False, False, True]), 1.0)
+    assert beta.tolist() == [1.0, -1.0, 1.0, -1.0, 0.5, 0.0]
+    assert clipped.tolist() == [True, True, False, False, False, False]
+
+
+@pytest.mark.parametrize("n", [1, 255, 257])
+def test_vector_hold_update_steps_every_vehicle_once(n):
+    """CHUNK = 256 vehicles a buffer: 1, 255 (one chunk) and 257 (a second chunk of one) vehicles each get
+    x' = A_d x + B beta + D once, B and D read at the given phase column (2 of 3). A_d = [[1, 1], [0, 1]],
+    x_i = (i, 1), B = (0, 1), beta_i = 1, D_i = (i, 0): x_i' = (i + 1 + i, 2)."""
+    from bauv_gym.stepping import CHUNK, vector_hold_update
+
+    assert CHUNK == 256
+    chunks = (n + CHUNK - 1) // CHUNK
+    x = np.stack([np.arange(n, dtype=float), np.ones(n)])
+    B, D = np.zeros((3, n, 2)), np.full((3, n, 2), 99.0)
+    B[2, :, 1] = 1.0
+    D[2, :, 0], D[2, :, 1] = np.arange(n), 0.0
+    vector_hold_update(x, np.array([[1.0, 1.0], [0.0, 1.0]]), B, D, 2, np.ones(n), np.zeros((chunks, 2)), np.zeros((chunks, 1, 2)))
+    np.testing.assert_array_equal(x[0], 2.0 * np.arange(n) + 1.0)
+    np.testing.assert_array_equal(x[1], np.full(n, 2.0))
+
+
+def _python_and_numpy_vector_envs(env_id, n, kwargs):
+    import gymnasium as gym
+
+    import bauv_gym  # noqa: F401
+    from bauv_gym import accel, dynamics, stepping
+
+    rates, derivatives = {"BAUVDive-v0": (dynamics.dive_rates, dynamics.dive_derivatives),
+                          "BAUVYaw-v0": (dynamics.yaw_rates, dynamics.yaw_derivatives)}[env_id]
+
+    def python_kernel(*args):
+        with np.errstate(over="ignore", invalid="ignore"):
+            return stepping.vector_step(rates, *args)
+
+    envs = []
+    for kernel in (python_kernel, accel.vector_step_kernel(derivatives, jit=False)):
+        vector = gym.make_vec(env_id, num_envs=n, **kwargs).unwrapped
+        vector._step_kernel = kernel
+        envs.append(vector)
+    return envs
+
+
+@pytest.mark.parametrize("env_id, n, kwargs, steps", [
+    ("BAUVDive-v0", 2, {"episode_duration": 0.25}, 30),  # the ideal actuator: every stage at the command
+    ("BAUVDive-v0", 1, {"disturbance": {"current": {"speed": 0.05, "std": 0.02, "time_constant": 3.0}}}, 20),  # one vehicle, current
+    ("BAUVDive-v0", 255, {"model": "linear"}, 2), ("BAUVDive-v0", 257, {"model": "linear"}, 2),  # one chunk, two chunks
+    ("BAUVYaw-v0", 3, {"model": "linear", "control_period": 20.0, "episode_duration": 100.0}, 6),  # each step terminates
+    ("BAUVYaw-v0", 2, {"control_period": 0.5, "episode_duration": 100.0, "max_bias_angle": 1.2, "d_cg": 0.3}, 4),  # as this, RK4
+])
+def test_python_vector_step_equals_batch_step_edges(env_id, n, kwargs, steps):
+    """As test_python_vector_step_equals_batch_step, on the ideal actuator, one vehicle with a Gauss-Markov current (its
+    current advances every step), 255 and 257 vehicles (CHUNK = 256) and 20 s linear steps, each of which leaves the
+    envelope (terminated, with the penalty 100 (T_ep - t) of its end time t; the next step autoresets), and 0.5 s RK4 yaw steps
+    at beta = 1.2 rad with d_cg = 0.3 m, which spin the vehicle out of its envelope in one step."""
+    envs = _python_and_numpy_vector_envs(env_id, n, kwargs)
+    rng = np.random.default_rng(2)
+    for env in envs:
+        env.reset(seed=4)
+    terminations, currents = 0, set()
+    for step in range(steps):
+        actions = np.full((n, 1), 1.2) if "d_cg" in kwargs else rng.uniform(-1.0, 1.0, size=(n, 1))
+        (o1, r1, te1, tr1, i1), (o2, r2, te2, tr2, i2) = (env.step(actions) for env in envs)
+        np.testing.assert_array_equal(te1, te2, err_msg=f"step {step}")
+        np.testing.assert_array_equal(tr1, tr2, err_msg=f"step {step}")
+        for a, b in ((o1, o2), (r1, r2), (envs[0].state, envs[1].state), (i1["current"], i2["current"]), (i1["time"], i2["time"])):
+            np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12, err_msg=f"step {step}")
+        terminations += int(te1.sum())
+        currents.add(float(i1["current"][0]))
+    if "control_period" in kwargs:
+        assert terminations == n * steps // 2  # one step to terminate, one to autoreset
+    if "disturbance" in kwargs:
+        assert len(currents) == steps  # a new current every step
