@@ -2155,6 +2155,7 @@ def _python_and_numpy_vector_envs(env_id, n, kwargs):
 @pytest.mark.parametrize("env_id, n, kwargs, steps", [
     ("BAUVDive-v0", 2, {"episode_duration": 0.25}, 30),  # the ideal actuator: every stage at the command
     ("BAUVDive-v0", 1, {"disturbance": {"current": {"speed": 0.05, "std": 0.02, "time_constant": 3.0}}}, 20),  # one vehicle, current
+    ("BAUVDive-v0", 2, {"disturbance": {"current": {"speed": 0.05}}}, 5),  # a constant current: no noise block (empty)
     ("BAUVDive-v0", 255, {"model": "linear"}, 2), ("BAUVDive-v0", 257, {"model": "linear"}, 2),  # one chunk, two chunks
     ("BAUVYaw-v0", 3, {"model": "linear", "control_period": 20.0, "episode_duration": 100.0}, 6),  # each step terminates
     ("BAUVYaw-v0", 2, {"control_period": 0.5, "episode_duration": 100.0, "max_bias_angle": 1.2, "d_cg": 0.3}, 4),  # as this, RK4
@@ -2180,5 +2181,8 @@ def test_python_vector_step_equals_batch_step_edges(env_id, n, kwargs, steps):
         currents.add(float(i1["current"][0]))
     if "control_period" in kwargs:
         assert terminations == n * steps // 2  # one step to terminate, one to autoreset
-    if "disturbance" in kwargs:
+    if "std" in kwargs.get("disturbance", {}).get("current", {}):
         assert len(currents) == steps  # a new current every step
+    elif "disturbance" in kwargs:
+        assert currents == {0.05}  # constant
+
