@@ -2186,3 +2186,42 @@ def test_python_vector_step_equals_batch_step_edges(env_id, n, kwargs, steps):
     elif "disturbance" in kwargs:
         assert currents == {0.05}  # constant
 
+
+
+# ----- run 5: disturbances' validation -----
+@pytest.mark.parametrize("value", [True, None, "ab", 3j])
+def test_disturbance_range_refuses_bools_none_and_non_numbers_with_the_full_text(value):
+    # a bool is an int to isinstance, yet no range; None / "ab" / 3j are neither a number nor a pair of numbers
+    from bauv_gym.disturbances import _range
+
+    with pytest.raises(ValueError) as err:
+        _range("r", value)
+    assert str(err.value) == f"r={value!r} is not valid; give a finite number or a (low, high) pair"
+
+
+def test_disturbance_range_ends_and_bound_text():
+    """Finite, low <= high, and low >= low_limit where one is given (0 itself allowed); the message names the bound only
+    when there is one."""
+    import math
+
+    from bauv_gym.disturbances import Range, _range
+
+    assert _range("f", (0.0, 2.0), low_limit=0.0) == Range(0.0, 2.0)
+    assert _range("f", 0.0, low_limit=0.0) == Range(0.0, 0.0)
+    for value in ((-math.inf, 0.0), (0.0, math.inf), (math.nan, 1.0), (2.0, 1.0)):
+        with pytest.raises(ValueError) as err:
+            _range("r", value)
+        assert str(err.value) == f"r={value!r} is not valid; it must be finite with low <= high"
+    with pytest.raises(ValueError) as err:
+        _range("f", (-1.0, 2.0), low_limit=0.0)
+    assert str(err.value) == "f=(-1.0, 2.0) is not valid; it must be finite with low <= high, both >= 0.0"
+
+
+@pytest.mark.parametrize("key, spec", [("disturbance['force']", {"force": (1, 0)}), ("disturbance['moment']", {"moment": (1, 0)}),
+                                       ("disturbance['wave']['force']", {"wave": {"force": (1, 0)}})])
+def test_disturbance_spec_messages_name_the_key(key, spec):
+    from bauv_gym.disturbances import disturbance_spec
+
+    with pytest.raises(ValueError) as err:
+        disturbance_spec(spec)
+    assert str(err.value) == f"{key}=(1, 0) is not valid; it must be finite with low <= high"
