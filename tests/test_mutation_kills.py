@@ -1932,23 +1932,9 @@ def test_python_vector_step_equals_batch_step(env_id, kwargs):
     """stepping.vector_step (the loop numba compiles), run as plain Python, == stepping.batch_step (the numpy path) to
     rounding (1e-9 relative; the flags exactly): obs, reward, flags, every info row and the state, through autoresets (|beta| up to 1.3 rad > beta_max, so the clip
     and the clipped counter act) over 40 steps of 3 vehicles (episodes of 23 to 31 steps end inside)."""
-    import gymnasium as gym
+    from bauv_gym import stepping
 
-    import bauv_gym  # noqa: F401
-    from bauv_gym import accel, dynamics, stepping
-
-    rates, derivatives = {"BAUVDive-v0": (dynamics.dive_rates, dynamics.dive_derivatives),
-                          "BAUVYaw-v0": (dynamics.yaw_rates, dynamics.yaw_derivatives)}[env_id]
-
-    def python_kernel(*args):
-        with np.errstate(over="ignore", invalid="ignore"):
-            return stepping.vector_step(rates, *args)
-
-    envs = []
-    for kernel in (python_kernel, accel.vector_step_kernel(derivatives, jit=False)):
-        vector = gym.make_vec(env_id, num_envs=3, **kwargs).unwrapped
-        vector._step_kernel = kernel
-        envs.append(vector)
+    envs = _python_and_numpy_vector_envs(env_id, 3, kwargs)
     rng = np.random.default_rng(11)
     first = [env.reset(seed=3)[0] for env in envs]
     np.testing.assert_array_equal(first[0], first[1])
