@@ -1,0 +1,97 @@
+"""The figures of docs/model.md's "Consequences of the literal parameters" and of its realistic
+preset's reasoning: the linearised plants' eigenvalues, transfer functions and zeros (sec. 2.1 /
+2.3), the fin ripple at beta = 0 and the fin load's gain in beta (eq. 2.7, sec. 2.2), the depth
+ripple the ripple causes, and the G_c reference's largest rate (sec. 4.6).
+
+    python -m benchmarks.model_facts
+"""
+
+from __future__ import annotations
+
+import math
+
+import control
+import gymnasium as gym
+import numpy as np
+
+import bauv_gym  # noqa: F401  (registers the envs)
+from bauv_gym.fins import fin_load_table
+from bauv_gym.linearize import linear_model
+from bauv_gym.params import DivePlant, YawPlant, dive_coefficients
+from bauv_gym.references import CommandFilter, filtered_step
+
+
+def _values(values, digits: int = 4) -> str:
+    return ", ".join(f"{complex(v).real:+.{digits}g}" + (f"{complex(v).imag:+.3g}j" if abs(complex(v).imag) > 1e-9 else "")
+                     for v in values)
+
+
+def _transfer_function(model) -> str:
+    sys = control.ss2tf(model.A, model.B[:, None], model.C[None, :], 0.0)
+    num, den = (np.atleast_1d(np.squeeze(p)) for p in (sys.num[0][0], sys.den[0][0]))
+    num = np.trim_zeros(np.where(np.abs(num) < 1e-9 * np.abs(num).max(), 0.0, num), "f")
+    return f"num {np.array2string(num, precision=4)} / den {np.array2string(den, precision=4)}; zeros {_values(np.roots(num))}"
+
+
+def linear_facts() -> list[str]:
+    dive, yaw = DivePlant(), YawPlant()
+    c = dive_coefficients(dive)
+    lines = [f"dive (d_cg {dive.d_cg} m): z_G - z_B restoring moment z_GB W = {c.z_gb_weight:.3g} N m"]
+    for name, plant in (("dive", dive), ("yaw (v, r, psi)", yaw)):
+        model = linear_model(plant)
+        lines.append(f"{name}: eigenvalues of A {_values(np.sort(np.linalg.eigvals(model.A).real))} 1/s")
+        lines.append(f"{name}: beta -> output {_transfer_function(model)}")
+    return lines
+
+
+def fin_facts(fin_frequency: float = 8.0) -> list[str]:
+    lines = []
+    for name, plant in (("dive", DivePlant(fin_frequency=fin_frequency)), ("yaw", YawPlant(fin_frequency=fin_frequency))):
+        fins = plant.fins
+        t = np.linspace(0.0, 1.0 / fin_frequency, 2049)
+        table = np.asarray(fin_load_table(fins, plant.fin_omega, t))
+        ripple = -2.0 * table[:, 0]  # net force f_p = -2 phi.f_a at beta = 0 (sec. 2.2)
+        force_gain = -2.0 * fins.f_b[0]  # d f_p / d beta of the fin mean
+        moment_gain = 2.0 * (plant.d_cg * fins.f_b[0] + fins.m_b[0])  # d m_p / d beta
+        lines.append(f"{name} (d_cg {plant.d_cg} m): net fin force at beta = 0 over a fin period: peak {np.abs(ripple).max():.1f} N, "
+                     f"rms {np.sqrt(np.mean(ripple ** 2)):.1f} N; mean-load gain |d f_p / d beta| {abs(force_gain):.1f} N/rad, "
+                     f"|d m_p / d beta| {abs(moment_gain):.3g} N m/rad")
+    return lines
+
+
+def depth_ripple(fin_frequency: float = 8.0, seconds: float = 10.0) -> str:
+    """Largest |z - its one-fin-period moving mean| over the last half of `seconds` at beta = 0."""
+    env = gym.make("BAUVDive-v0", fin_frequency=fin_frequency).unwrapped
+    env.reset(seed=0, options={"target": 0.0, "fin_scale": 1.0})
+    steps, per_period = int(round(seconds / env.control_period)), int(round(1.0 / (fin_frequency * env.control_period)))
+    depth = []
+    for _ in range(steps):
+        env.step(np.zeros(1))
+        depth.append(env.state[2])
+    depth = np.array(depth)
+    mean = np.convolve(depth, np.ones(per_period) / per_period, mode="same")
+    half = slice(steps // 2, steps - per_period)
+    return (f"dive at beta = 0, {fin_frequency:g} Hz, fin scale 1: depth ripple about its moving mean over {seconds / 2:g}-{seconds:g} s: "
+            f"{np.abs(depth[half] - mean[half]).max() * 100:.2f} cm (peak)")
+
+
+def reference_rate() -> str:
+    residues, poles = CommandFilter().step_response_terms()
+    t = np.linspace(0.0, 60.0, 600001)
+    rate = np.gradient(np.real(filtered_step(t, residues, poles)), t).max()
+    speed = DivePlant().env.forward_speed  # U
+    rows = [f"G_c unit step: largest rate {rate:.4f} x set point per s"]
+    for target in (2.0, 3.0, 10.0, 25.0):
+        need = rate * target
+        pitch = f"{math.degrees(math.asin(need / speed)):.0f} deg of pitch" if need < speed else "more than U"
+        rows.append(f"  {target:g} m: {need:.3g} m/s = {need / speed:.2f} U ({pitch} with z_dot = -U sin(theta))")
+    return "\n".join(rows)
+
+
+def main() -> None:
+    for line in (*linear_facts(), *fin_facts(), depth_ripple(), reference_rate()):
+        print(line)
+
+
+if __name__ == "__main__":
+    main()
