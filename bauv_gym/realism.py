@@ -90,7 +90,7 @@ class RealismConfig(NamedTuple):
 def _int_steps(value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer, float, np.floating)) or value != value:
         raise ValueError(f"actuator_delay_steps={value!r} is not valid; it must be an integer >= 0 (control steps)")
-    if value < 0 or int(value) != value:
+    if value < 0 or not math.isfinite(value) or int(value) != value:  # inf: no integer (int(inf) would overflow)
         raise ValueError(f"actuator_delay_steps={value!r} is not valid; it must be an integer >= 0 (control steps)")
     if value > 10_000:
         raise ValueError(f"actuator_delay_steps={value!r} is not valid; it must lie in [0, 10000] control steps")
