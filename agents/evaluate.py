@@ -72,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             env, config = make_eval_env(trained, **overrides)
             policy = SB3Policy(env, model_path=args.model_path, config=config, algo=args.algo or trained.algo,
-                               vecnormalize=trained.vecnormalize)
+                               vecnormalize=trained.vecnormalize, n_stack=trained.n_stack)
         except ValueError as err:
             parser.error(str(err))
     base = env.unwrapped

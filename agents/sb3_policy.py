@@ -35,6 +35,7 @@ class TrainedEnv:
     algo: str | None = None  # None: read from the zip (`algorithm_of`)
     vecnormalize: str | None = None  # VecNormalize statistics saved with the run (observations normalised)
     source: str = "--env-id"
+    n_stack: int = 1  # frames the model saw side by side (VecFrameStack; agents.realistic)
 
 
 def algorithm_class(algo: str):
@@ -86,7 +87,8 @@ def trained_env(model_path: str, env_id: str | None = None) -> TrainedEnv | None
     if os.path.isfile(trial):
         with open(trial) as fh:
             record = json.load(fh)
-        recorded = TrainedEnv(record["env_id"], dict(record.get("env_kwargs", {})), record.get("algo"), source=trial)
+        recorded = TrainedEnv(record["env_id"], dict(record.get("env_kwargs", {})), record.get("algo"), source=trial,
+                              n_stack=int(record.get("n_stack", 1)))
     else:
         recorded = _zoo_record(folder, model_path)
     if env_id is None:
@@ -145,13 +147,16 @@ class SB3Policy(Controller):
     observation_mode = "state"
     observes = "the RL view of bauv_gym.wrappers (error, its integral, plant state, reference, fin phase)"
 
-    def __init__(self, env, model_path: str, config=None, algo: str | None = None, vecnormalize: str | None = None):
+    def __init__(self, env, model_path: str, config=None, algo: str | None = None, vecnormalize: str | None = None,
+                 n_stack: int = 1):
         if config is None:  # a raw id: whatever observation the env was made with
             self.observation_mode = env.unwrapped.observation_mode
-        super().__init__(env, model_path=model_path, config=config, algo=algo, vecnormalize=vecnormalize)
+        super().__init__(env, model_path=model_path, config=config, algo=algo, vecnormalize=vecnormalize, n_stack=n_stack)
 
-    def _design(self, model_path: str, config, algo: str | None, vecnormalize: str | None) -> None:
+    def _design(self, model_path: str, config, algo: str | None, vecnormalize: str | None, n_stack: int = 1) -> None:
         from bauv_gym.wrappers import FEATURE_SPECS
+
+        from .realistic import FrameStack
 
         if not os.path.isfile(model_path):
             raise ValueError(f"model_path={model_path!r} does not exist")
@@ -161,6 +166,7 @@ class SB3Policy(Controller):
         self.spec = FEATURE_SPECS[self.plane]
         self.obs_rms = None
         self._integral = np.zeros((), dtype=np.float32)
+        self.frames = FrameStack(n_stack)
         if vecnormalize:
             import pickle
 
@@ -170,15 +176,19 @@ class SB3Policy(Controller):
                 self.obs_rms, self.clip_obs, self.epsilon = stats.obs_rms, stats.clip_obs, stats.epsilon
         expected = self.model.observation_space.shape
         size = self._features(np.zeros(self.designed_for.observation_shape, dtype=np.float32)).shape
+        size = (size[0] * self.frames.n_stack,)
         if tuple(expected) != tuple(size):
             raise ValueError(f"{model_path!r} expects observations of shape {tuple(expected)}; this env gives {tuple(size)} "
                              "(another env id or RL settings than the model was trained with?)")
 
     def _reset(self) -> None:
+        from .realistic import FrameStack
+
         self._count = 0
         self._beta = 0.0
         self._integral = np.zeros((), dtype=np.float32)
         self._lstm_state = None
+        self.frames = FrameStack(self.frames.n_stack)  # a fresh one: batch copies (copy.copy) must not share it
 
     def _features(self, obs: np.ndarray) -> np.ndarray:
         from bauv_gym.wrappers import rl_features
@@ -203,7 +213,7 @@ class SB3Policy(Controller):
         if self._count > 0:  # RLWrapper integrates the error after every control step
             self._integral = integrate_error(self._integral, obs, self.control_period, self.spec)
         if self._count % self.config.repeat == 0:
-            action, self._lstm_state = self.model.predict(self._features(obs), state=self._lstm_state,
+            action, self._lstm_state = self.model.predict(self.frames.push(self._features(obs)), state=self._lstm_state,
                                                           episode_start=np.array([self._count == 0]), deterministic=True)
             self._beta = float(bias_angle(np.asarray(action).reshape(-1)[:1], self.config.bias_limit)[0])
         self._count += 1

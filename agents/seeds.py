@@ -18,6 +18,7 @@ from baselines.base import Controller
 
 from .aggregate import METRICS, iqm_interval, median_seed
 from .policy import NumpyActor
+from .realistic import FrameStack
 from .trial import episode_summary
 
 _LOADED: dict[str, tuple] = {}  # model path -> (actor, RL view settings, trained plane); one load per process
@@ -62,20 +63,24 @@ class RLViewPolicy(Controller):
 
         if model_path not in _LOADED:
             _LOADED[model_path] = _load(model_path)
-        self.actor, self.config, trained_plane = _LOADED[model_path]
+        self.actor, self.config, trained_plane, self.n_stack = _LOADED[model_path]
         if trained_plane != self.plane:
             raise ValueError(f"model_path={model_path!r} was trained on the {trained_plane} plane; this env is {self.plane}")
         self.spec = FEATURE_SPECS[self.plane]
+        if self.config.applied_scale is not None and self.layout.applied_bias_angle is None:
+            raise ValueError(f"{model_path!r} observes the actuator's applied angle (a realistic RL id); this env has an "
+                             "ideal actuator and does not observe it")
         expected = self.actor.layers[0][0].shape[0]
-        if feature_size(self.spec, self.config.applied_scale) != expected:
+        if feature_size(self.spec, self.config.applied_scale) * self.n_stack != expected:
             raise ValueError(f"{model_path!r} expects {expected} features; its RL view gives "
-                             f"{feature_size(self.spec, self.config.applied_scale)}")
+                             f"{feature_size(self.spec, self.config.applied_scale)} x {self.n_stack} frames")
         self.model_path = model_path
 
     def _reset(self) -> None:
         self._count = 0
         self._beta = np.zeros(self.batch_shape, dtype=np.float32)
         self._integral = np.zeros(self.batch_shape, dtype=np.float32)
+        self._frames = FrameStack(self.n_stack)  # SB3's VecFrameStack over the agent steps (agents.realistic)
 
     def _act(self, obs: np.ndarray):
         """obs (obs_dim,), or (obs_dim, n) in a batch -> bias angle(s) (rad)."""
@@ -85,7 +90,7 @@ class RLViewPolicy(Controller):
         if self._count > 0:
             self._integral = integrate_error(self._integral, x, self.control_period, self.spec)
         if self._count % self.config.repeat == 0:
-            action = self.actor(rl_features(x, self._integral, self.spec, self.config.applied_scale))
+            action = self.actor(self._frames.push(rl_features(x, self._integral, self.spec, self.config.applied_scale)))
             self._beta = bias_angle(action[..., 0], self.config.bias_limit)
         self._count += 1
         return self._beta if self.batch_shape else float(self._beta)
@@ -105,7 +110,7 @@ def _load(model_path: str) -> tuple:
     model = algorithm_class(trained.algo or algorithm_of(model_path)).load(model_path, device="cpu")
     plane = raw.spec_plane.name
     raw.close()
-    return NumpyActor.of(model), config, plane
+    return NumpyActor.of(model), config, plane, trained.n_stack
 
 
 def over_seeds(episodes_by_seed: dict[int, list[dict[str, Any]]], reps: int = 2000) -> dict[str, Any]:

@@ -2,7 +2,8 @@
 
 `run_trial(spec, folder)` is what each Ray Tune trial of `agents.tune` runs, and it runs without
 Ray too. It trains stock SB3 (`spec.hyperparams` override the algorithm's defaults) on the native
-vector env (`bauv_gym.sb3.make_vec_env`, vehicle i seeded `seed + i`), then scores the model with
+vector env (`bauv_gym.sb3.make_vec_env`, vehicle i seeded `seed + i`; with `nominal_share` and
+`n_stack`, agents.realistic's mix of nominal and realistic vehicles and frame stack), then scores the model with
 the benchmark's evaluator on the raw env under the id (`agents.sb3_policy.SB3Policy`), on the
 validation seeds `eval_seed, eval_seed + 1, ...` (500-519 by default: disjoint from every
 benchmark track, benchmarks/tracks.py). It writes into `folder`:
@@ -41,6 +42,8 @@ class TrialSpec:
     eval_seed: int = 500  # validation seeds eval_seed + i (benchmarks/tracks.py AGENT_VALIDATION_SEEDS)
     eval_fin_uncertainty: float | None = 0.0  # 0: nominal episodes (fin scale 1); None: the env's randomisation
     curve_points: int = 20
+    n_stack: int = 1  # > 1: SB3's VecFrameStack over the last n_stack observations (agents.realistic)
+    nominal_share: float = 0.0  # > 0 on a realistic id: that share of the vehicles on its nominal id (agents.realistic)
 
 
 def check_spec(spec: TrialSpec) -> None:
@@ -65,6 +68,9 @@ def check_spec(spec: TrialSpec) -> None:
             raise ValueError(f"{name}={getattr(spec, name)!r} is not valid; it must be an integer >= 1")
     if int(spec.seed) != spec.seed or spec.seed < 0 or int(spec.eval_seed) != spec.eval_seed or spec.eval_seed < 0:
         raise ValueError(f"seed={spec.seed!r}, eval_seed={spec.eval_seed!r}: both must be integers >= 0")
+    from .realistic import check_mix
+
+    check_mix(spec.env_id, spec.env_kwargs, spec.nominal_share, spec.n_envs, spec.n_stack)
     gym.make(spec.env_id, **spec.env_kwargs).close()  # the env's own checks of its kwargs
 
 
@@ -108,7 +114,7 @@ def evaluate_model(model_path: str, spec: TrialSpec) -> dict[str, Any]:
 
     overrides = {} if spec.eval_fin_uncertainty is None else {"fin_uncertainty": spec.eval_fin_uncertainty}
     env, config = make_eval_env(TrainedEnv(spec.env_id, dict(spec.env_kwargs)), **overrides)
-    policy = SB3Policy(env, model_path=model_path, config=config, algo=spec.algo)
+    policy = SB3Policy(env, model_path=model_path, config=config, algo=spec.algo, n_stack=spec.n_stack)
     seeds = [spec.eval_seed + i for i in range(spec.eval_episodes)]
     rows = []
     for seed in seeds:
@@ -135,14 +141,13 @@ def run_trial(spec: TrialSpec, folder: str) -> dict[str, Any]:
     """Train, save, evaluate (module docstring); returns the evaluation summary with `wall_time_s`."""
     import torch
 
-    from bauv_gym.sb3 import make_vec_env
-
+    from .realistic import training_env
     from .sb3_policy import algorithm_class, policy_name
 
     check_spec(spec)
     os.makedirs(folder, exist_ok=True)
     torch.set_num_threads(1)
-    venv = make_vec_env(spec.env_id, n_envs=spec.n_envs, seed=spec.seed, **spec.env_kwargs)
+    venv = training_env(spec.env_id, spec.n_envs, spec.seed, spec.env_kwargs, spec.nominal_share, spec.n_stack)
     model = algorithm_class(spec.algo)(policy_name(spec.algo), venv, seed=spec.seed, device="cpu", verbose=0, **spec.hyperparams)
     curve = _curve_callback(max(spec.total_timesteps // spec.curve_points, 1))
     start = time.perf_counter()
@@ -152,7 +157,8 @@ def run_trial(spec: TrialSpec, folder: str) -> dict[str, Any]:
     model_path = os.path.join(folder, "model.zip")
     with atomic.atomic_path(model_path) as tmp:
         model.save(tmp)
-    record = {"env_id": spec.env_id, "algo": spec.algo, "env_kwargs": dict(spec.env_kwargs), "spec": dataclasses.asdict(spec),
+    record = {"env_id": spec.env_id, "algo": spec.algo, "env_kwargs": dict(spec.env_kwargs), "n_stack": spec.n_stack,
+              "spec": dataclasses.asdict(spec),
               "timesteps": int(model.num_timesteps), "wall_time_s": wall}
     atomic.write_json(os.path.join(folder, "trial.json"), record)
     atomic.write_json(os.path.join(folder, "curve.json"), {"points": curve.points})

@@ -72,7 +72,8 @@ def trial_specs(args: argparse.Namespace) -> list[TrialSpec]:
     fixed = dict(args.set)
     return [TrialSpec(env_id=args.env_id, algo=algo, seed=seed, total_timesteps=args.total_timesteps, n_envs=args.n_envs,
                       hyperparams={**fixed, **combo}, env_kwargs=dict(args.env_kwargs), eval_episodes=args.eval_episodes,
-                      eval_seed=args.eval_seed, eval_fin_uncertainty=args.eval_fin_uncertainty)
+                      eval_seed=args.eval_seed, eval_fin_uncertainty=args.eval_fin_uncertainty, n_stack=args.n_stack,
+                      nominal_share=args.nominal_share)
             for algo in args.algo for combo in combos for seed in args.seeds]
 
 
@@ -103,6 +104,10 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.Namespace, list[
                         help="a hyperparameter swept over its values (one trial per combination and seed)")
     parser.add_argument("--env-kwargs", nargs="+", type=_assignment, default=[], metavar="NAME=VALUE",
                         help="keyword arguments of the RL id (e.g. repeat=4, fin_frequency=6.0)")
+    parser.add_argument("--n-stack", type=cli.number(1, 64, integer=True), default=1,
+                        help="frames side by side (SB3's VecFrameStack; agents.realistic); 1: none")
+    parser.add_argument("--nominal-share", type=cli.number(0, 1, high_open=True), default=0.0,
+                        help="on a realistic RL id: this share of the vehicles on its nominal id (needs --env-kwargs observe_applied=False)")
     parser.add_argument("--eval-episodes", type=cli.number(1, integer=True), default=20)
     parser.add_argument("--eval-seed", type=cli.number(0, 2**31 - 1, integer=True), default=500)
     parser.add_argument("--eval-fin-uncertainty", type=cli.number(0, 1, high_open=True), default=0.0,

@@ -1,0 +1,137 @@
+"""agents.realistic: nominal and realistic vehicles in one VecEnv, the frame stack and its replay at evaluation."""
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+SHORT = {"episode_duration": 2.0}  # 32 agent steps an episode
+REAL = "BAUVDiveRealisticRL-v0"
+
+
+def _actions(n_envs: int, steps: int) -> np.ndarray:
+    return np.random.default_rng(1).uniform(-1, 1, (steps, n_envs, 1)).astype(np.float32)
+
+
+def test_mixed_vec_env_is_its_parts_side_by_side_seeded_as_one():
+    """Vehicle i of the mix (seed s) = vehicle i of its part seeded s + (its offset), step for step,
+    through the autoresets: the first round(share n) vehicles nominal, the rest realistic."""
+    from agents.realistic import training_env
+    from bauv_gym.sb3 import BAUVVecEnv
+
+    kwargs = {"observe_applied": False, **SHORT}
+    mixed = training_env(REAL, 4, 11, kwargs, nominal_share=0.25).venv  # under VecMonitor
+    nominal = BAUVVecEnv("BAUVDiveRL-v0", num_envs=1, seed=11, **SHORT)
+    realistic = BAUVVecEnv(REAL, num_envs=3, seed=12, **kwargs)
+    np.testing.assert_array_equal(mixed.reset(), np.concatenate([nominal.reset(), realistic.reset()]))
+    dones_seen = 0
+    for a in _actions(4, 40):
+        obs, rew, done, infos = mixed.step(a)
+        o1, r1, d1, i1 = nominal.step(a[:1])
+        o2, r2, d2, i2 = realistic.step(a[1:])
+        np.testing.assert_array_equal(obs, np.concatenate([o1, o2]))
+        np.testing.assert_array_equal(rew, np.concatenate([r1, r2]))
+        np.testing.assert_array_equal(done, np.concatenate([d1, d2]))
+        for i in np.flatnonzero(done):
+            np.testing.assert_array_equal(infos[i]["terminal_observation"], (i1 + i2)[i]["terminal_observation"])
+        dones_seen += int(done.sum())
+    assert dones_seen >= 4  # every vehicle ended an episode at least once (timeout or envelope)
+    assert [c.observe_applied for c in mixed.get_attr("config")] == [False] * 4  # each vehicle's part answers
+    assert [p.env_id for p in mixed.parts] == ["BAUVDiveRL-v0", REAL]
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"env_id": "BAUVDiveRL-v0", "env_kwargs": {"observe_applied": False}, "nominal_share": 0.5}, "realistic RL id"),
+    ({"env_id": REAL, "env_kwargs": {}, "nominal_share": 0.5}, "observe_applied=False"),
+    ({"env_id": REAL, "env_kwargs": {"observe_applied": False}, "nominal_share": 0.05}, "gives 0 nominal vehicles"),
+    ({"env_id": REAL, "env_kwargs": {}, "nominal_share": 1.0}, r"\[0, 1\)"),
+    ({"env_id": REAL, "env_kwargs": {}, "n_stack": 0}, r"n_stack=0"),
+])
+def test_bad_mix_settings_are_value_errors_naming_them(kwargs, message):
+    from agents.realistic import check_mix
+
+    args = {"n_envs": 4, "n_stack": 1, "nominal_share": 0.0, **kwargs}
+    with pytest.raises(ValueError, match=message):
+        check_mix(args["env_id"], args["env_kwargs"], args["nominal_share"], args["n_envs"], args["n_stack"])
+
+
+def test_frame_stack_equals_sb3s_vec_frame_stack_through_resets():
+    """FrameStack on the unstacked observations = VecFrameStack's, including the zeros after an autoreset."""
+    from stable_baselines3.common.vec_env import VecFrameStack
+
+    from agents.realistic import FrameStack
+    from bauv_gym.sb3 import BAUVVecEnv
+
+    stacked = VecFrameStack(BAUVVecEnv(REAL, num_envs=2, seed=5, **SHORT), 3)
+    plain = BAUVVecEnv(REAL, num_envs=2, seed=5, **SHORT)
+    frames = [FrameStack(3), FrameStack(3)]
+    first = plain.reset()
+    np.testing.assert_array_equal(stacked.reset(), np.stack([f.push(first[i]) for i, f in enumerate(frames)]))
+    resets = 0
+    for a in _actions(2, 45):
+        s_obs, _, done, _ = stacked.step(a)
+        p_obs, _, p_done, _ = plain.step(a)
+        for i, f in enumerate(frames):
+            if p_done[i]:
+                f.reset()
+                resets += 1
+        np.testing.assert_array_equal(s_obs, np.stack([f.push(p_obs[i]) for i, f in enumerate(frames)]))
+    assert resets >= 2
+
+
+def test_a_mixed_stacked_trial_evaluates_as_it_trained(tmp_path):
+    """agents.trial with nominal_share and n_stack records n_stack; SB3Policy on the raw env gives the
+    return of the stacked RL id under model.predict, and RLViewPolicy (benchmarks.compare's batched
+    actor) the same actions alone and in a batch; on the nominal raw env too (no applied angle)."""
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
+    from agents.realistic import training_env
+    from agents.seeds import RLViewPolicy
+    from agents.sb3_policy import SB3Policy, make_eval_env, trained_env
+    from agents.trial import TrialSpec, run_trial
+    from bauv_gym.evaluation import run_episode, run_episodes
+
+    kwargs = {"observe_applied": False, **SHORT}
+    spec = TrialSpec(env_id=REAL, seed=2, total_timesteps=64, n_envs=4, env_kwargs=kwargs, eval_episodes=1,
+                     hyperparams={"n_steps": 16, "batch_size": 32, "n_epochs": 1}, n_stack=3, nominal_share=0.25)
+    run_trial(spec, str(tmp_path))
+    path = str(tmp_path / "model.zip")
+    trained = trained_env(path)
+    assert trained.n_stack == 3 and trained.env_kwargs == kwargs
+    model = PPO.load(path, device="cpu")
+    raw, config = make_eval_env(trained)
+    policy = SB3Policy(raw, model_path=path, config=config, n_stack=3)
+    venv = training_env(REAL, 1, 7, kwargs, 0.0, 3)
+    obs, betas = venv.reset(), []
+    while True:
+        action = model.predict(obs, deterministic=True)[0]
+        betas.append(float(np.clip(action[0, 0], -1, 1)) * config.bias_limit)
+        obs, _, done, _ = venv.step(action)
+        if done[0]:
+            break
+    traj = run_episode(raw, policy, seed=7)
+    np.testing.assert_allclose(traj.beta[1::config.repeat][:len(betas)], betas, atol=1e-6)  # one decision every repeat steps
+    assert len(betas) == -(-(len(traj.t) - 1) // config.repeat)
+    batched = RLViewPolicy(raw, model_path=path)
+    alone = run_episode(raw, batched, seed=7)
+    np.testing.assert_allclose(alone.beta, traj.beta, atol=1e-6)
+    both = run_episodes(gym.make_vec("BAUVDiveRealistic-v0", num_envs=2, observation="state", **SHORT), batched.batch(2), [7, 8])
+    np.testing.assert_array_equal(both[0].beta, alone.beta)
+    nominal = gym.make("BAUVDive-v0", observation="state", **SHORT)
+    assert np.isfinite(run_episode(nominal, RLViewPolicy(nominal, model_path=path), seed=7).episode_return)
+
+
+def test_a_model_that_observes_the_applied_angle_refuses_the_ideal_actuator(tmp_path):
+    """RLViewPolicy of a realistic-id model (applied angle observed) on the nominal env: a ValueError,
+    not a silently wrong feature."""
+    import gymnasium as gym
+
+    from agents.seeds import RLViewPolicy
+    from agents.trial import TrialSpec, run_trial
+
+    spec = TrialSpec(env_id=REAL, seed=0, total_timesteps=16, n_envs=1, env_kwargs=dict(SHORT), eval_episodes=1,
+                     hyperparams={"n_steps": 16, "batch_size": 16, "n_epochs": 1})
+    run_trial(spec, str(tmp_path))
+    with pytest.raises(ValueError, match="applied angle"):
+        RLViewPolicy(gym.make("BAUVDive-v0", observation="state", **SHORT), model_path=str(tmp_path / "model.zip"))
