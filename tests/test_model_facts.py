@@ -1,0 +1,64 @@
+"""docs/model.md quotes what `python -m benchmarks.model_facts` prints (issue 14, sec. 3): the
+figures are recomputed here with the command's own functions and looked up in the page at the
+precision the page gives, so a change of the model that moves them fails until the page is redone."""
+
+from __future__ import annotations
+
+import os
+import re
+
+import pytest
+
+from benchmarks import model_facts
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+@pytest.fixture(scope="module")
+def page() -> str:
+    with open(os.path.join(ROOT, "docs", "model.md"), encoding="utf-8") as handle:
+        return handle.read()
+
+
+def _number(line: str, after: str) -> float:
+    return float(re.search(re.escape(after) + r"\s*([-+]?[\d.]+(?:e[-+]?\d+)?)", line).group(1))
+
+
+@pytest.fixture(scope="module")
+def printed() -> dict[str, str]:
+    lines = model_facts.linear_facts() + model_facts.fin_facts()
+    return {"restoring": lines[0], "dive eig": lines[1], "dive tf": lines[2], "yaw eig": lines[3], "yaw tf": lines[4],
+            "dive fins": lines[5], "yaw fins": lines[6], "reference": model_facts.reference_rate()}
+
+
+def test_the_consequences_section_quotes_the_command(page, printed):
+    assert f"z_GB W = {_number(printed['restoring'], 'z_GB W ='):.1e}".replace("e-07", "e-7") in page
+    dive = [float(v) for v in printed["dive eig"].split("A ")[1].split(" 1/s")[0].split(",")]
+    assert f"{dive[0]:.2f} and {dive[1]:.2f} 1/s" in page
+    yaw = [float(v) for v in printed["yaw eig"].split("A ")[1].split(" 1/s")[0].split(",")]
+    assert f"eigenvalues {yaw[2]:+.3f}, {yaw[0]:.3f}, 0" in page
+    num = [float(v) for v in printed["dive tf"].split("num [")[1].split("]")[0].split()]
+    assert f"({num[0]:.1f} s^2 - {-num[1]:.1f} s + {num[2]:.1f})" in page
+    zeros = sorted(float(v) for v in printed["dive tf"].split("zeros ")[1].split(","))
+    assert f"zeros at\n  {zeros[1]:+.2f} and {zeros[0]:.2f} 1/s" in page
+    assert f"zero at {float(printed['yaw tf'].split('zeros ')[1]):.2f}" in page
+    peak, rms = _number(printed["dive fins"], "peak"), _number(printed["dive fins"], "rms")
+    assert f"up to\n  {peak:.0f} N ({rms:.0f} N rms)" in page
+
+
+def test_the_realistic_preset_table_quotes_the_fin_gains(page, printed):
+    force = _number(printed["dive fins"], "d f_p / d beta|")
+    dive_moment, yaw_moment = (_number(printed[k], "d m_p / d beta|") for k in ("dive fins", "yaw fins"))
+    assert f"dF/dbeta = {force:.0f} N/rad; dM/dbeta = {dive_moment:.3g} N m/rad dive, {yaw_moment:.3g} yaw" in page
+    assert f"net force {_number(printed['dive fins'], 'rms'):.0f} N rms, {_number(printed['dive fins'], 'peak'):.0f} N peak" in page
+
+
+def test_the_set_point_range_quotes_the_reference_rate(page, printed):
+    assert f"up to {_number(printed['reference'], 'largest rate'):.3f} x the set point per second" in page
+    three = next(line for line in printed["reference"].splitlines() if line.strip().startswith("3 m:"))
+    assert f"about {_number(three, '('):.0f} deg of pitch" in page
+
+
+def test_the_depth_ripple_is_the_quoted_one(page):
+    line = model_facts.depth_ripple()
+    assert f"({float(line.split(': ')[-1].split(' cm')[0]):.2f} cm peak depth ripple" in page, line
