@@ -4,7 +4,9 @@ A model trained on an RL id (``BAUVDiveRL-v0`` ...) saw :class:`bauv_gym.wrapper
 :class:`SB3Policy` applies that same view (features with the error integral, action scale, action
 repeat, and observation statistics when the run normalised them) on the raw env underneath, so the
 benchmark's evaluator (`bauv_gym.evaluation.run_episode`) scores it on the raw env's reward, seeds
-and draws like every baseline. A model trained on a raw id sees the raw observation and commands
+and draws like every baseline. A model trained on a residual id (``BAUVDiveResidualRL-v0`` ...,
+bauv_gym.residual) also runs the view's base controller at every control step and adds its
+correction to the base's bias angle. A model trained on a raw id sees the raw observation and commands
 the bias angle directly.
 
 Where the env id comes from (:func:`trained_env`): ``--env-id``, else the run's own record beside
@@ -151,6 +153,7 @@ class SB3Policy(Controller):
                  n_stack: int = 1):
         if config is None:  # a raw id: whatever observation the env was made with
             self.observation_mode = env.unwrapped.observation_mode
+        self._residual = residual_design(env, config)
         super().__init__(env, model_path=model_path, config=config, algo=algo, vecnormalize=vecnormalize, n_stack=n_stack)
 
     def _design(self, model_path: str, config, algo: str | None, vecnormalize: str | None, n_stack: int = 1) -> None:
@@ -189,6 +192,7 @@ class SB3Policy(Controller):
         self._integral = np.zeros((), dtype=np.float32)
         self._lstm_state = None
         self.frames = FrameStack(self.frames.n_stack)  # a fresh one: batch copies (copy.copy) must not share it
+        self._base = residual_base(self._residual, self.config, 1)
 
     def _features(self, obs: np.ndarray) -> np.ndarray:
         from bauv_gym.wrappers import rl_features
@@ -196,6 +200,10 @@ class SB3Policy(Controller):
         x = np.asarray(obs, dtype=np.float32)
         if self.config is not None:
             x = rl_features(x, self._integral, self.spec, self.config.applied_scale)
+        if self._residual is not None:
+            from bauv_gym.residual import residual_features
+
+            x = residual_features(x, self._base.beta[0] if hasattr(self, "_base") else 0.0, self.config)
         if self.obs_rms is not None:
             x = np.clip((x - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + self.epsilon), -self.clip_obs, self.clip_obs)
             x = x.astype(np.float32)
@@ -212,9 +220,30 @@ class SB3Policy(Controller):
         obs = np.asarray(obs, dtype=np.float32)  # float32, as the wrapper sees the raw env's observation
         if self._count > 0:  # RLWrapper integrates the error after every control step
             self._integral = integrate_error(self._integral, obs, self.control_period, self.spec)
+        if self._base is not None:  # the residual view's base: its angle for this control step
+            self._base.advance(obs[None])
         if self._count % self.config.repeat == 0:
             action, self._lstm_state = self.model.predict(self.frames.push(self._features(obs)), state=self._lstm_state,
                                                           episode_start=np.array([self._count == 0]), deterministic=True)
-            self._beta = float(bias_angle(np.asarray(action).reshape(-1)[:1], self.config.bias_limit)[0])
+            self._action = np.asarray(action).reshape(-1)[:1]
+            self._beta = float(bias_angle(self._action, self.config.bias_limit)[0])
         self._count += 1
-        return self._beta
+        return self._beta if self._base is None else float(self._base.angle(self._action[None])[0, 0])
+
+
+def residual_design(env, config):
+    """The base controller of a residual view's `config` designed on `env` (bauv_gym.residual), else None."""
+    from bauv_gym.residual import ResidualConfig, base_controller
+
+    return base_controller(env.unwrapped, config) if isinstance(config, ResidualConfig) else None
+
+
+def residual_base(design, config, n: int):
+    """A fresh bauv_gym.residual.BaseController of `design` on `n` episodes (None without a residual view)."""
+    from bauv_gym.residual import BaseController
+
+    if design is None:
+        return None
+    base = BaseController(design, config, n)
+    base.reset()
+    return base

@@ -17,6 +17,7 @@ import numpy as np
 from baselines.base import Controller
 
 from .aggregate import METRICS, iqm_interval, median_seed
+from .sb3_policy import residual_base, residual_design
 from .policy import NumpyActor
 from .realistic import FrameStack
 from .trial import episode_summary
@@ -58,6 +59,10 @@ class RLViewPolicy(Controller):
     observes = "the RL view of bauv_gym.wrappers (error, its integral, plant state, reference, fin phase)"
     vectorised = True
 
+    def __init__(self, env, model_path: str):
+        self._env = env  # a residual view's base controller is designed on it (in _design)
+        super().__init__(env, model_path=model_path)
+
     def _design(self, model_path: str) -> None:
         from bauv_gym.wrappers import FEATURE_SPECS, feature_size
 
@@ -71,29 +76,39 @@ class RLViewPolicy(Controller):
             raise ValueError(f"{model_path!r} observes the actuator's applied angle (a realistic RL id); this env has an "
                              "ideal actuator and does not observe it")
         expected = self.actor.layers[0][0].shape[0]
-        if feature_size(self.spec, self.config.applied_scale) * self.n_stack != expected:
-            raise ValueError(f"{model_path!r} expects {expected} features; its RL view gives "
-                             f"{feature_size(self.spec, self.config.applied_scale)} x {self.n_stack} frames")
+        size = feature_size(self.spec, self.config.applied_scale) + bool(getattr(self.config, "observe_base", False))
+        if size * self.n_stack != expected:
+            raise ValueError(f"{model_path!r} expects {expected} features; its RL view gives {size} x {self.n_stack} frames")
         self.model_path = model_path
+        self._residual = residual_design(self._env, self.config)  # residual ids: the view's base controller
 
     def _reset(self) -> None:
         self._count = 0
         self._beta = np.zeros(self.batch_shape, dtype=np.float32)
         self._integral = np.zeros(self.batch_shape, dtype=np.float32)
         self._frames = FrameStack(self.n_stack)  # SB3's VecFrameStack over the agent steps (agents.realistic)
+        self._base = residual_base(self._residual, self.config, self.batch_shape[0] if self.batch_shape else 1)
 
     def _act(self, obs: np.ndarray):
         """obs (obs_dim,), or (obs_dim, n) in a batch -> bias angle(s) (rad)."""
+        from bauv_gym.residual import residual_features
         from bauv_gym.wrappers import bias_angle, integrate_error, rl_features
 
         x = np.asarray(obs, dtype=np.float32).T  # float32, as the wrapper sees the raw env's observation; (n, obs_dim)
         if self._count > 0:
             self._integral = integrate_error(self._integral, x, self.control_period, self.spec)
+        base = self._base
+        if base is not None:  # the residual view's base: its angle for this control step
+            base.advance(x.reshape(-1, x.shape[-1]))
         if self._count % self.config.repeat == 0:
-            action = self.actor(self._frames.push(rl_features(x, self._integral, self.spec, self.config.applied_scale)))
-            self._beta = bias_angle(action[..., 0], self.config.bias_limit)
+            features = rl_features(x, self._integral, self.spec, self.config.applied_scale)
+            if base is not None:
+                features = residual_features(features, base.beta.reshape(np.shape(self._integral)), self.config)
+            self._action = self.actor(self._frames.push(features))
+            self._beta = bias_angle(self._action[..., 0], self.config.bias_limit)
         self._count += 1
-        return self._beta if self.batch_shape else float(self._beta)
+        beta = self._beta if base is None else base.angle(self._action.reshape(-1, 1))[:, 0].reshape(self.batch_shape)
+        return beta if self.batch_shape else float(beta)
 
 
 def _load(model_path: str) -> tuple:

@@ -37,6 +37,7 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecMonitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
+from .residual import BaseController, base_controller, make_residual_env, residual_features, residual_observation_space, split_residual_kwargs
 from .vector import RESET_MASK, BAUVDiveVectorEnv, BAUVVectorEnv, BAUVYawVectorEnv
 from .wrappers import (
     FEATURE_SPECS,
@@ -51,12 +52,18 @@ from .wrappers import (
 )
 
 _VECTOR_CLASSES = {"dive": BAUVDiveVectorEnv, "yaw": BAUVYawVectorEnv}
+_RESIDUAL_ENTRY_POINTS = ("bauv_gym.residual:make_residual_env", make_residual_env)
+
+
+def is_residual_id(env_id: str) -> bool:
+    """Whether `env_id` is a residual RL id (bauv_gym.residual)."""
+    return gym.spec(env_id).entry_point in _RESIDUAL_ENTRY_POINTS
 
 
 def rl_id_kwargs(env_id: str, kwargs: dict[str, Any]) -> tuple[str, dict[str, Any]]:
     """(plane, merged kwargs) of a registered ``*RL-v0`` id called with `kwargs`."""
     spec = gym.spec(env_id)
-    if spec.entry_point not in ("bauv_gym.wrappers:make_rl_env", make_rl_env):
+    if spec.entry_point not in ("bauv_gym.wrappers:make_rl_env", make_rl_env, *_RESIDUAL_ENTRY_POINTS):
         raise ValueError(f"env_id={env_id!r} is not an RL id of bauv_gym (its entry point is {spec.entry_point!r}); "
                          "use BAUVDiveRL-v0, BAUVYawRL-v0 or a realistic variant")
     merged = {**spec.kwargs, **kwargs}
@@ -64,14 +71,17 @@ def rl_id_kwargs(env_id: str, kwargs: dict[str, Any]) -> tuple[str, dict[str, An
 
 
 class BAUVVecEnv(VecEnv):
-    """SB3 VecEnv of `num_envs` vehicles of an RL id (``BAUVDiveRL-v0``, ...); `kwargs` as ``gym.make(env_id, **kwargs)``.
+    """SB3 VecEnv of `num_envs` vehicles of an RL id (``BAUVDiveRL-v0``, ...) or a residual RL id
+    (``BAUVDiveResidualRL-v0``, ...: the base controller runs as one batch, `base`); `kwargs` as
+    ``gym.make(env_id, **kwargs)``.
 
     `seed`: seeds the first reset (vehicle i gets seed + i); SB3 algorithms given `seed=` reseed it.
     """
 
     def __init__(self, env_id: str = "BAUVDiveRL-v0", num_envs: int = 64, seed: int | None = None, **kwargs: Any):
         plane, merged = rl_id_kwargs(env_id, kwargs)
-        config, env_kwargs = split_kwargs(plane, merged)
+        residual = is_residual_id(env_id)
+        config, env_kwargs = (split_residual_kwargs if residual else split_kwargs)(plane, merged)
         self.vector_env: BAUVVectorEnv = _VECTOR_CLASSES[plane](num_envs=num_envs, **env_kwargs)
         template = self.vector_env.template
         self.env_id = env_id
@@ -80,9 +90,11 @@ class BAUVVecEnv(VecEnv):
         self.reward_params = self.config.reward_params(template)
         self.dt = template.control_period
         self.render_mode = None
-        super().__init__(int(num_envs), observation_space(self.spec_features, self.config.applied_scale),
-                         gym.spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32))
+        space = (residual_observation_space(self.spec_features, self.config) if residual
+                 else observation_space(self.spec_features, self.config.applied_scale))
+        super().__init__(int(num_envs), space, gym.spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32))
         n = self.num_envs
+        self.base = BaseController(base_controller(template, self.config), self.config, n) if residual else None  # residual ids: one batch of N
         self._error_integral = np.zeros(n, dtype=np.float32)
         self._raw_obs: np.ndarray | None = None
         self._actions = np.zeros((n, 1), dtype=np.float32)
@@ -91,8 +103,22 @@ class BAUVVecEnv(VecEnv):
             self.seed(seed)
 
     # ----- the RL view, batched --------------------------------------------------------
-    def _features(self, raw_obs: np.ndarray, error_integral: np.ndarray) -> np.ndarray:
-        return rl_features(raw_obs, error_integral, self.spec_features, self.config.applied_scale)
+    def _features(self, raw_obs: np.ndarray, error_integral: np.ndarray, base_beta: np.ndarray | None = None) -> np.ndarray:
+        """The RL view's features; residual ids append `base_beta` (default: the base's next angle)."""
+        features = rl_features(raw_obs, error_integral, self.spec_features, self.config.applied_scale)
+        if self.base is None:
+            return features
+        return residual_features(features, self.base.beta if base_beta is None else base_beta, self.config)
+
+    def _command(self) -> np.ndarray:
+        """The agents' actions as the repeat's command: the bias angle, or (residual ids) the correction action."""
+        actions = self._actions.reshape(self.num_envs, -1)[:, :1]
+        if self.base is None:
+            return bias_angle(actions, self.config.bias_limit)
+        return np.asarray(actions, dtype=np.float64)
+
+    def _control_angle(self, command: np.ndarray) -> np.ndarray:
+        return command if self.base is None else self.base.angle(command)
 
     def reset(self) -> np.ndarray:
         seeds = self._seeds
@@ -105,6 +131,8 @@ class BAUVVecEnv(VecEnv):
         self._error_integral[:] = 0.0
         self.last_infos = info
         self.reset_infos = [{} for _ in range(self.num_envs)]
+        if self.base is not None:
+            self.base.reset(raw_obs)
         return self._features(raw_obs, self._error_integral)
 
     def step_async(self, actions: np.ndarray) -> None:
@@ -114,7 +142,9 @@ class BAUVVecEnv(VecEnv):
         if self._raw_obs is None:
             raise RuntimeError("call reset() before step()")
         venv, n, repeat = self.vector_env, self.num_envs, self.config.repeat
-        beta = bias_angle(self._actions.reshape(n, -1)[:, :1], self.config.bias_limit)
+        base = self.base
+        command = self._command()
+        end_beta = np.zeros(n, dtype=np.float32)  # residual ids: the base's angle at each ended vehicle's last step
         env_reward = np.zeros(n)
         env_steps = np.zeros(n, dtype=np.int64)
         terminated = np.zeros(n, dtype=bool)
@@ -126,7 +156,7 @@ class BAUVVecEnv(VecEnv):
         for j in range(repeat):
             if j > 0 and not active.all():
                 restarted.update({int(i): _generator_state(venv, i) for i in np.flatnonzero(~active) if int(i) not in restarted})
-            obs, reward, term, trunc, info = venv.step(beta)
+            obs, reward, term, trunc, info = venv.step(self._control_angle(command))
             if active.all():
                 env_reward += reward
                 env_steps += 1
@@ -144,11 +174,15 @@ class BAUVVecEnv(VecEnv):
                 truncated |= ended & trunc
                 for i in np.flatnonzero(ended):
                     ended_infos[int(i)] = {k: v[i] for k, v in info.items() if not k.startswith("_")}
+                if base is not None:
+                    end_beta[ended] = base.beta[ended]
                 active &= ~ended
                 if not active.any():
                     break
+            if base is not None and j < repeat - 1:  # the next control step's base angle (ended vehicles restart below)
+                base.advance(obs)
         rewards = learner_reward(env_reward, env_steps, terminated, self.reward_params).astype(np.float32)
-        features = self._features(raw_obs, self._error_integral)
+        features = self._features(raw_obs, self._error_integral, end_beta)
         dones = terminated | truncated
         infos: list[dict[str, Any]] = [{} for _ in range(n)]
         if dones.any():
@@ -162,7 +196,14 @@ class BAUVVecEnv(VecEnv):
                 infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
             raw_obs = np.where(dones[:, None], first_obs, raw_obs)
             self._error_integral[dones] = 0.0
-            features[dones] = self._features(raw_obs[dones], self._error_integral[dones])
+            if base is None:
+                features[dones] = self._features(raw_obs[dones], self._error_integral[dones])
+            else:
+                base.restart(dones, raw_obs)
+        elif base is not None:
+            base.advance(raw_obs)
+        if base is not None:  # every vehicle's next base angle is in its observation
+            features = self._features(raw_obs, self._error_integral)
         self._raw_obs = raw_obs
         return features, rewards, dones, infos
 
@@ -172,7 +213,7 @@ class BAUVVecEnv(VecEnv):
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
         """An attribute of the RL view (`config`, `dt`, `render_mode`) or of the vector env's template env, per index."""
-        if attr_name in ("config", "dt", "render_mode", "spec_features", "reward_params"):
+        if attr_name in ("config", "dt", "render_mode", "spec_features", "reward_params", "base"):
             value = getattr(self, attr_name)
         else:
             value = getattr(self.vector_env.template, attr_name)

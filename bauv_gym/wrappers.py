@@ -204,16 +204,29 @@ class RLWrapper(gym.Wrapper):
         self.error_integral = np.zeros((), dtype=np.float32)
         return self._features(obs), info
 
+    # Hooks of the action repeat (bauv_gym.residual.ResidualWrapper overrides them): the agent's action
+    # -> a command, the command -> each control step's bias angle, and what follows a control step
+    # that did not end the episode.
+    def _command(self, action) -> np.ndarray:
+        return bias_angle(np.asarray(action).reshape(-1)[:1], self.config.bias_limit)
+
+    def _control_angle(self, command: np.ndarray) -> np.ndarray:
+        return command
+
+    def _after_control_step(self, obs: np.ndarray) -> None:
+        pass
+
     def step(self, action):
-        beta = bias_angle(np.asarray(action).reshape(-1)[:1], self.config.bias_limit)
+        command = self._command(action)
         env_reward, taken = 0.0, 0
         for _ in range(self.config.repeat):
-            obs, reward, terminated, truncated, info = self.env.step(beta)
+            obs, reward, terminated, truncated, info = self.env.step(self._control_angle(command))
             env_reward += reward
             taken += 1
             self.error_integral = integrate_error(self.error_integral, obs, self.dt, self.spec_features)
             if terminated or truncated:
                 break
+            self._after_control_step(obs)
         info = dict(info, env_reward=env_reward, env_steps=taken)
         reward = float(learner_reward(env_reward, taken, terminated, self.reward_params))
         return self._features(obs), reward, terminated, truncated, info

@@ -1,0 +1,223 @@
+"""Residual RL: the agent adds a bounded correction to a classical controller's bias angle.
+
+Every control step the base controller (servo k = 0 by default, baselines/servo.py) computes its
+bias angle beta_base from the raw observation, exactly as it would alone on the raw env, and the
+bias angle applied is
+
+    beta = clip(beta_base + a * correction_limit, -max_bias_angle, max_bias_angle),
+
+a in [-1, 1] the agent's action, held for `repeat` control steps like the RL view's
+(:mod:`bauv_gym.wrappers`), while beta_base follows the observation at every step. With a = 0 the
+episode is the base controller's own (tests/test_residual.py). The observation is the RL view's
+features plus beta_base / `base_scale` (`observe_base`), the bias angle the base will command at
+the next control step: the agent sees the base's internal-model state through it. The learner
+reward, the action repeat and the info keys are the RL view's.
+
+Base designs (`base_design`): ``"thesis"`` (k = 0 with the thesis weights: on the nominal and
+held-out tracks it never fails), ``"tuned-nominal"`` / ``"tuned-realistic"`` (the validation-tuned
+k = 0 rows of baselines/tuned.py), or a dict of servo design arguments. The realistic ids use
+``"tuned-realistic"``: the thesis weights fail 93 % of the realistic dive episodes (the rate-limited
+actuator cannot follow their fin-frequency swing), the tuned design 1 %. The nominal ids use
+``"thesis"``. The base runs its anti-windup (where its design has one) on its own command, not on
+the corrected one.
+
+The base is run batched (:meth:`baselines.base.Controller.batch`) by both the single-env wrapper
+(a batch of one) and :class:`bauv_gym.sb3.BAUVVecEnv` (a batch of N, the ended vehicles restarted by
+:func:`restart_episodes`), through the same :class:`BaseController`.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+
+from .envs import BAUVEnv
+from .wrappers import FEATURE_CLIP, RLConfig, RLWrapper, _ENV_CLASSES, feature_size, plane_defaults, split_kwargs
+
+# rad: |correction| at a = +-1. About half the RL ids' full bias range (0.1 / 0.15 rad, which suffice
+# for PPO to track alone), about a quarter of the tuned base's own swing within a fin period on the
+# realistic track (19-20 deg), and small enough that PPO's initial exploration (a ~ N(0, 1), clipped)
+# leaves the base's episodes in the envelope (docs/rl.md, residual RL).
+CORRECTION_LIMITS = {"dive": 0.05, "yaw": 0.05}
+BASE_SCALE = 0.3  # rad: the base's bias angle is observed as beta_base / BASE_SCALE (clipped to +-10)
+BASE_DESIGNS = ("thesis", "tuned-nominal", "tuned-realistic")
+
+
+@dataclass(frozen=True)
+class ResidualConfig(RLConfig):
+    """The RL view's settings (`bias_limit` only scales the applied-angle feature here) plus the residual's."""
+
+    correction_limit: float = 0.05  # rad, see CORRECTION_LIMITS
+    base_design: Any = "thesis"  # one of BASE_DESIGNS, or a dict of servo design arguments
+    observe_base: bool = True  # append beta_base / base_scale to the features
+    base_scale: float = BASE_SCALE
+
+    def checked(self, env: BAUVEnv) -> "ResidualConfig":
+        out = super().checked(env)
+        if not (isinstance(self.correction_limit, (int, float)) and 0 < self.correction_limit <= env.max_bias_angle):
+            raise ValueError(f"correction_limit={self.correction_limit!r} is not valid; it must lie in (0, {env.max_bias_angle}] rad")
+        if not (isinstance(self.base_scale, (int, float)) and 0 < self.base_scale < math.inf):
+            raise ValueError(f"base_scale={self.base_scale!r} is not valid; it must lie in (0, inf) rad")
+        if not isinstance(self.observe_base, (bool, np.bool_)):
+            raise ValueError(f"observe_base={self.observe_base!r} is not valid; it must be True or False")
+        if not isinstance(self.base_design, dict) and self.base_design not in BASE_DESIGNS:
+            raise ValueError(f"base_design={self.base_design!r} is not valid; choose one of {BASE_DESIGNS} or a dict of "
+                             "servo design arguments")
+        return replace(out, correction_limit=float(self.correction_limit), observe_base=bool(self.observe_base),
+                       base_scale=float(self.base_scale))
+
+
+def base_design_arguments(base_design: Any, plane: str) -> dict[str, Any]:
+    """The servo design arguments of a `base_design` (module docstring)."""
+    if isinstance(base_design, dict):
+        return dict(base_design)
+    if base_design == "thesis":
+        return {"k": 0}  # servo k = 0 defaults to the thesis weights (baselines/servo.py)
+    from baselines.tuned import tuned_design
+
+    return tuned_design("servo k=0", plane, base_design.removeprefix("tuned-"))
+
+
+def residual_angle(base_beta, action, correction_limit: float, max_bias_angle: float) -> np.ndarray:
+    """clip(beta_base + clip(a, -1, 1) * correction_limit, +-max_bias_angle), float32 of shape base_beta's + (1,).
+
+    `base_beta` (...,) rad; `action` (..., 1) or (...,)."""
+    base_beta = np.asarray(base_beta, dtype=np.float64)
+    a = np.clip(np.asarray(action, dtype=np.float64).reshape(base_beta.shape), -1.0, 1.0)
+    return np.clip(base_beta + a * correction_limit, -max_bias_angle, max_bias_angle).astype(np.float32)[..., None]
+
+
+def residual_features(features: np.ndarray, base_beta, config: ResidualConfig) -> np.ndarray:
+    """The RL view's features (..., m), with beta_base / base_scale (clipped) appended when `observe_base`."""
+    if not config.observe_base:
+        return features
+    column = np.clip(np.asarray(base_beta, dtype=np.float64) / config.base_scale, -FEATURE_CLIP, FEATURE_CLIP)
+    return np.concatenate([features, column.astype(np.float32)[..., None]], axis=-1)
+
+
+def residual_observation_space(spec, config: ResidualConfig) -> spaces.Box:
+    size = feature_size(spec, config.applied_scale) + config.observe_base
+    return spaces.Box(-FEATURE_CLIP, FEATURE_CLIP, shape=(size,), dtype=np.float32)
+
+
+def restart_episodes(batch, mask: np.ndarray) -> None:
+    """Reset the episodes `mask` (n,) of a `Controller.batch(n)` policy, leaving the others' state.
+
+    Per-episode members are reset one by one. A vectorised member gets, in the masked columns, the
+    state a fresh `_reset()` gives (the attributes `_reset` rebinds, each with a trailing batch
+    axis); ValueError if one has no such axis (its episodes cannot restart apart)."""
+    mask = np.asarray(mask, dtype=bool)
+    members = batch._members
+    if not batch.controller.vectorised:
+        for i in np.flatnonzero(mask):
+            members[i]._reset()
+        return
+    member = members[0]
+    fresh = copy.copy(member)
+    fresh._reset()
+    for name, value in vars(fresh).items():
+        old = vars(member)[name]
+        if value is old:
+            continue  # not part of the episode state
+        if not (isinstance(value, np.ndarray) and value.shape[-1:] == (batch.n,) and np.shape(old) == value.shape):
+            raise ValueError(f"controller {batch.controller.name!r}: its state {name!r} has no batch axis of {batch.n}; "
+                             "episodes of its batch cannot restart one by one")
+        merged = np.array(old, copy=True)
+        merged[..., mask] = value[..., mask]
+        setattr(member, name, merged)
+
+
+def base_controller(env: BAUVEnv, config: ResidualConfig):
+    """The base controller (baselines.servo.ServoRegulator) of `config.base_design`, designed on the single raw env `env`."""
+    from baselines import make_controller
+
+    return make_controller("servo", env, **base_design_arguments(config.base_design, env.spec_plane.name))
+
+
+class BaseController:
+    """The base `controller` (:func:`base_controller`) run on `n` episodes; `beta` (n,) its next bias angle."""
+
+    def __init__(self, controller, config: ResidualConfig, n: int):
+        self.config = config
+        self.max_bias_angle = float(controller.max_bias_angle)
+        self.policy = controller.batch(n)
+        self.beta = np.zeros(n, dtype=np.float32)
+
+    def reset(self, raw_obs: np.ndarray | None = None) -> None:
+        """Every episode starts (at observation `raw_obs` (n, obs_dim): then the first angle is computed)."""
+        self.policy.reset()
+        if raw_obs is not None:
+            self.advance(raw_obs)
+
+    def restart(self, mask: np.ndarray, raw_obs: np.ndarray) -> None:
+        """The episodes `mask` start anew; then every episode's next angle from `raw_obs` (n, obs_dim)."""
+        restart_episodes(self.policy, mask)
+        self.advance(raw_obs)
+
+    def advance(self, raw_obs: np.ndarray) -> None:
+        """The base's bias angle for the control step after observation `raw_obs` (its internal model moves on)."""
+        self.beta = self.policy.act(raw_obs)
+
+    def angle(self, action) -> np.ndarray:
+        """(n, 1) float32 bias angles: `beta` plus the agent's correction `action` (n, 1)."""
+        return residual_angle(self.beta, action, self.config.correction_limit, self.max_bias_angle)
+
+
+class ResidualWrapper(RLWrapper):
+    """Residual RL view of a raw ``observation="state"`` BAUV env (module docstring).
+
+    Action a in [-1, 1]: the correction a * `correction_limit` rad added to the base's bias angle at
+    every control step of the repeat. Observation: :func:`residual_features`. Reward and info: as
+    :class:`~bauv_gym.wrappers.RLWrapper`'s."""
+
+    def __init__(self, env, config: ResidualConfig):
+        if not isinstance(config, ResidualConfig):
+            raise ValueError(f"config={config!r} is not a ResidualConfig")
+        super().__init__(env, config)
+        self.base = BaseController(base_controller(env.unwrapped, self.config), self.config, 1)
+        self.observation_space = residual_observation_space(self.spec_features, self.config)
+
+    def _features(self, obs: np.ndarray) -> np.ndarray:
+        return residual_features(super()._features(obs), self.base.beta[0], self.config)
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self.error_integral = np.zeros((), dtype=np.float32)
+        self.base.reset(np.asarray(obs)[None])
+        return self._features(obs), info
+
+    def _command(self, action) -> np.ndarray:
+        return np.asarray(action, dtype=np.float64).reshape(-1)[:1]
+
+    def _control_angle(self, command: np.ndarray) -> np.ndarray:
+        return self.base.angle(command[None])[0]
+
+    def _after_control_step(self, obs: np.ndarray) -> None:
+        self.base.advance(np.asarray(obs)[None])
+
+
+def residual_defaults(plane: str, base_design: Any = "thesis") -> ResidualConfig:
+    """The settings of the residual ids: the RL view's defaults, CORRECTION_LIMITS, `base_design`."""
+    return ResidualConfig(**vars(plane_defaults(plane)), correction_limit=CORRECTION_LIMITS[plane], base_design=base_design)
+
+
+def split_residual_kwargs(plane: str, kwargs: dict[str, Any]) -> tuple[ResidualConfig, dict[str, Any]]:
+    """(residual settings, raw env kwargs) from the keyword arguments of a residual id."""
+    fields = set(ResidualConfig.__dataclass_fields__)
+    _, env_kwargs = split_kwargs(plane, {k: v for k, v in kwargs.items() if k not in fields})
+    return replace(residual_defaults(plane), **{k: v for k, v in kwargs.items() if k in fields}), env_kwargs
+
+
+def make_residual_env(plane: str = "dive", **kwargs: Any) -> ResidualWrapper:
+    """Entry point of ``BAUVDiveResidualRL-v0`` and the other residual ids: :class:`ResidualWrapper` over the raw env.
+
+    Keyword arguments: :class:`ResidualConfig` fields and any raw env kwarg (as ``make_rl_env``)."""
+    if plane not in _ENV_CLASSES:
+        raise ValueError(f"plane={plane!r} is not valid; choose one of {tuple(_ENV_CLASSES)}")
+    config, env_kwargs = split_residual_kwargs(plane, kwargs)
+    return ResidualWrapper(_ENV_CLASSES[plane](**env_kwargs), config)
