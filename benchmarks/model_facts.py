@@ -1,7 +1,9 @@
 """The figures of docs/model.md's "Consequences of the literal parameters" and of its realistic
 preset's reasoning: the linearised plants' eigenvalues, transfer functions and zeros (sec. 2.1 /
 2.3), the fin ripple at beta = 0 and the fin load's gain in beta (eq. 2.7, sec. 2.2), the depth
-ripple the ripple causes, and the G_c reference's largest rate (sec. 4.6).
+ripple the ripple causes, and the G_c reference's largest rate (sec. 4.6); and the plant figures
+docs/controllers.md's design checks quote (ch. 3's C B and n_c zeros, ch. 6's d* and Sylvester
+condition on the nominal sampled model).
 
     python -m benchmarks.model_facts
 """
@@ -88,8 +90,23 @@ def reference_rate() -> str:
     return "\n".join(rows)
 
 
+def design_facts() -> list[str]:
+    from baselines.adaptive_dive import arx_from_sampled, default_f_star_roots, solve_pole_placement
+    from baselines.adaptive_yaw import DEFAULT_DESIGN
+    from bauv_gym.linearize import sampled_model
+    from bauv_gym.params import FINS_SEC_6_4
+
+    yaw, lam = linear_model(YawPlant()), DEFAULT_DESIGN["lam"]
+    output = np.array([0.0, 1.0, lam])  # y = r + lambda psi, eq. 3.4
+    n_c = control.ss2tf(yaw.A, yaw.B[:, None], output[None, :], 0.0).num[0][0]
+    arx = arx_from_sampled(sampled_model(DivePlant(fins=FINS_SEC_6_4, d_cg=0.02, fin_frequency=8.0)))
+    stabilizer = solve_pole_placement(arx, np.poly(default_f_star_roots(arx)))
+    return [f"ch. 3 (lambda = {lam}): C B = {output @ yaw.B:+.3g} rad/s^2 per rad; zeros of n_c {_values(np.roots(np.squeeze(n_c)))}",
+            f"ch. 6 (nominal sampled model, 8 Hz, sec. 6.4 fins): d* = {arx.d_star:.2g}; cond(S) with the default F* = {stabilizer.condition:.2g}"]
+
+
 def main() -> None:
-    for line in (*linear_facts(), *fin_facts(), depth_ripple(), reference_rate()):
+    for line in (*linear_facts(), *fin_facts(), depth_ripple(), reference_rate(), *design_facts()):
         print(line)
 
 
