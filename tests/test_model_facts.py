@@ -62,3 +62,14 @@ def test_the_set_point_range_quotes_the_reference_rate(page, printed):
 def test_the_depth_ripple_is_the_quoted_one(page):
     line = model_facts.depth_ripple()
     assert f"({float(line.split(': ')[-1].split(' cm')[0]):.2f} cm peak depth ripple" in page, line
+
+
+def test_the_controller_design_checks_quote_the_command():
+    with open(os.path.join(ROOT, "docs", "controllers.md"), encoding="utf-8") as handle:
+        page = handle.read()
+    yaw, dive = model_facts.design_facts()
+    assert f"C B = {_number(yaw, 'C B ='):+.3g} rad/s^2 per rad" in page
+    zeros = [float(v) for v in yaw.split("zeros of n_c ")[1].split(",")]
+    assert f"are {zeros[0]:.2f} and {zeros[1]:.2f} (= -lambda)" in page
+    assert f"cond {_number(dive, 'cond(S) with the default F* ='):.1e}".replace("e+07", "e7") in page
+    assert abs(_number(dive, "d* =")) < 1e-15 and "d* = 0 to rounding" in page
