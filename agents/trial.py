@@ -44,6 +44,8 @@ class TrialSpec:
     curve_points: int = 20
     n_stack: int = 1  # > 1: SB3's VecFrameStack over the last n_stack observations (agents.realistic)
     nominal_share: float = 0.0  # > 0 on a realistic id: that share of the vehicles on its nominal id (agents.realistic)
+    # a model zip to continue (fine-tune) instead of a fresh one, relative to the repository; "{seed}" is this trial's seed
+    init_model: str | None = None
 
 
 def check_spec(spec: TrialSpec) -> None:
@@ -71,7 +73,16 @@ def check_spec(spec: TrialSpec) -> None:
     from .realistic import check_mix
 
     check_mix(spec.env_id, spec.env_kwargs, spec.nominal_share, spec.n_envs, spec.n_stack)
+    if spec.init_model is not None and not os.path.isfile(init_model_path(spec)):
+        raise ValueError(f"init_model={spec.init_model!r} gives {init_model_path(spec)!r} for seed {spec.seed}, which does not exist")
     gym.make(spec.env_id, **spec.env_kwargs).close()  # the env's own checks of its kwargs
+
+
+def init_model_path(spec: TrialSpec) -> str:
+    """The model zip a trial continues: `spec.init_model` for its seed, relative to the repository root
+    (a Ray Tune trial runs in its own working directory)."""
+    repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    return os.path.join(repo, str(spec.init_model).replace("{seed}", str(spec.seed)))
 
 
 def _curve_callback(every: int):
@@ -148,7 +159,10 @@ def run_trial(spec: TrialSpec, folder: str) -> dict[str, Any]:
     os.makedirs(folder, exist_ok=True)
     torch.set_num_threads(1)
     venv = training_env(spec.env_id, spec.n_envs, spec.seed, spec.env_kwargs, spec.nominal_share, spec.n_stack)
-    model = algorithm_class(spec.algo)(policy_name(spec.algo), venv, seed=spec.seed, device="cpu", verbose=0, **spec.hyperparams)
+    if spec.init_model is None:
+        model = algorithm_class(spec.algo)(policy_name(spec.algo), venv, seed=spec.seed, device="cpu", verbose=0, **spec.hyperparams)
+    else:  # its weights and settings, spec.hyperparams on top; SB3 resets the step count and reseeds
+        model = algorithm_class(spec.algo).load(init_model_path(spec), env=venv, device="cpu", seed=spec.seed, **spec.hyperparams)
     curve = _curve_callback(max(spec.total_timesteps // spec.curve_points, 1))
     start = time.perf_counter()
     model.learn(total_timesteps=spec.total_timesteps, callback=curve)

@@ -30,7 +30,7 @@ from typing import Any
 from benchmarks import cli
 
 from .sb3_policy import ALGORITHMS
-from .trial import TrialSpec, check_spec
+from .trial import TrialSpec, check_spec, init_model_path
 
 
 def _assignment(text: str) -> tuple[str, Any]:
@@ -73,7 +73,7 @@ def trial_specs(args: argparse.Namespace) -> list[TrialSpec]:
     return [TrialSpec(env_id=args.env_id, algo=algo, seed=seed, total_timesteps=args.total_timesteps, n_envs=args.n_envs,
                       hyperparams={**fixed, **combo}, env_kwargs=dict(args.env_kwargs), eval_episodes=args.eval_episodes,
                       eval_seed=args.eval_seed, eval_fin_uncertainty=args.eval_fin_uncertainty, n_stack=args.n_stack,
-                      nominal_share=args.nominal_share)
+                      nominal_share=args.nominal_share, init_model=args.init_model)
             for algo in args.algo for combo in combos for seed in args.seeds]
 
 
@@ -108,6 +108,9 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.Namespace, list[
                         help="frames side by side (SB3's VecFrameStack; agents.realistic); 1: none")
     parser.add_argument("--nominal-share", type=cli.number(0, 1, high_open=True), default=0.0,
                         help="on a realistic RL id: this share of the vehicles on its nominal id (needs --env-kwargs observe_applied=False)")
+    parser.add_argument("--init-model", default=None, metavar="ZIP",
+                        help="continue this model instead of a fresh one (relative to the repository; {seed}: the trial's seed), "
+                             "e.g. agents/models/dive-rl/seeds/seed{seed}/model.zip")
     parser.add_argument("--eval-episodes", type=cli.number(1, integer=True), default=20)
     parser.add_argument("--eval-seed", type=cli.number(0, 2**31 - 1, integer=True), default=500)
     parser.add_argument("--eval-fin-uncertainty", type=cli.number(0, 1, high_open=True), default=0.0,
@@ -128,6 +131,9 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.Namespace, list[
             check_spec(spec)
         except ValueError as err:
             parser.error(f"--algo {spec.algo} with {settings_name(spec.hyperparams)}: {err}")
+    for spec in specs:  # the continued model of every seed
+        if spec.init_model is not None and not os.path.isfile(init_model_path(spec)):
+            parser.error(f"--init-model {spec.init_model!r}: {init_model_path(spec)!r} (seed {spec.seed}) does not exist")
     cli.check_out_folder(parser, args.out, args.force, in_place=True)
     return args, specs
 

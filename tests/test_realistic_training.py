@@ -135,3 +135,24 @@ def test_a_model_that_observes_the_applied_angle_refuses_the_ideal_actuator(tmp_
     run_trial(spec, str(tmp_path))
     with pytest.raises(ValueError, match="applied angle"):
         RLViewPolicy(gym.make("BAUVDive-v0", observation="state", **SHORT), model_path=str(tmp_path / "model.zip"))
+
+
+def test_a_trial_continues_a_shipped_nominal_model_on_the_mix(tmp_path):
+    """--init-model with {seed}: the trial starts from that seed's weights (before any update they act
+    alike), with the trial's own settings on top; a missing seed's model is an error naming it."""
+    import torch
+    from stable_baselines3 import PPO
+
+    from agents.trial import TrialSpec, check_spec, init_model_path, run_trial
+
+    init = "agents/models/dive-rl/seeds/seed{seed}/model.zip"
+    spec = TrialSpec(env_id=REAL, seed=1, total_timesteps=16, n_envs=4, env_kwargs={"observe_applied": False, **SHORT},
+                     eval_episodes=1, hyperparams={"n_steps": 4, "batch_size": 16, "n_epochs": 1, "learning_rate": 0.0},
+                     nominal_share=0.25, init_model=init)
+    run_trial(spec, str(tmp_path))
+    start, after = PPO.load(init_model_path(spec), device="cpu"), PPO.load(str(tmp_path / "model.zip"), device="cpu")
+    assert after.n_steps == 4 and after.gamma == start.gamma
+    for a, b in zip(start.policy.parameters(), after.policy.parameters()):  # learning rate 0: the weights as loaded
+        assert torch.equal(a, b)
+    with pytest.raises(ValueError, match="seed 99"):
+        check_spec(TrialSpec(env_id=REAL, seed=99, env_kwargs={"observe_applied": False}, init_model=init))
