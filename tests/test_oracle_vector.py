@@ -145,26 +145,19 @@ def test_fin_scale_option_as_single_envs(randomization, fin_scale):
     # (N, 9, 4) (a scalar one as a constant array)
     scale = np.linspace(0.8, 1.2, 36).reshape(9, 4) if fin_scale == "array" else fin_scale
     kwargs = {"randomization": randomization, "episode_duration": 0.2}
-    sync, native = _sync("BAUVDive-v0", 3, **kwargs), gym.make_vec("BAUVDive-v0", num_envs=3, **kwargs)
-    out_s = sync.reset(seed=2, options={"fin_scale": scale})
-    out_n = native.reset(seed=2, options={"fin_scale": scale})
-    _assert_same(out_s[0], out_n[0], "reset obs")
-    _assert_same(out_s[1]["fin_scale"], out_n[1]["fin_scale"], "reset fin_scale")
-    expected_shape = (3,) if fin_scale == 0.8 else (3, 9, 4)
-    assert out_n[1]["fin_scale"].shape == expected_shape
-    for plant in native.unwrapped.true_plants:
-        np.testing.assert_allclose(plant.fins.as_matrix(), native.unwrapped.template.nominal_plant.fins.scaled(scale).as_matrix())
     mask = np.array([True, False, False])  # vehicle 0 reset again with the same option
-    out_s = sync.reset(options={"reset_mask": mask, "fin_scale": scale})
-    out_n = native.reset(options={"reset_mask": mask, "fin_scale": scale})
-    _assert_same(out_s[1]["fin_scale"][0], out_n[1]["fin_scale"][0], "masked reset fin_scale")
-    for _ in range(3):
-        actions = np.full((3, 1), 0.05, dtype=np.float32)
-        step_s, step_n = sync.step(actions), native.step(actions)
-        _assert_same(step_s[0], step_n[0], "obs")
-        _assert_same(step_s[4]["fin_scale"], step_n[4]["fin_scale"], "info fin_scale")
-    sync.close()
-    native.close()
+    runs = []
+    for env in (_sync("BAUVDive-v0", 3, **kwargs), gym.make_vec("BAUVDive-v0", num_envs=3, **kwargs)):
+        outputs = [env.reset(seed=2, options={"fin_scale": scale}), env.reset(options={"reset_mask": mask, "fin_scale": scale})]
+        outputs += [env.step(np.full((3, 1), 0.05, dtype=np.float32)) for _ in range(3)]
+        runs.append(outputs)
+    for k, (single, vector) in enumerate(zip(*runs)):
+        rows = mask if k == 1 else slice(None)  # a masked reset's info: only the vehicles reset (SyncVectorEnv leaves 0 elsewhere)
+        _assert_same(single[0], vector[0], f"output {k}: obs")
+        _assert_same(single[-1]["fin_scale"][rows], vector[-1]["fin_scale"][rows], f"output {k}: info fin_scale")
+        assert vector[-1]["fin_scale"].shape == ((3,) if fin_scale == 0.8 else (3, 9, 4))
+    for plant in env.unwrapped.true_plants:
+        np.testing.assert_allclose(plant.fins.as_matrix(), env.unwrapped.template.nominal_plant.fins.scaled(scale).as_matrix())
 
 
 def test_fin_scale_info_mixes_a_drawn_scalar_with_given_arrays():
@@ -212,3 +205,20 @@ def test_a_non_finite_action_names_the_action_limit():
     with pytest.raises(ValueError) as err:
         env.step(actions)
     assert str(err.value) == f"actions are not finite; the bias angle must lie in [-1.0, 1.0] rad; got {actions!r}"
+
+
+@pytest.mark.parametrize("env_id", ["BAUVDive-v0", "BAUVYaw-v0"])
+def test_a_step_that_overflows_inside_ends_the_episode_without_floating_point_warnings(env_id):
+    # one RK4 sub-step of 1e100 s from rest: the stages overflow (inf, then inf - inf = nan) inside the step; as compiled
+    # code, the numpy path (stepping.batch_step) does so silently, and the vehicle ends with the termination penalty
+    # -100 (t_end - t) = 0 (the step ends at t_end) plus the step's capped cost -T_c (100 + 0.01 (beta / beta_max)^2)
+    import warnings
+
+    env = gym.make_vec(env_id, num_envs=2, control_period=1e100, substeps=1, episode_duration=1e100).unwrapped
+    env.reset(seed=0)
+    with warnings.catch_warnings(), np.errstate(all="raise"):
+        warnings.simplefilter("error")
+        obs, reward, terminated, truncated, _ = env.step(np.full((2, 1), 1.0))
+    assert terminated.tolist() == [True, True] and not truncated.any() and np.all(np.isfinite(obs))
+    beta_max = np.radians(70.0)
+    np.testing.assert_allclose(reward, -1e100 * (100.0 + 0.01 * (1.0 / beta_max) ** 2), rtol=1e-12)
