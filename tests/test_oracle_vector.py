@@ -126,6 +126,8 @@ def test_reset_masks_mark_only_the_vehicles_reset():
     ("BAUVYaw-v0", {"model": "linear", "observation": "state", "actuator_delay_steps": 2, "episode_duration": 4 * DT}),
     ("BAUVDive-v0", {**ALL_FEATURES, "control_period": 0.011, "reference": "sinusoidal", "episode_duration": 0.05}),
     ("BAUVYaw-v0", {"realism": "realistic", "observation": "state", "episode_duration": 4 * DT}),
+    # no fin table, and 1 s is no whole number of fin periods at 2.5 Hz (at 8 Hz phi(1 s) = phi(0)): the reset info's fin load
+    ("BAUVDive-v0", {"fin_frequency": 2.5, "control_period": 0.011, "episode_duration": 0.05}),
 ])  # fmt: skip
 def test_parity_over_a_few_steps(env_id, kwargs):
     assert _run_both(env_id, num_envs=3, steps=9, seed=4, action_scale=0.8, **kwargs) >= 3
