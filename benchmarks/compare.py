@@ -1,7 +1,7 @@
 """Same-reward comparison of every controller and agent on three tracks, with confidence intervals.
 
     python -m benchmarks.compare --out results/compare                 # make benchmark: all tracks
-    python -m benchmarks.compare --track held-out --out /tmp/c --force
+    python -m benchmarks.compare --track held-out --out results/compare-held-out --force
     python -m benchmarks.compare --write-docs                          # also docs/compare.md + README Results
 
 Tracks (benchmarks/tracks.py): nominal (the conditions PPO trained on; the pre-v2 cases plus more

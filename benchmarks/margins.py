@@ -1,7 +1,7 @@
 """Delay and noise margins of the servo regulators (thesis settings and tuned), the MPC (its default design) and the shipped PPO agents.
 
     python -m benchmarks.margins --out results/margins.json --write-docs     # docs/controllers.md table
-    python -m benchmarks.margins --planes dive --episodes 4 --out /tmp/m.json  # a quick look
+    python -m benchmarks.margins --planes dive --episodes 4 --out results/margins-quick.json  # a quick look
     python -m benchmarks.margins --policies mpc --out results/margins_mpc.json  # some rows only (not with --write-docs)
 
 For each policy, two sweeps on the thesis env (every other realism feature off, observation="state"):

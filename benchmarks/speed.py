@@ -1,7 +1,7 @@
 """Simulation speed, measured side by side in one process, against Gymnasium's Pendulum-v1.
 
     python -m benchmarks.speed --out results/speed.json          # full run, about 2-4 min on 2 cores
-    python -m benchmarks.speed --quick --out /tmp/speed.json      # tiny budget (smoke test)
+    python -m benchmarks.speed --quick --out results/speed-quick.json      # tiny budget (smoke test)
 
 --out is checked before any measurement; an existing file other than the default results/speed.json
 (which `make speed` re-writes) is replaced only with --force.
