@@ -9,6 +9,8 @@ agents.trial trains on:
   ``seed + i`` as in one BAUVVecEnv). The nominal ids have an ideal actuator and no applied angle
   to observe, so both parts drop it: the realistic part needs ``observe_applied=False`` in
   `env_kwargs` (checked), and the model then sees the same features on both.
+- `fin_frequencies` (e.g. (6, 8), the realistic track's): the vehicles split equally over them, the
+  nominal share within each.
 - `n_stack` > 1: SB3's ``VecFrameStack`` over the last `n_stack` agent-step observations (oldest
   first, zeros before the episode's first), for the noisy, delayed output. `FrameStack` replays it
   at evaluation (agents.sb3_policy.SB3Policy, agents.seeds.RLViewPolicy).
@@ -25,41 +27,61 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 NOMINAL_OF = {"BAUVDiveRealisticRL-v0": "BAUVDiveRL-v0", "BAUVYawRealisticRL-v0": "BAUVYawRL-v0"}
 
 
-def check_mix(env_id: str, env_kwargs: dict[str, Any], nominal_share: float, n_envs: int, n_stack: int) -> None:
+def check_mix(env_id: str, env_kwargs: dict[str, Any], nominal_share: float, n_envs: int, n_stack: int,
+              fin_frequencies: tuple[float, ...] = ()) -> None:
     """ValueError naming the first bad setting (agents.trial.check_spec)."""
     if int(n_stack) != n_stack or not 1 <= n_stack <= 64:
         raise ValueError(f"n_stack={n_stack!r} is not valid; it must be an integer in [1, 64] (1: no frame stack)")
+    parts(env_id, n_envs, env_kwargs, nominal_share, fin_frequencies)
+
+
+def parts(env_id: str, n_envs: int, env_kwargs: dict[str, Any], nominal_share: float = 0.0,
+          fin_frequencies: tuple[float, ...] = ()) -> list[tuple[str, int, dict[str, Any]]]:
+    """(RL id, vehicles, kwargs) of each part of the mix, in vehicle order: per fin frequency (an equal
+    share of the vehicles each; none given: the env's own), its nominal vehicles, then its realistic ones.
+    ValueError naming the first bad setting."""
     if not 0.0 <= nominal_share < 1.0:
         raise ValueError(f"nominal_share={nominal_share!r} is not valid; it must lie in [0, 1) (0: no nominal vehicles)")
-    if nominal_share == 0.0:
-        return
-    if env_id not in NOMINAL_OF:
-        raise ValueError(f"nominal_share={nominal_share} needs a realistic RL id ({sorted(NOMINAL_OF)}); got env_id={env_id!r}")
-    if env_kwargs.get("observe_applied", None) is not False:
-        raise ValueError(f"nominal_share={nominal_share} needs env_kwargs observe_applied=False: the nominal id "
-                         f"{NOMINAL_OF[env_id]!r} has an ideal actuator, no applied angle to observe")
-    n_nominal = round(nominal_share * n_envs)
-    if not 1 <= n_nominal < n_envs:
-        raise ValueError(f"nominal_share={nominal_share} of n_envs={n_envs} gives {n_nominal} nominal vehicles; "
-                         f"it must give between 1 and {n_envs - 1}")
+    freqs = [None] if not fin_frequencies else [float(f) for f in fin_frequencies]
+    if fin_frequencies and "fin_frequency" in env_kwargs:
+        raise ValueError("give the fin frequency in fin_frequencies or in env_kwargs, not both")
+    if n_envs % len(freqs):
+        raise ValueError(f"n_envs={n_envs} does not split into {len(freqs)} equal fin-frequency groups ({fin_frequencies})")
+    if nominal_share > 0.0:
+        if env_id not in NOMINAL_OF:
+            raise ValueError(f"nominal_share={nominal_share} needs a realistic RL id ({sorted(NOMINAL_OF)}); got env_id={env_id!r}")
+        if env_kwargs.get("observe_applied", None) is not False:
+            raise ValueError(f"nominal_share={nominal_share} needs env_kwargs observe_applied=False: the nominal id "
+                             f"{NOMINAL_OF[env_id]!r} has an ideal actuator, no applied angle to observe")
+    per = n_envs // len(freqs)
+    n_nominal = round(nominal_share * per)
+    if nominal_share > 0.0 and not 1 <= n_nominal < per:
+        raise ValueError(f"nominal_share={nominal_share} of {per} vehicles a fin frequency gives {n_nominal} nominal "
+                         f"vehicles; it must give between 1 and {per - 1}")
+    nominal_kwargs = {k: v for k, v in env_kwargs.items() if k != "observe_applied"}
+    out = []
+    for f in freqs:
+        extra = {} if f is None else {"fin_frequency": f}
+        if n_nominal:
+            out.append((NOMINAL_OF[env_id], n_nominal, {**nominal_kwargs, **extra}))
+        out.append((env_id, per - n_nominal, {**env_kwargs, **extra}))
+    return out
 
 
 def training_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict[str, Any], nominal_share: float = 0.0,
-                 n_stack: int = 1):
+                 n_stack: int = 1, fin_frequencies: tuple[float, ...] = ()):
     """The VecEnv of the module docstring, with ``VecMonitor`` (under the frame stack)."""
     from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor
 
     from bauv_gym.sb3 import BAUVVecEnv
 
-    check_mix(env_id, env_kwargs, nominal_share, n_envs, n_stack)
-    if nominal_share > 0.0:
-        n_nominal = round(nominal_share * n_envs)
-        nominal_kwargs = {k: v for k, v in env_kwargs.items() if k != "observe_applied"}
-        venv = MixedVecEnv([BAUVVecEnv(NOMINAL_OF[env_id], num_envs=n_nominal, **nominal_kwargs),
-                            BAUVVecEnv(env_id, num_envs=n_envs - n_nominal, **env_kwargs)])
+    check_mix(env_id, env_kwargs, nominal_share, n_envs, n_stack, fin_frequencies)
+    mix = parts(env_id, n_envs, env_kwargs, nominal_share, fin_frequencies)
+    if len(mix) > 1:
+        venv = MixedVecEnv([BAUVVecEnv(i, num_envs=n, **kw) for i, n, kw in mix])
         venv.seed(seed)
     else:
-        venv = BAUVVecEnv(env_id, num_envs=n_envs, seed=seed, **env_kwargs)
+        venv = BAUVVecEnv(mix[0][0], num_envs=n_envs, seed=seed, **mix[0][2])
     venv = VecMonitor(venv)
     return VecFrameStack(venv, n_stack) if n_stack > 1 else venv
 

@@ -46,6 +46,7 @@ class TrialSpec:
     nominal_share: float = 0.0  # > 0 on a realistic id: that share of the vehicles on its nominal id (agents.realistic)
     # a model zip to continue (fine-tune) instead of a fresh one, relative to the repository; "{seed}" is this trial's seed
     init_model: str | None = None
+    fin_frequencies: tuple[float, ...] = ()  # training vehicles split equally over these (agents.realistic); (): the env's
 
 
 def check_spec(spec: TrialSpec) -> None:
@@ -72,7 +73,7 @@ def check_spec(spec: TrialSpec) -> None:
         raise ValueError(f"seed={spec.seed!r}, eval_seed={spec.eval_seed!r}: both must be integers >= 0")
     from .realistic import check_mix
 
-    check_mix(spec.env_id, spec.env_kwargs, spec.nominal_share, spec.n_envs, spec.n_stack)
+    check_mix(spec.env_id, spec.env_kwargs, spec.nominal_share, spec.n_envs, spec.n_stack, tuple(spec.fin_frequencies))
     if spec.init_model is not None and not os.path.isfile(init_model_path(spec)):
         raise ValueError(f"init_model={spec.init_model!r} gives {init_model_path(spec)!r} for seed {spec.seed}, which does not exist")
     gym.make(spec.env_id, **spec.env_kwargs).close()  # the env's own checks of its kwargs
@@ -158,7 +159,8 @@ def run_trial(spec: TrialSpec, folder: str) -> dict[str, Any]:
     check_spec(spec)
     os.makedirs(folder, exist_ok=True)
     torch.set_num_threads(1)
-    venv = training_env(spec.env_id, spec.n_envs, spec.seed, spec.env_kwargs, spec.nominal_share, spec.n_stack)
+    venv = training_env(spec.env_id, spec.n_envs, spec.seed, spec.env_kwargs, spec.nominal_share, spec.n_stack,
+                        tuple(spec.fin_frequencies))
     if spec.init_model is None:
         model = algorithm_class(spec.algo)(policy_name(spec.algo), venv, seed=spec.seed, device="cpu", verbose=0, **spec.hyperparams)
     else:  # its weights and settings, spec.hyperparams on top; SB3 resets the step count and reseeds

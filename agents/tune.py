@@ -73,7 +73,7 @@ def trial_specs(args: argparse.Namespace) -> list[TrialSpec]:
     return [TrialSpec(env_id=args.env_id, algo=algo, seed=seed, total_timesteps=args.total_timesteps, n_envs=args.n_envs,
                       hyperparams={**fixed, **combo}, env_kwargs=dict(args.env_kwargs), eval_episodes=args.eval_episodes,
                       eval_seed=args.eval_seed, eval_fin_uncertainty=args.eval_fin_uncertainty, n_stack=args.n_stack,
-                      nominal_share=args.nominal_share, init_model=args.init_model)
+                      nominal_share=args.nominal_share, init_model=args.init_model, fin_frequencies=tuple(args.fin_frequencies))
             for algo in args.algo for combo in combos for seed in args.seeds]
 
 
@@ -108,6 +108,8 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.Namespace, list[
                         help="frames side by side (SB3's VecFrameStack; agents.realistic); 1: none")
     parser.add_argument("--nominal-share", type=cli.number(0, 1, high_open=True), default=0.0,
                         help="on a realistic RL id: this share of the vehicles on its nominal id (needs --env-kwargs observe_applied=False)")
+    parser.add_argument("--fin-frequencies", nargs="+", type=cli.number(0, low_open=True), default=[], metavar="HZ",
+                        help="split the training vehicles equally over these fin frequencies (e.g. 6 8, the realistic track's)")
     parser.add_argument("--init-model", default=None, metavar="ZIP",
                         help="continue this model instead of a fresh one (relative to the repository; {seed}: the trial's seed), "
                              "e.g. agents/models/dive-rl/seeds/seed{seed}/model.zip")

@@ -46,13 +46,26 @@ def test_mixed_vec_env_is_its_parts_side_by_side_seeded_as_one():
     ({"env_id": REAL, "env_kwargs": {"observe_applied": False}, "nominal_share": 0.05}, "gives 0 nominal vehicles"),
     ({"env_id": REAL, "env_kwargs": {}, "nominal_share": 1.0}, r"\[0, 1\)"),
     ({"env_id": REAL, "env_kwargs": {}, "n_stack": 0}, r"n_stack=0"),
+    ({"env_id": REAL, "env_kwargs": {}, "fin_frequencies": (6.0, 7.0, 8.0)}, "3 equal fin-frequency groups"),
+    ({"env_id": REAL, "env_kwargs": {"fin_frequency": 6.0}, "fin_frequencies": (6.0, 8.0)}, "not both"),
 ])
 def test_bad_mix_settings_are_value_errors_naming_them(kwargs, message):
     from agents.realistic import check_mix
 
-    args = {"n_envs": 4, "n_stack": 1, "nominal_share": 0.0, **kwargs}
+    args = {"n_envs": 4, "n_stack": 1, "nominal_share": 0.0, "fin_frequencies": (), **kwargs}
     with pytest.raises(ValueError, match=message):
-        check_mix(args["env_id"], args["env_kwargs"], args["nominal_share"], args["n_envs"], args["n_stack"])
+        check_mix(args["env_id"], args["env_kwargs"], args["nominal_share"], args["n_envs"], args["n_stack"], args["fin_frequencies"])
+
+
+def test_the_mix_over_fin_frequencies_puts_each_group_on_its_frequency():
+    """fin_frequencies (6, 8) with a quarter nominal: per frequency its nominal vehicles, then its realistic ones."""
+    from agents.realistic import parts, training_env
+
+    kwargs = {"observe_applied": False, **SHORT}
+    assert [(i, n, kw.get("fin_frequency")) for i, n, kw in parts(REAL, 8, kwargs, 0.25, (6.0, 8.0))] == [
+        ("BAUVDiveRL-v0", 1, 6.0), (REAL, 3, 6.0), ("BAUVDiveRL-v0", 1, 8.0), (REAL, 3, 8.0)]
+    venv = training_env(REAL, 8, 0, kwargs, 0.25, 1, (6.0, 8.0)).venv
+    assert [p.vector_env.template.fin_frequency for p in venv.parts] == [6.0, 6.0, 8.0, 8.0]
 
 
 def test_frame_stack_equals_sb3s_vec_frame_stack_through_resets():
