@@ -195,8 +195,10 @@ def test_true_disturbances_are_each_vehicles_draw():
 def test_step_observations_are_float32_in_the_space():
     env = gym.make_vec("BAUVYaw-v0", num_envs=2, observation="state").unwrapped
     env.reset(seed=0)
-    obs, reward, terminated, truncated, _ = env.step(np.full((2, 1), 0.2))
+    obs, reward, terminated, truncated, info = env.step(np.full((2, 1), 0.2))
     assert obs.dtype == np.float32 and env.observation_space.contains(obs)
+    for key in ("time", "fin_scale", "target", "current"):  # SyncVectorEnv's masks: bool arrays
+        assert info[f"_{key}"].dtype == np.bool_ and info[f"_{key}"].tolist() == [True, True]
     assert reward.dtype == np.float64 and terminated.dtype == np.bool_ and truncated.dtype == np.bool_
 
 
