@@ -40,7 +40,7 @@ from .envs import BAUVEnv
 from .wrappers import FEATURE_CLIP, RLConfig, RLWrapper, _ENV_CLASSES, feature_size, plane_defaults, split_kwargs
 
 # rad: |correction| at a = +-1. About half the RL ids' full bias range (0.1 / 0.15 rad, which suffice
-# for PPO to track alone), about a quarter of the tuned base's own swing within a fin period on the
+# for PPO to track alone), about a sixth of the tuned base's own swing within a fin period on the
 # realistic track (19-20 deg), and small enough that PPO's initial exploration (a ~ N(0, 1), clipped)
 # leaves the base's episodes in the envelope (docs/rl.md, residual RL).
 CORRECTION_LIMITS = {"dive": 0.05, "yaw": 0.05}
@@ -59,9 +59,9 @@ class ResidualConfig(RLConfig):
 
     def checked(self, env: BAUVEnv) -> "ResidualConfig":
         out = super().checked(env)
-        if not (isinstance(self.correction_limit, (int, float)) and 0 < self.correction_limit <= env.max_bias_angle):
+        if not (_is_number(self.correction_limit) and 0 < self.correction_limit <= env.max_bias_angle):
             raise ValueError(f"correction_limit={self.correction_limit!r} is not valid; it must lie in (0, {env.max_bias_angle}] rad")
-        if not (isinstance(self.base_scale, (int, float)) and 0 < self.base_scale < math.inf):
+        if not (_is_number(self.base_scale) and 0 < self.base_scale < math.inf):
             raise ValueError(f"base_scale={self.base_scale!r} is not valid; it must lie in (0, inf) rad")
         if not isinstance(self.observe_base, (bool, np.bool_)):
             raise ValueError(f"observe_base={self.observe_base!r} is not valid; it must be True or False")
@@ -70,6 +70,10 @@ class ResidualConfig(RLConfig):
                              "servo design arguments")
         return replace(out, correction_limit=float(self.correction_limit), observe_base=bool(self.observe_base),
                        base_scale=float(self.base_scale))
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
 
 
 def base_design_arguments(base_design: Any, plane: str) -> dict[str, Any]:

@@ -25,6 +25,9 @@ Semantics, as SB3's own VecEnvs:
   arrays) of the last control step for every vehicle. Wrap in ``VecMonitor`` for episode statistics.
 - Seeding: ``seed(s)`` then ``reset()`` seeds vehicle i with ``s + i``, as ``DummyVecEnv``.
 
+Residual ids (``BAUVDiveResidualRL-v0`` ..., :mod:`bauv_gym.residual`) work the same way; their base
+controller runs as one batch of N, each control step, and ended vehicles restart their columns of it.
+
 Needs stable-baselines3 (``pip install bauv_gym[rl]``); ``import bauv_gym`` does not import this module.
 """
 

@@ -110,6 +110,7 @@ def test_restart_episodes_resets_only_the_masked_columns():
 @pytest.mark.parametrize("kwargs, message", [
     ({"correction_limit": 0.0}, "correction_limit=0.0 is not valid; it must lie in (0, 1.2217"),
     ({"correction_limit": 2.0}, "correction_limit=2.0 is not valid; it must lie in (0, 1.2217"),
+    ({"correction_limit": True}, "correction_limit=True is not valid; it must lie in (0, 1.2217"),
     ({"base_scale": -1.0}, "base_scale=-1.0 is not valid; it must lie in (0, inf) rad"),
     ({"observe_base": "yes"}, "observe_base='yes' is not valid; it must be True or False"),
     ({"base_design": "best"}, "base_design='best' is not valid; choose one of ('thesis', 'tuned-nominal', 'tuned-realistic')"),
