@@ -29,7 +29,7 @@ def test_one_vehicle_and_a_float_integer_count():
     # num_envs=1 is the smallest; 2.0 is an integer count and gives 2 vehicles
     from bauv_gym.vector import BAUVDiveVectorEnv
 
-    assert BAUVDiveVectorEnv(num_envs=1).num_envs == 1
+    assert BAUVDiveVectorEnv().num_envs == 1 and BAUVDiveVectorEnv(num_envs=1).observation_space.shape == (1, 5)
     env = BAUVDiveVectorEnv(num_envs=2.0)
     assert env.num_envs == 2 and env.observation_space.shape == (2, 5) and env.action_space.shape == (2, 1)
     assert env.render_mode is None and env.single_observation_space == env.template.observation_space
@@ -126,6 +126,7 @@ def test_reset_masks_mark_only_the_vehicles_reset():
     ("BAUVYaw-v0", {"model": "linear", "observation": "state", "actuator_delay_steps": 2, "episode_duration": 4 * DT}),
     ("BAUVDive-v0", {**ALL_FEATURES, "control_period": 0.011, "reference": "sinusoidal", "episode_duration": 0.05}),
     ("BAUVYaw-v0", {"realism": "realistic", "observation": "state", "episode_duration": 4 * DT}),
+    ("BAUVDive-v0", {"disturbance": {"current": {"speed": 0.05}}, "episode_duration": 4 * DT}),  # a current, no noise block
     # no fin table, and 1 s is no whole number of fin periods at 2.5 Hz (at 8 Hz phi(1 s) = phi(0)): the reset info's fin load
     ("BAUVDive-v0", {"fin_frequency": 2.5, "control_period": 0.011, "episode_duration": 0.05}),
 ])  # fmt: skip
@@ -199,6 +200,9 @@ def test_step_observations_are_float32_in_the_space():
     assert obs.dtype == np.float32 and env.observation_space.contains(obs)
     for key in ("time", "fin_scale", "target", "current"):  # SyncVectorEnv's masks: bool arrays
         assert info[f"_{key}"].dtype == np.bool_ and info[f"_{key}"].tolist() == [True, True]
+    assert info["clipped_actions"].dtype == np.int64  # a count, as SyncVectorEnv stacks the single envs' ints
+    _, info = env.reset(seed=1)
+    assert info["_time"].dtype == np.bool_ and info["_target"].dtype == np.bool_ and info["clipped_actions"].dtype == np.int64
     assert reward.dtype == np.float64 and terminated.dtype == np.bool_ and truncated.dtype == np.bool_
 
 
@@ -226,3 +230,17 @@ def test_a_step_that_overflows_inside_ends_the_episode_without_floating_point_wa
     assert terminated.tolist() == [True, True] and not truncated.any() and np.all(np.isfinite(obs))
     beta_max = np.radians(70.0)
     np.testing.assert_allclose(reward, -1e100 * (100.0 + 0.01 * (1.0 / beta_max) ** 2), rtol=1e-12)
+
+
+def test_no_noise_block_is_drawn_without_noise():
+    # without sensor noise or a Gauss-Markov current nothing is drawn per step: after a block's worth of steps the next
+    # reset draws what a single env's second reset draws
+    from bauv_gym.envs import BAUVDiveEnv
+
+    single, env = BAUVDiveEnv(), gym.make_vec("BAUVDive-v0", num_envs=1).unwrapped
+    single.reset(seed=3)
+    env.reset(seed=3)
+    for _ in range(NOISE_BLOCK_STEPS + 1):
+        single.step(np.zeros(1, dtype=np.float32))
+        env.step(np.zeros((1, 1)))
+    assert env.reset()[1]["target"][0] == single.reset()[1]["target"]
