@@ -15,7 +15,7 @@ reward, the action repeat and the info keys are the RL view's.
 
 Base designs (`base_design`): ``"thesis"`` (k = 0 with the thesis weights: on the nominal and
 held-out tracks it never fails), ``"tuned-nominal"`` / ``"tuned-realistic"`` (the validation-tuned
-k = 0 rows of baselines/tuned.py), or a dict of servo design arguments. The realistic ids use
+k = 0 rows of baselines/tuned.py), or a dict of servo design arguments (k = 0 unless it names k). The realistic ids use
 ``"tuned-realistic"``: the thesis weights fail 93 % of the realistic dive episodes (the rate-limited
 actuator cannot follow their fin-frequency swing), the tuned design 1 %. The nominal ids use
 ``"thesis"``. The base runs its anti-windup (where its design has one) on its own command, not on
@@ -79,7 +79,7 @@ def _is_number(value) -> bool:
 def base_design_arguments(base_design: Any, plane: str) -> dict[str, Any]:
     """The servo design arguments of a `base_design` (module docstring)."""
     if isinstance(base_design, dict):
-        return dict(base_design)
+        return {"k": 0, **base_design}  # servo k = 0 unless the dict says otherwise
     if base_design == "thesis":
         return {"k": 0}  # servo k = 0 defaults to the thesis weights (baselines/servo.py)
     from baselines.tuned import tuned_design

@@ -107,6 +107,33 @@ def test_restart_episodes_resets_only_the_masked_columns():
     assert np.all(after[:, 1] == 0) and np.all(before[:, 1] != 0)
 
 
+def test_restart_episodes_refuses_a_state_without_a_batch_axis():
+    """A vectorised controller whose episode state is shared by the batch (a step counter) cannot restart one episode."""
+    from baselines.base import Controller
+    from bauv_gym.residual import restart_episodes
+
+    class Counter(Controller):
+        name, planes, observation_mode, observes, vectorised = "counter", ("dive",), "state", "nothing", True
+
+        def _design(self):
+            pass
+
+        def _reset(self):
+            self.steps = 0
+            self.last = np.zeros(self.batch_shape)
+
+        def _act(self, obs):
+            self.steps += 1
+            return self.last
+
+    batch = Counter(gym.make("BAUVDive-v0", observation="state")).batch(2)
+    batch.reset()
+    restart_episodes(batch, np.array([True, False]))  # nothing has moved yet: nothing to restart
+    batch.act(np.zeros((2, 9)))
+    with pytest.raises(ValueError, match="controller 'counter': its state 'steps' has no batch axis of 2"):
+        restart_episodes(batch, np.array([True, False]))
+
+
 @pytest.mark.parametrize("kwargs, message", [
     ({"correction_limit": 0.0}, "correction_limit=0.0 is not valid; it must lie in (0, 1.2217"),
     ({"correction_limit": 2.0}, "correction_limit=2.0 is not valid; it must lie in (0, 1.2217"),
