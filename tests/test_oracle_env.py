@@ -255,3 +255,30 @@ def test_stepping_past_the_episode_end_continues_the_reference_and_fin_phase(cls
         assert out_s[1] == pytest.approx(out_l[1], rel=1e-12) and out_s[4]["reference"] == pytest.approx(out_l[4]["reference"], rel=1e-12)
         truncated.append(out_s[3])
     assert truncated == [False, True, True, True]
+
+
+@pytest.mark.parametrize("cls", [BAUVDiveEnv, BAUVYawEnv])
+@pytest.mark.parametrize("sensors", [{"sensor_noise_std": 0.05, "sensor_bias_std": 0.02}, {"sensor_bias_std": 0.02}])
+def test_state_and_output_modes_measure_the_output_alike(cls, sensors):
+    # the same draws (bias, then the noise block) in both modes: the state observation's output entry (its measured state,
+    # component 2) equals the output observation's measured output, with noise and a bias or a bias alone (no noise block)
+    state, output = cls(observation="state", **sensors), cls(**sensors)
+    for env in (state, output):
+        env.reset(seed=6, options={"target": 0.2})
+    for a in (0.3, -0.1, 0.2):
+        obs_s, obs_o = state.step(np.array([a], dtype=np.float32))[0], output.step(np.array([a], dtype=np.float32))[0]
+        assert obs_s[0] == obs_o[0] and obs_s[5 + 2] == obs_o[0]  # y, and the state's output entry
+        assert obs_s[0] != np.float32(state.state[2])  # measured, not the true output
+        others = [i for i in range(state.state.size) if i != 2]  # a float std names the output: the rest is exact
+        np.testing.assert_array_equal(obs_s[5:][others], np.float32(state.state[others]))
+
+
+def test_an_unpickled_env_keeps_its_kernel_choice():
+    import pickle
+
+    env = BAUVDiveEnv()
+    env._use_kernels(jit=False)  # the numpy functions, as tests/test_realism.py's jit=False cases use
+    env.reset(seed=0)
+    clone = pickle.loads(pickle.dumps(env))
+    assert clone._kernel_jit is False
+    np.testing.assert_array_equal(clone.step(np.zeros(1, dtype=np.float32))[0], env.step(np.zeros(1, dtype=np.float32))[0])
