@@ -282,3 +282,26 @@ def test_an_unpickled_env_keeps_its_kernel_choice():
     clone = pickle.loads(pickle.dumps(env))
     assert clone._kernel_jit is False
     np.testing.assert_array_equal(clone.step(np.zeros(1, dtype=np.float32))[0], env.step(np.zeros(1, dtype=np.float32))[0])
+
+
+def test_linear_state_model_by_hand():
+    # dive: linearize.linear_model's (A, B_v) and no affine term; yaw adds X, Y (eq. 2.10 at psi = v = 0):
+    # X_dot = U (the affine term), Y_dot = v + U psi; neither is driven by the fins
+    from bauv_gym.envs import linear_state_model
+    from bauv_gym.linearize import linear_model
+
+    dive = BAUVDiveEnv().nominal_plant
+    A, B_v, e = linear_state_model(dive)
+    lin = linear_model(dive)
+    np.testing.assert_array_equal(A, lin.A)
+    np.testing.assert_array_equal(B_v, lin.B_v)
+    np.testing.assert_array_equal(e, np.zeros(4))
+    yaw = BAUVYawEnv().nominal_plant
+    A, B_v, e = linear_state_model(yaw)
+    lin, u = linear_model(yaw), yaw.env.forward_speed
+    np.testing.assert_array_equal(A[:3, :3], lin.A)
+    np.testing.assert_array_equal(A[:3, 3:], np.zeros((3, 2)))
+    np.testing.assert_array_equal(A[3:], [[0.0] * 5, [1.0, 0.0, u, 0.0, 0.0]])
+    np.testing.assert_array_equal(B_v[:3], lin.B_v)
+    np.testing.assert_array_equal(B_v[3:], np.zeros((2, 2)))
+    np.testing.assert_array_equal(e, [0.0, 0.0, 0.0, u, 0.0])
