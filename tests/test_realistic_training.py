@@ -169,3 +169,17 @@ def test_a_trial_continues_a_shipped_nominal_model_on_the_mix(tmp_path):
         assert torch.equal(a, b)
     with pytest.raises(ValueError, match="seed 99"):
         check_spec(TrialSpec(env_id=REAL, seed=99, env_kwargs={"observe_applied": False}, init_model=init))
+
+
+def test_validate_names_bad_rows_and_folders_and_brackets_the_mean(tmp_path):
+    """agents.validate: an unknown classical row and a folder without seeds are ValueErrors naming them;
+    the bootstrap interval of a mean holds the mean and shrinks to it for equal values."""
+    from agents.validate import bootstrap_mean, classical_maker, seed_folders
+
+    with pytest.raises(ValueError, match="'servo k=9'"):
+        classical_maker("servo k=9", "dive", "realistic")
+    with pytest.raises(ValueError, match="no seed<k>/model.zip"):
+        seed_folders(str(tmp_path))
+    mean, low, high = bootstrap_mean([1.0, 2.0, 3.0, 10.0])
+    assert low <= mean <= high and mean == 4.0 and high - low > 1.0
+    assert bootstrap_mean([2.0] * 5) == (2.0, 2.0, 2.0)
