@@ -305,3 +305,19 @@ def test_linear_state_model_by_hand():
     np.testing.assert_array_equal(B_v[:3], lin.B_v)
     np.testing.assert_array_equal(B_v[3:], np.zeros((2, 2)))
     np.testing.assert_array_equal(e, [0.0, 0.0, 0.0, u, 0.0])
+
+
+@pytest.mark.parametrize("cls", [BAUVDiveEnv, BAUVYawEnv])
+def test_gauss_markov_current_as_the_vector_env(cls):
+    # the current's draw is the noise block's last column (after one per state), in the single env as in the vector env
+    import gymnasium as gym
+
+    kwargs = {"disturbance": {"current": {"speed": (-0.1, 0.1), "std": 0.05, "time_constant": 0.5}}, "sensor_noise_std": 0.01}
+    single, vector = cls(**kwargs), gym.make_vec(cls.__name__.replace("Env", "-v0"), num_envs=1, **kwargs)
+    single.reset(seed=9)
+    vector.reset(seed=9)
+    for _ in range(4):
+        a = np.array([0.1], dtype=np.float32)
+        info_s, info_v = single.step(a)[4], vector.step(a[None])[4]
+        assert info_s["current"] == pytest.approx(info_v["current"][0], rel=1e-12, abs=1e-15)
+    assert len({single.step(a)[4]["current"] for _ in range(3)}) == 3  # a new current every step
