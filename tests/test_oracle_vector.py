@@ -17,6 +17,17 @@ from bauv_gym.sensors import NOISE_BLOCK_STEPS
 DT = 1.0 / 128.0  # s: the default control period (8 Hz fins, 16 steps a fin period)
 
 
+@pytest.fixture(autouse=True)
+def numpy_kernels(monkeypatch):
+    """The numpy path for every env here, with numba installed too: these tests check the bookkeeping, and
+    tests/test_vector.py checks the compiled kernels against the numpy ones (so no compile is repeated here)."""
+    from bauv_gym import accel, envs, vector
+
+    monkeypatch.setattr(vector, "vector_step_kernel", lambda derivatives: accel.vector_step_kernel(derivatives, jit=False))
+    use_kernels = envs.BAUVEnv._use_kernels
+    monkeypatch.setattr(envs.BAUVEnv, "_use_kernels", lambda self, jit=None: use_kernels(self, False if jit is None else jit))
+
+
 # ----- argument checks: the exact messages -----
 @pytest.mark.parametrize("num_envs", [0, 1.5, -2])
 def test_num_envs_must_be_an_integer_at_least_one(num_envs):
