@@ -55,6 +55,9 @@ from .tracks import ENV_IDS, TRACKS  # noqa: E402
 MODEL_DIRS = {"BAUVDive-v0": "dive", "BAUVYaw-v0": "yaw"}  # under --models
 # multi-seed agents (agents/recipes/{dive,yaw}-rl.json, stock PPO on the RL ids over 5 training seeds) under --models
 SEED_MODEL_DIRS = {"BAUVDive-v0": "dive-rl", "BAUVYaw-v0": "yaw-rl"}
+# PPO trained for the realistic track (agents/recipes/yaw-rl-realistic.json: nominal and realistic vehicles, 6 / 8 Hz,
+# frame stack; 5 seeds; yaw only); each multi-seed agent's controller -> its folders under --models
+SEED_AGENTS = {"ppo-rl": SEED_MODEL_DIRS, "ppo-rl-realistic": {"BAUVYaw-v0": "yaw-rl-realistic"}}
 
 
 @dataclass(frozen=True)
@@ -91,6 +94,7 @@ POLICIES = (
     PolicySpec("servo k=2 tuned", "servo", tuned_row="servo k=2"),
     PolicySpec("ppo", "ppo"),
     PolicySpec("ppo-rl", "ppo-rl", seeds=True),
+    PolicySpec("ppo-rl realistic", "ppo-rl-realistic", env_ids=("BAUVYaw-v0",), seeds=True),
     # realistic track: OSQP runs on most steps (the rate limit binds under sensor noise), 2-4 s of controller
     # CPU an episode (python -m benchmarks.mpc_check --cost --per-group 2 --tracks realistic, at 98f4e33),
     # so there the MPCs run a subset: the first 10 cases of each fin frequency, 20 per plane
@@ -125,10 +129,10 @@ def make_policy(spec: PolicySpec, env, case: tracks.Case, models_dir: str):
 
             path = os.path.join(models_dir, MODEL_DIRS[case.env_id], "model.zip")
             _POLICY_CACHE[key] = PPOPolicy(env, model_path=path)
-        elif spec.controller == "ppo-rl":
+        elif spec.controller in SEED_AGENTS:
             from agents.seeds import RLViewPolicy, seed_models
 
-            models = seed_models(os.path.join(models_dir, SEED_MODEL_DIRS[case.env_id]))
+            models = seed_models(os.path.join(models_dir, SEED_AGENTS[spec.controller][case.env_id]))
             if spec.train_seed not in models:
                 raise ValueError(f"training seed {spec.train_seed} is not among {sorted(models)}")
             _POLICY_CACHE[key] = RLViewPolicy(env, model_path=models[spec.train_seed])
@@ -140,7 +144,7 @@ def make_policy(spec: PolicySpec, env, case: tracks.Case, models_dir: str):
 
 
 def observation_mode(spec: PolicySpec) -> str:
-    if spec.controller in ("ppo", "ppo-rl"):
+    if spec.controller in ("ppo", *SEED_AGENTS):
         return "state"
     from baselines import controller_class
 
@@ -165,7 +169,7 @@ def per_seed(spec: PolicySpec, env_id: str, models_dir: str) -> list[PolicySpec]
     from agents.seeds import seed_models
 
     try:
-        return [dataclasses.replace(spec, train_seed=k) for k in seed_models(os.path.join(models_dir, SEED_MODEL_DIRS[env_id]))]
+        return [dataclasses.replace(spec, train_seed=k) for k in seed_models(os.path.join(models_dir, SEED_AGENTS[spec.controller][env_id]))]
     except ValueError:
         return [spec]
 
@@ -195,7 +199,7 @@ def run_job(job: tuple[PolicySpec, list[tracks.Case], str, str]) -> list[dict]:
         if spec.seeds:  # which training seed; the shipped one's episodes are the agent's row in the tables
             from agents.seeds import shipped_seed
 
-            shipped = spec.train_seed == shipped_seed(os.path.join(models_dir, SEED_MODEL_DIRS[first.env_id]))
+            shipped = spec.train_seed == shipped_seed(os.path.join(models_dir, SEED_AGENTS[spec.controller][first.env_id]))
             for row in rows:
                 row.update(train_seed=spec.train_seed, shipped=shipped)
     except (ValueError, FileNotFoundError, ImportError) as err:
@@ -221,7 +225,8 @@ def run_job(job: tuple[PolicySpec, list[tracks.Case], str, str]) -> list[dict]:
         observes = policy.observes + (f"; design tuned on the validation split of the {TUNED_FOR[case.track]} track "
                                       "(baselines/tuned.py)" if spec.tuned_row else "")
         if spec.seeds:
-            observes += ("; stock PPO on the RL id, one model per training seed: the tables show the shipped (median) "
+            observes += (("; stock PPO on the RL id" if spec.controller == "ppo-rl" else "; PPO on the realistic RL id's mix")
+                         + ", one model per training seed: the tables show the shipped (median) "
                          "seed's episodes, the IQM over seeds its own table")
         row.update(target=traj.target, fin_scale=float(np.mean(traj.fin_scale)), observes=observes)
         row.update(episode_metrics(traj, base.spec_plane.name, base.control_period, base.episode_duration))
@@ -247,7 +252,7 @@ def git_commit() -> str:
 
 
 # rough CPU s per episode (scheduling only: the costliest jobs start first; mpc_check --cost for the MPCs)
-JOB_COST = {"adaptive-dive": 0.1, "ppo": 0.05, "ppo-rl": 0.05, "mpc": 0.3, "mpc-oracle": 0.3, ("mpc", "realistic"): 3.5,
+JOB_COST = {"adaptive-dive": 0.1, "ppo": 0.05, "ppo-rl": 0.05, "ppo-rl-realistic": 0.05, "mpc": 0.3, "mpc-oracle": 0.3, ("mpc", "realistic"): 3.5,
             ("mpc-oracle", "realistic"): 3.5}
 DEFAULT_OUT = "results/compare"
 MAX_FIN_FREQUENCY = 20.0  # Hz; the thesis runs 6 and 8 Hz: a CLI sanity bound, not a model limit

@@ -11,7 +11,8 @@ pytest.importorskip("stable_baselines3")
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 RECIPES = {"dive": "agents/recipes/dive.json", "yaw": "agents/recipes/yaw.json"}  # staged (agents.train) recipes
-TUNE_RECIPES = {"dive-rl": "agents/recipes/dive-rl.json", "yaw-rl": "agents/recipes/yaw-rl.json"}  # agents.tune, 5 seeds
+TUNE_RECIPES = {"dive-rl": "agents/recipes/dive-rl.json", "yaw-rl": "agents/recipes/yaw-rl.json",
+                "yaw-rl-realistic": "agents/recipes/yaw-rl-realistic.json"}  # agents.tune, 5 seeds
 TINY = ["total_timesteps=256", "n_envs=1", "subproc=false", "n_steps=128", "batch_size=64", "n_epochs=1",
         "eval_freq=128", "n_eval_episodes=1", "checkpoint_freq=128", "episode_duration=2.0"]
 
@@ -50,7 +51,7 @@ def test_recipe_stages_are_the_recorded_runs(name, tmp_path):
         assert {key: parsed[key] for key in stage["args"]} == stage["args"]
 
 
-@pytest.mark.parametrize("name", sorted(TUNE_RECIPES))
+@pytest.mark.parametrize("name", sorted(set(TUNE_RECIPES) - {"yaw-rl-realistic"}))  # that one: test_realistic_training.py
 def test_tune_recipes_train_stock_ppo_at_the_acceptance_budget(name, tmp_path):
     """The multi-seed recipes parse in agents.tune to five stock-PPO trials, seeds 0-4, at docs/rl.md's acceptance
     budget (200k steps, 4 vehicles of the native VecEnv, 20 nominal validation episodes from seed 500) on one CPU;
