@@ -170,6 +170,7 @@ class SB3Policy(Controller):
         self.obs_rms = None
         self._integral = np.zeros((), dtype=np.float32)
         self.frames = FrameStack(n_stack)
+        self._base = residual_base(self._residual, config, 1)  # _reset makes each episode's; this one sizes the features
         if vecnormalize:
             import pickle
 
@@ -203,7 +204,7 @@ class SB3Policy(Controller):
         if self._residual is not None:
             from bauv_gym.residual import residual_features
 
-            x = residual_features(x, self._base.beta[0] if hasattr(self, "_base") else 0.0, self.config)
+            x = residual_features(x, self._base.beta[0], self.config)
         if self.obs_rms is not None:
             x = np.clip((x - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + self.epsilon), -self.clip_obs, self.clip_obs)
             x = x.astype(np.float32)
