@@ -25,18 +25,23 @@ from .trial import episode_summary
 _LOADED: dict[str, tuple] = {}  # model path -> (actor, RL view settings, trained plane); one load per process
 
 
-def seed_models(folder: str) -> dict[int, str]:
-    """Training seed -> its `model.zip` under `<folder>/seeds/seed<k>/`; ValueError when there is none."""
-    root = os.path.join(folder, "seeds")
+def seed_zips(root: str) -> dict[int, str]:
+    """Training seed -> `<root>/seed<k>/model.zip`, for every such file (none: {})."""
     found = {}
     for name in sorted(os.listdir(root)) if os.path.isdir(root) else []:
         path = os.path.join(root, name, "model.zip")
         if name.startswith("seed") and name[4:].isdigit() and os.path.isfile(path):
             found[int(name[4:])] = path
+    return dict(sorted(found.items()))
+
+
+def seed_models(folder: str) -> dict[int, str]:
+    """Training seed -> its `model.zip` under `<folder>/seeds/seed<k>/`; ValueError when there is none."""
+    found = seed_zips(os.path.join(folder, "seeds"))
     if not found:
         raise ValueError(f"{folder!r} holds no seeds/seed<k>/model.zip: not a multi-seed agent "
                          "(python -m agents.recipe agents/recipes/<name>.json --install makes one)")
-    return dict(sorted(found.items()))
+    return found
 
 
 def shipped_seed(folder: str) -> int:

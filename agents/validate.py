@@ -37,11 +37,12 @@ START = 5000
 
 def seed_folders(folder: str) -> dict[int, str]:
     """Training seed -> model.zip of every `seed<k>/` under `folder`; ValueError when there is none."""
-    found = {int(n[4:]): os.path.join(folder, n, "model.zip") for n in sorted(os.listdir(folder))
-             if n.startswith("seed") and n[4:].isdigit() and os.path.isfile(os.path.join(folder, n, "model.zip"))}
+    from .seeds import seed_zips
+
+    found = seed_zips(folder)
     if not found:
         raise ValueError(f"{folder!r} holds no seed<k>/model.zip")
-    return dict(sorted(found.items()))
+    return found
 
 
 def classical_maker(label: str, plane: str, condition: str):
