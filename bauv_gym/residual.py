@@ -37,6 +37,7 @@ import numpy as np
 from gymnasium import spaces
 
 from .envs import BAUVEnv
+from .validation import checked_number
 from .wrappers import FEATURE_CLIP, RLConfig, RLWrapper, _ENV_CLASSES, feature_size, plane_defaults, split_kwargs
 
 # rad: |correction| at a = +-1. About half the RL ids' full bias range (0.1 / 0.15 rad, which suffice
@@ -59,21 +60,27 @@ class ResidualConfig(RLConfig):
 
     def checked(self, env: BAUVEnv) -> "ResidualConfig":
         out = super().checked(env)
-        if not (_is_number(self.correction_limit) and 0 < self.correction_limit <= env.max_bias_angle):
-            raise ValueError(f"correction_limit={self.correction_limit!r} is not valid; it must lie in (0, {env.max_bias_angle}] rad")
-        if not (_is_number(self.base_scale) and 0 < self.base_scale < math.inf):
-            raise ValueError(f"base_scale={self.base_scale!r} is not valid; it must lie in (0, inf) rad")
+        correction_limit = _positive_angle("correction_limit", self.correction_limit, env.max_bias_angle)
+        base_scale = _positive_angle("base_scale", self.base_scale)
         if not isinstance(self.observe_base, (bool, np.bool_)):
             raise ValueError(f"observe_base={self.observe_base!r} is not valid; it must be True or False")
         if not isinstance(self.base_design, dict) and self.base_design not in BASE_DESIGNS:
             raise ValueError(f"base_design={self.base_design!r} is not valid; choose one of {BASE_DESIGNS} or a dict of "
                              "servo design arguments")
-        return replace(out, correction_limit=float(self.correction_limit), observe_base=bool(self.observe_base),
-                       base_scale=float(self.base_scale))
+        return replace(out, correction_limit=correction_limit, observe_base=bool(self.observe_base), base_scale=base_scale)
 
 
-def _is_number(value) -> bool:
-    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+def _positive_angle(name: str, value: Any, high: float = math.inf) -> float:
+    """`value` as a float in (0, `high`] rad (`high` = inf: finite), by :func:`~bauv_gym.validation.checked_number`
+    (a NumPy bool refused as a bool); the ValueError names the value and the open-below range."""
+    text = f"{name}={value!r} is not valid; it must lie in (0, {'inf)' if high == math.inf else f'{high}]'} rad"
+    try:
+        number = checked_number(name, bool(value) if isinstance(value, np.bool_) else value, 0.0, high)
+    except ValueError:
+        raise ValueError(text) from None
+    if number == 0:
+        raise ValueError(text)
+    return number
 
 
 def base_design_arguments(base_design: Any, plane: str) -> dict[str, Any]:

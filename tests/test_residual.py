@@ -1,6 +1,8 @@
 """Residual RL (bauv_gym.residual): a = 0 is the base controller's own episode; the native VecEnv
 equals DummyVecEnv over single residual envs; bad settings are refused."""
 
+import math
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -138,7 +140,12 @@ def test_restart_episodes_refuses_a_state_without_a_batch_axis():
     ({"correction_limit": 0.0}, "correction_limit=0.0 is not valid; it must lie in (0, 1.2217"),
     ({"correction_limit": 2.0}, "correction_limit=2.0 is not valid; it must lie in (0, 1.2217"),
     ({"correction_limit": True}, "correction_limit=True is not valid; it must lie in (0, 1.2217"),
+    ({"correction_limit": np.True_}, "correction_limit=np.True_ is not valid; it must lie in (0, 1.2217"),
+    ({"correction_limit": math.nan}, "correction_limit=nan is not valid; it must lie in (0, 1.2217"),
+    ({"correction_limit": "wide"}, "correction_limit='wide' is not valid; it must lie in (0, 1.2217"),
     ({"base_scale": -1.0}, "base_scale=-1.0 is not valid; it must lie in (0, inf) rad"),
+    ({"base_scale": 0}, "base_scale=0 is not valid; it must lie in (0, inf) rad"),
+    ({"base_scale": math.inf}, "base_scale=inf is not valid; it must lie in (0, inf) rad"),
     ({"observe_base": "yes"}, "observe_base='yes' is not valid; it must be True or False"),
     ({"base_design": "best"}, "base_design='best' is not valid; choose one of ('thesis', 'tuned-nominal', 'tuned-realistic')"),
     ({"base_design": {"k": -1}}, "k=-1"),
@@ -149,6 +156,12 @@ def test_bad_settings_are_refused(kwargs, message):
     with pytest.raises(ValueError) as err:
         gym.make("BAUVDiveResidualRL-v0", **kwargs)
     assert message in str(err.value)
+
+
+def test_numeric_settings_are_kept_as_floats():
+    config = gym.make("BAUVDiveResidualRL-v0", correction_limit=np.float32(0.04), base_scale=1).get_wrapper_attr("config")
+    assert type(config.correction_limit) is float and config.correction_limit == float(np.float32(0.04))
+    assert type(config.base_scale) is float and config.base_scale == 1.0
 
 
 def test_ids_spaces_and_defaults():
