@@ -103,6 +103,11 @@ def _choice(name: str, value: str, valid: tuple[str, ...]) -> str:
     return value
 
 
+def _plain(value: Any) -> Any:
+    """A numpy real scalar as the Python number it holds (its message then reads 1.5, not np.float64(1.5)); others as given."""
+    return value.item() if isinstance(value, (np.floating, np.integer)) else value
+
+
 def _target_range(value: Any, default: tuple[float, float], limit: float, output: str) -> tuple[float, float]:
     """(low, high) of the set-point draw: finite, low <= high, inside the safe envelope |output| <= limit."""
     if value is None:
@@ -288,7 +293,7 @@ def check_in_envelope(name: str, values: np.ndarray, state_names: tuple[str, ...
     """ValueError naming the first component of `values` outside the safe envelope |x_i| <= envelope_i."""
     for value, state, limit in zip(np.atleast_1d(values), state_names, np.atleast_1d(envelope)):
         if not abs(value) <= limit:
-            raise ValueError(f"{name}: {state}={value!r} leaves the safe envelope |{state}| <= {limit}")
+            raise ValueError(f"{name}: {state}={float(value)!r} leaves the safe envelope |{state}| <= {float(limit)!r}")  # 1.5, not np.float64(1.5)
 
 
 class BAUVEnv(gym.Env):
@@ -596,7 +601,7 @@ class BAUVEnv(gym.Env):
             raise ValueError(f"unknown reset option(s) {sorted(unknown)}; valid keys are {RESET_OPTIONS}")
         plane, n = self.spec_plane, len(rngs)
         drawn_target, drawn_scale = draw_episode(rngs, self.target_range, self.fin_uncertainty, self.randomization)
-        target = np.full(n, checked_number("target", options["target"])) if "target" in options else drawn_target
+        target = np.full(n, checked_number("target", _plain(options["target"]))) if "target" in options else drawn_target
         check_in_envelope("target", target[:1], (plane.state_names[plane.output_index],), self._envelope[plane.output_index : plane.output_index + 1])
         self._warn_if_reference_too_fast(float(target[np.argmax(np.abs(target))]))  # (drawn targets lie in the checked target_range)
         if "fin_scale" in options:

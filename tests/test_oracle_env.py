@@ -161,8 +161,7 @@ def test_reset_option_messages():
     assert reset_message([1]) == f"options=[1] is not valid; it must be a dict with keys from {keys}"
     assert reset_message({"tgt": 1, "a": 2}) == f"unknown reset option(s) ['a', 'tgt']; valid keys are {keys}"
     assert reset_message({"target": math.nan}) == "target=nan is not valid; it must be a finite number"
-    assert reset_message({"target": 100.5}).startswith("target: z=") and reset_message({"target": 100.5}).endswith(
-        "100.5) leaves the safe envelope |z| <= 100.0")
+    assert reset_message({"target": 100.5}) == "target: z=100.5 leaves the safe envelope |z| <= 100.0"
     for scale in (0, -1.0, math.inf, np.ones(3), np.zeros((9, 4)), "a", np.ones((4, 9))):
         assert reset_message({"fin_scale": scale}) == f"fin_scale must be a positive number or a (9, 4) array of them; got {scale!r}"
     names = "('w', 'q', 'z', 'theta')"
@@ -170,7 +169,7 @@ def test_reset_option_messages():
     assert reset_message({"initial_state": [0, 0, 0]}) == f"initial_state must be 4 finite numbers {names}; got array([0., 0., 0.])"
     assert reset_message({"initial_state": [0, 0, math.inf, 0]}) == (
         f"initial_state must be 4 finite numbers {names}; got array([ 0.,  0., inf,  0.])")
-    assert reset_message({"initial_state": [0, 6.0, 0, 0]}) == "initial_state: q=np.float64(6.0) leaves the safe envelope |q| <= 5.0"
+    assert reset_message({"initial_state": [0, 6.0, 0, 0]}) == "initial_state: q=6.0 leaves the safe envelope |q| <= 5.0"
 
 
 def test_reset_options_are_taken():
