@@ -54,3 +54,19 @@ def test_numpy_scalar_targets_are_taken_as_their_value():
     for target in (np.float64(2.5), np.float32(2.5), np.int64(-3)):
         _, info = BAUVDiveEnv().reset(seed=0, options={"target": target})
         assert info["target"] == float(target) and type(info["target"]) is float
+
+
+# ----- render: what it hands the drawing function (render.py itself only draws and is not mutated) -----
+@pytest.mark.parametrize("cls, plane, unit", [(BAUVDiveEnv, "dive", "m"), (BAUVYawEnv, "yaw", "rad")])
+def test_render_draws_the_history_with_the_plane_and_its_unit(monkeypatch, cls, plane, unit):
+    from bauv_gym import render
+
+    calls = []
+    monkeypatch.setattr(render, "plot_history", lambda *args: calls.append(args) or "picture")
+    env = cls(render_mode="rgb_array")
+    env.reset(seed=0, options={"target": 0.1})
+    info = env.step(np.array([0.25], dtype=np.float32))[4]
+    assert env.render() == "picture"
+    # one call: the (t, true y, r, applied angle) rows so far, the plane's name (the y label: depth or yaw) and its unit
+    assert calls == [([(1 / 128, info["true_output"], info["reference"], 0.25)], plane, unit)]
+    assert cls().render() is None and len(calls) == 1  # no render_mode: nothing drawn
