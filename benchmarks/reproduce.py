@@ -1,12 +1,15 @@
 """Reproduce every simulation case of the thesis (ch. 3 I-III, ch. 4 I-VIII, ch. 5 I-VIII, ch. 6 I-II).
 
     python -m benchmarks.reproduce --out results/reproduce [--cases 4,5.III] [--quick] [--save-trajectories]
+    python -m benchmarks.reproduce --out runs/reproduce --write-docs   # also docs/reproduce.md (between its markers)
 
 Each case runs with the thesis's setting (fin frequency, fin scale, set point, reference, design
 weights). Where that setting does not work in the faithful model, the case is still run and reported,
 and a labelled variant ("ours: ...") is run next to it (docs/controllers.md explains each change).
 Writes reproduce.md, reproduce.csv, reproduce.json (atomically), one PNG per run laid out like the
-thesis figures, and with --save-trajectories one .npz and one .csv per run.
+thesis figures, and with --save-trajectories one .npz and one .csv per run. With --write-docs (every
+case, full episodes only) the same report, stamped, replaces the section between the markers of
+docs/reproduce.md; the prose around it is kept (no docs page shows reproduce's figures, so none is copied).
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import io
 import json
 import math
 import os
+import shlex
 import subprocess
 import sys
 import time
@@ -31,7 +35,7 @@ from baselines import controller_class, controller_names, make_controller
 from baselines.servo import THESIS_DESIGN as SERVO_THESIS
 from baselines.servo import design_servo, periodic_loop_radius
 from baselines.adaptive_yaw import THESIS_DESIGN as YAW_THESIS
-from benchmarks import atomic, cli
+from benchmarks import atomic, cli, docs_section
 from bauv_gym.evaluation import Trajectory, run_episode, settling_time
 
 EPISODE_S = 60.0  # the thesis figures span 60 s (ch. 3-5); ch. 6 uses the same
@@ -460,6 +464,11 @@ def select(cases: list[Case], spec: str | None) -> list[Case]:
 
 
 DEFAULT_OUT = "results/reproduce"
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+DOCS_PATH = os.path.join(ROOT, "docs", "reproduce.md")
+DOCS_BEGIN = "<!-- reproduce:begin (written by python -m benchmarks.reproduce --write-docs) -->"
+DOCS_END = "<!-- reproduce:end -->"
+TITLE = "# Reproduction of the thesis cases"
 
 
 @dataclass
@@ -471,6 +480,7 @@ class Args:
     no_figures: bool = False
     list: bool = False
     force: bool = False
+    write_docs: bool = False
 
 
 def parse_args(argv: list[str] | None = None) -> Args:
@@ -485,9 +495,15 @@ def parse_args(argv: list[str] | None = None) -> Args:
     parser.add_argument("--save-trajectories", action="store_true", help="write each run's trajectory (.npz and .csv)")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.add_argument("--list", action="store_true", help="list the case ids and exit")
+    parser.add_argument("--write-docs", action="store_true",
+                        help="also write the report into docs/reproduce.md, between its markers (every case, full "
+                             "episodes: not with --quick or --cases)")
     args = Args(**vars(parser.parse_args(argv)))
     if args.list:
         return args
+    if args.write_docs and (args.quick or args.cases):
+        parser.error("--write-docs writes docs/reproduce.md's whole table from full episodes: not with "
+                     + " or ".join(f for f, on in (("--quick", args.quick), (f"--cases {args.cases!r}", args.cases)) if on))
     try:
         select(CASES, args.cases)
     except SystemExit as err:
@@ -505,7 +521,8 @@ def main(argv: list[str] | None = None) -> list[Result]:
         return []
     cases = select(CASES, args.cases)
     episode_s = QUICK_EPISODE_S if args.quick else EPISODE_S
-    started = time.time()
+    started, load_start = time.time(), os.getloadavg()[0]
+    command = shlex.join(["python", "-m", "benchmarks.reproduce", *(sys.argv[1:] if argv is None else argv)])
     results: list[Result] = []
     with atomic.atomic_folder(args.out) as work:  # one run's files, swapped in together
         for case in cases:
@@ -522,7 +539,14 @@ def main(argv: list[str] | None = None) -> list[Result]:
         if not any_ran(results):
             print(f"benchmarks.reproduce: no case could run; nothing written to {args.out}", file=sys.stderr)
             raise atomic.Discard
-        write_reports(work, results, cases, episode_s, started, args.quick)
+        body = write_reports(work, results, cases, episode_s, args.quick, f"`{command}`", started, load_start)
+    if args.write_docs:
+        missing = [r.case_id for r in results if r.status.startswith("not available")]
+        if missing:  # the docs table shows every case's figures, or stays as it was
+            raise SystemExit(f"benchmarks.reproduce --write-docs: {len(missing)} cases could not run ({', '.join(missing)}); "
+                             f"{DOCS_PATH} left as it was ({args.out} has this run)")
+        docs_section.write_section(DOCS_PATH, DOCS_BEGIN, DOCS_END, body)
+        print(f"wrote {DOCS_PATH} (between its reproduce markers)", file=sys.stderr)
     return results
 
 
@@ -530,9 +554,16 @@ def any_ran(results: list[Result]) -> bool:
     return any(not r.status.startswith("not available") for r in results)
 
 
-def write_reports(out: str, results: list[Result], cases: list[Case], episode_s: float, started: float, quick: bool) -> None:
+def write_reports(out: str, results: list[Result], cases: list[Case], episode_s: float, quick: bool, command: str,
+                  started: float, load_start: float) -> str:
+    """Write reproduce.md, .json and .csv into `out`; returns the report below its title (docs/reproduce.md's section)."""
     table = markdown_table(results)
-    header = (f"# Reproduction of the thesis cases\n\n`python -m benchmarks.reproduce`, {run_stamp()}.\n\n"
+    evidence = "" if quick else "\n" + trap_evidence()
+    floquet = "".join(f"* {r.case_id}: {', '.join(f'{k} = {v:.5g}' for k, v in r.extra.items())}\n" for r in results if r.extra)
+    stamp = (f"{command}, {run_stamp()}: {len(results)} runs{' and the design checks' if evidence else ''} in "
+             f"{time.time() - started:.0f} s wall, load average {load_start:.1f} at the start and "
+             f"{os.getloadavg()[0]:.1f} at the end ({os.cpu_count()} cores)")
+    header = (f"{stamp}.\n\n"
               f"Episode {episode_s:g} s; e_ss = max |e| over the last {STEADY_S:g} s "
               f"(m for dive, deg for yaw), which includes the lag behind a reference still moving at the end; "
               f"oscillation = max |e - its one-fin-period moving mean| over the same window (the periodic steady "
@@ -540,10 +571,8 @@ def write_reports(out: str, results: list[Result], cases: list[Case], episode_s:
               f"the thesis's 'magnitude of the tracking error' is compared with both; t_reach = time after which |y - y*| stays within {REACH_BAND:.0%} of |y*| "
               "('never': not within the band at the end); ratio = ours / thesis. Thesis numbers transcribed from the "
               "section named in reproduce.json; '-' where the thesis prints none.\n\n")
-    evidence = "" if quick else "\n" + trap_evidence()
-    floquet = "".join(f"* {r.case_id}: {', '.join(f'{k} = {v:.5g}' for k, v in r.extra.items())}\n" for r in results if r.extra)
-    markdown = header + table + evidence + ("\n## Per-run extras\n\n" + floquet if floquet else "")
-    markdown += f"\nWall time {time.time() - started:.0f} s.\n"
+    body = header + table + evidence + ("\n## Per-run extras\n\n" + floquet if floquet else "")
+    markdown = f"{TITLE}\n\n{body}"
     atomic.write_text(os.path.join(out, "reproduce.md"), markdown)
     rows = [asdict(r) for r in results]
     atomic.write_text(os.path.join(out, "reproduce.json"), json.dumps(
@@ -558,6 +587,7 @@ def write_reports(out: str, results: list[Result], cases: list[Case], episode_s:
     print(table)
     if evidence:
         print(evidence)
+    return body
 
 
 def cli_main(argv: list[str] | None = None) -> int:

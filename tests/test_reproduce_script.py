@@ -103,3 +103,54 @@ def test_fidelity_load_split_rebuilds_the_env_force():
     _, traj, base = reproduce.run_case(case, 0.5)
     split = fidelity.load_split(traj, base)
     assert split.reconstruction_error < 1e-6 and split.net_force == pytest.approx(2 * split.fin_force)
+
+
+@pytest.mark.parametrize("flags, named", [(["--quick"], "--quick"), (["--cases", "4.III"], "--cases '4.III'"),
+                                          (["--quick", "--cases", "5"], "--quick or --cases '5'")])
+def test_write_docs_refuses_a_partial_run(flags, named, capsys):
+    with pytest.raises(SystemExit):
+        reproduce.parse_args(["--out", "unused", "--write-docs", *flags])
+    assert f"not with {named}" in capsys.readouterr().err
+
+
+def _docs_copy(tmp_path, monkeypatch) -> tuple[str, str]:
+    """A copy of docs/reproduce.md for --write-docs, and a 'full' case list of two short runs (no design checks)."""
+    committed = open(reproduce.DOCS_PATH, encoding="utf-8").read()
+    path = tmp_path / "reproduce.md"
+    path.write_text(committed)
+    monkeypatch.setattr(reproduce, "DOCS_PATH", str(path))
+    monkeypatch.setattr(reproduce, "CASES", [c for c in reproduce.CASES if c.case_id in ("3.I/ours", "6.I/ours")])
+    monkeypatch.setattr(reproduce, "EPISODE_S", 1.0)
+    monkeypatch.setattr(reproduce, "trap_evidence", lambda: "## Design checks: stub\n")
+    return str(path), committed
+
+
+def _outside(text: str) -> tuple[str, str]:
+    before, rest = text.split(reproduce.DOCS_BEGIN, 1)
+    return before, rest.split(reproduce.DOCS_END, 1)[1]
+
+
+def test_write_docs_replaces_only_the_marked_section_with_the_stamped_report(tmp_path, monkeypatch):
+    path, committed = _docs_copy(tmp_path, monkeypatch)
+    out = tmp_path / "run"
+    reproduce.main(["--out", str(out), "--write-docs", "--no-figures"])
+    page = open(path, encoding="utf-8").read()
+    assert _outside(page) == _outside(committed)  # the prose around the markers is kept
+    section = page.split(reproduce.DOCS_BEGIN, 1)[1].split(reproduce.DOCS_END, 1)[0]
+    report = (out / "reproduce.md").read_text()
+    assert report.startswith(reproduce.TITLE + "\n\n") and section.strip() == report.split("\n\n", 1)[1].strip()
+    stamp = section.strip().splitlines()[0]
+    assert stamp.startswith(f"`python -m benchmarks.reproduce --out {out} --write-docs --no-figures`, commit ")
+    assert " UTC: 2 runs and the design checks in " in stamp and "load average" in stamp
+    assert [line.split("|")[1].strip() for line in section.splitlines() if line.startswith("| ") and "---" not in line] == \
+        ["case", "3.I/ours", "6.I/ours"]
+    assert "## Design checks: stub" in section
+    assert not [f for f in os.listdir(tmp_path) if ".tmp" in f]  # written atomically
+
+
+def test_write_docs_leaves_the_docs_when_a_case_cannot_run(tmp_path, monkeypatch):
+    path, committed = _docs_copy(tmp_path, monkeypatch)
+    monkeypatch.setattr(reproduce, "controller_names", lambda: ("servo", "adaptive-yaw"))  # 6.I/ours cannot run
+    with pytest.raises(SystemExit, match=r"1 cases could not run \(6\.I/ours\)"):
+        reproduce.main(["--out", str(tmp_path / "run"), "--write-docs", "--no-figures"])
+    assert open(path, encoding="utf-8").read() == committed
