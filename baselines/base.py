@@ -188,6 +188,34 @@ class BatchPolicy:
         for i, member in enumerate(self._members):
             member._reset_member(env, i) if env is not None else member._reset()
 
+    def reset_where(self, mask) -> None:
+        """The episodes `mask` (n,) start anew (as `reset()` without an env), the others keep their state.
+
+        One copy per episode: the masked copies are reset. Vectorised: the masked columns get the state a
+        fresh `_reset()` gives (the attributes `_reset` rebinds, each with a trailing batch axis);
+        ValueError if one has no such axis (its episodes cannot restart apart)."""
+        mask = np.asarray(mask)
+        if mask.dtype != bool or mask.shape != (self.n,):
+            raise ValueError(f"mask of dtype {mask.dtype} and shape {mask.shape} is not valid; it must be a bool array "
+                             f"of shape ({self.n},)")
+        if not self.controller.vectorised:
+            for i in np.flatnonzero(mask):
+                self._members[i]._reset()
+            return
+        member = self._members[0]
+        fresh = copy.copy(member)
+        fresh._reset()
+        for name, value in vars(fresh).items():
+            old = vars(member)[name]
+            if value is old:
+                continue  # not part of the episode state
+            if not (isinstance(value, np.ndarray) and value.shape[-1:] == (self.n,) and np.shape(old) == value.shape):
+                raise ValueError(f"controller {self.controller.name!r}: its state {name!r} has no batch axis of {self.n}; "
+                                 "episodes of its batch cannot restart one by one")
+            merged = np.array(old, copy=True)
+            merged[..., mask] = value[..., mask]
+            setattr(member, name, merged)
+
     def checked_observations(self, observations) -> np.ndarray:
         """float64 (n, obs_dim), or ValueError naming the shape the batch needs."""
         obs = np.asarray(observations, dtype=float)

@@ -23,12 +23,11 @@ the corrected one.
 
 The base is run batched (:meth:`baselines.base.Controller.batch`) by both the single-env wrapper
 (a batch of one) and :class:`bauv_gym.sb3.BAUVVecEnv` (a batch of N, the ended vehicles restarted by
-:func:`restart_episodes`), through the same :class:`BaseController`.
+:meth:`baselines.base.BatchPolicy.reset_where`), through the same :class:`BaseController`.
 """
 
 from __future__ import annotations
 
-import copy
 import math
 from dataclasses import dataclass, replace
 from typing import Any
@@ -116,33 +115,6 @@ def residual_observation_space(spec, config: ResidualConfig) -> spaces.Box:
     return spaces.Box(-FEATURE_CLIP, FEATURE_CLIP, shape=(size,), dtype=np.float32)
 
 
-def restart_episodes(batch, mask: np.ndarray) -> None:
-    """Reset the episodes `mask` (n,) of a `Controller.batch(n)` policy, leaving the others' state.
-
-    Per-episode members are reset one by one. A vectorised member gets, in the masked columns, the
-    state a fresh `_reset()` gives (the attributes `_reset` rebinds, each with a trailing batch
-    axis); ValueError if one has no such axis (its episodes cannot restart apart)."""
-    mask = np.asarray(mask, dtype=bool)
-    members = batch._members
-    if not batch.controller.vectorised:
-        for i in np.flatnonzero(mask):
-            members[i]._reset()
-        return
-    member = members[0]
-    fresh = copy.copy(member)
-    fresh._reset()
-    for name, value in vars(fresh).items():
-        old = vars(member)[name]
-        if value is old:
-            continue  # not part of the episode state
-        if not (isinstance(value, np.ndarray) and value.shape[-1:] == (batch.n,) and np.shape(old) == value.shape):
-            raise ValueError(f"controller {batch.controller.name!r}: its state {name!r} has no batch axis of {batch.n}; "
-                             "episodes of its batch cannot restart one by one")
-        merged = np.array(old, copy=True)
-        merged[..., mask] = value[..., mask]
-        setattr(member, name, merged)
-
-
 def base_controller(env: BAUVEnv, config: ResidualConfig):
     """The base controller (baselines.servo.ServoRegulator) of `config.base_design`, designed on the single raw env `env`."""
     from baselines import make_controller
@@ -167,7 +139,7 @@ class BaseController:
 
     def restart(self, mask: np.ndarray, raw_obs: np.ndarray) -> None:
         """The episodes `mask` start anew; then every episode's next angle from `raw_obs` (n, obs_dim)."""
-        restart_episodes(self.policy, mask)
+        self.policy.reset_where(mask)
         self.advance(raw_obs)
 
     def advance(self, raw_obs: np.ndarray) -> None:

@@ -91,9 +91,8 @@ def test_vec_env_matches_dummy_vec_env(env_id, repeat, duration, steps, base_des
     assert truncs >= 1 and (dones > truncs and mid_repeat >= 1) == mid_repeat_ends, (dones, truncs, mid_repeat)
 
 
-def test_restart_episodes_resets_only_the_masked_columns():
+def test_reset_where_resets_only_the_masked_columns():
     from baselines import make_controller
-    from bauv_gym.residual import restart_episodes
 
     env = gym.make("BAUVDive-v0", observation="state")
     batch = make_controller("servo", env, k=0).batch(3)
@@ -103,16 +102,52 @@ def test_restart_episodes_resets_only_the_masked_columns():
     for _ in range(4):
         batch.act(obs)
     before = batch._members[0].x_s.copy()
-    restart_episodes(batch, np.array([False, True, False]))
+    batch.reset_where(np.array([False, True, False]))
     after = batch._members[0].x_s
     np.testing.assert_array_equal(after[:, [0, 2]], before[:, [0, 2]])
     assert np.all(after[:, 1] == 0) and np.all(before[:, 1] != 0)
 
 
-def test_restart_episodes_refuses_a_state_without_a_batch_axis():
+@pytest.mark.parametrize("name, observation", [("servo", "state"), ("adaptive-dive", "output")])
+def test_reset_where_restarts_exactly_the_masked_episodes(name, observation):
+    """After reset_where, the masked episodes act as fresh ones and the others as if nothing happened
+    (servo: one vectorised copy; adaptive-dive: one copy per episode)."""
+    from baselines import make_controller
+
+    envs = [gym.make("BAUVDive-v0", observation=observation) for _ in range(3)]
+    controller = make_controller(name, envs[0])
+    assert controller.vectorised == (name == "servo")
+    rows = [env.reset(seed=seed)[0] for seed, env in enumerate(envs)]
+    observations = [np.array(rows)]
+    for _ in range(5):
+        observations.append(np.array([env.step(np.zeros(1, dtype=np.float32))[0] for env in envs]))
+    restarted, kept, fresh = (controller.batch(3) for _ in range(3))
+    for batch in (restarted, kept, fresh):
+        batch.reset()
+    for obs in observations[:5]:
+        restarted.act(obs)
+        kept.act(obs)
+    mask = np.array([False, True, False])
+    restarted.reset_where(mask)
+    after, continued, first = restarted.act(observations[5]), kept.act(observations[5]), fresh.act(observations[5])
+    np.testing.assert_array_equal(after[~mask], continued[~mask])
+    np.testing.assert_array_equal(after[mask], first[mask])
+    assert after[1] != continued[1]  # the restart shows in the action
+
+
+def test_reset_where_refuses_a_bad_mask():
+    from baselines import make_controller
+
+    batch = make_controller("servo", gym.make("BAUVDive-v0", observation="state"), k=0).batch(3)
+    batch.reset()
+    for mask in (np.array([True, False]), np.array([0, 1, 0])):
+        with pytest.raises(ValueError, match=r"it must be a bool array of shape \(3,\)"):
+            batch.reset_where(mask)
+
+
+def test_reset_where_refuses_a_state_without_a_batch_axis():
     """A vectorised controller whose episode state is shared by the batch (a step counter) cannot restart one episode."""
     from baselines.base import Controller
-    from bauv_gym.residual import restart_episodes
 
     class Counter(Controller):
         name, planes, observation_mode, observes, vectorised = "counter", ("dive",), "state", "nothing", True
@@ -130,10 +165,10 @@ def test_restart_episodes_refuses_a_state_without_a_batch_axis():
 
     batch = Counter(gym.make("BAUVDive-v0", observation="state")).batch(2)
     batch.reset()
-    restart_episodes(batch, np.array([True, False]))  # nothing has moved yet: nothing to restart
+    batch.reset_where(np.array([True, False]))  # nothing has moved yet: nothing to restart
     batch.act(np.zeros((2, 9)))
     with pytest.raises(ValueError, match="controller 'counter': its state 'steps' has no batch axis of 2"):
-        restart_episodes(batch, np.array([True, False]))
+        batch.reset_where(np.array([True, False]))
 
 
 @pytest.mark.parametrize("kwargs, message", [
