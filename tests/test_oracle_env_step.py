@@ -70,3 +70,30 @@ def test_render_draws_the_history_with_the_plane_and_its_unit(monkeypatch, cls, 
     # one call: the (t, true y, r, applied angle) rows so far, the plane's name (the y label: depth or yaw) and its unit
     assert calls == [([(1 / 128, info["true_output"], info["reference"], 0.25)], plane, unit)]
     assert cls().render() is None and len(calls) == 1  # no render_mode: nothing drawn
+
+
+# ----- the action check -----
+def test_a_non_finite_action_names_the_env_action_limit():
+    env = BAUVDiveEnv(max_bias_angle=1.0)
+    env.reset(seed=0)
+    for action in (np.array([math.nan]), np.array([[-math.inf]], dtype=np.float32)):
+        with pytest.raises(ValueError) as err:
+            env.step(action)
+        assert str(err.value) == f"actions are not finite; the bias angle must lie in [-1.0, 1.0] rad; got {action!r}"
+
+
+# ----- the linear model's step repeats every fin period -----
+@pytest.mark.parametrize("cls", [BAUVDiveEnv, BAUVYawEnv])
+def test_the_linear_step_map_repeats_every_fin_period_exactly(cls):
+    # 16 control steps a fin period: from the same state, with the same fins and action, step 16 and step 0 give the same
+    # next state bit for bit (the step map depends only on the fin phase k mod 16, both from the phase-0 table)
+    late, early = cls(model="linear"), cls(model="linear")
+    late.reset(seed=3)
+    for k in range(16):
+        late.step(np.array([0.2 * (-1) ** k], dtype=np.float32))
+    assert late.time == 16 / 128
+    early.reset(seed=3, options={"initial_state": late.state})  # the same seed: the same fin scale
+    assert early.fin_scale == late.fin_scale and np.array_equal(early.state, late.state)
+    for beta in (0.3, -0.1, 0.05):
+        late.step(np.array([beta])), early.step(np.array([beta]))
+        assert np.array_equal(late.state, early.state)
