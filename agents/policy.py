@@ -62,7 +62,8 @@ class PPOPolicy(Controller):
 
 
 class NumpyActor:
-    """The deterministic action of an SB3 MlpPolicy (Gaussian mean, clipped to the action space),
+    """The deterministic action of an SB3 MlpPolicy (Gaussian mean, clipped to the action space; SAC's:
+    tanh of the mean, scaled to the action space),
     evaluated in float64 numpy from the network's weights.
 
     SB3's `predict` runs the float32 network, whose rounding depends on the batch size (a batch of
@@ -80,10 +81,19 @@ class NumpyActor:
         import torch
 
         policy = model.policy
-        if type(policy.features_extractor).__name__ != "FlattenExtractor" or policy.squash_output:
+        actor = getattr(policy, "actor", None)
+        squashed = actor is not None and hasattr(actor, "latent_pi")  # SAC: tanh of the Gaussian mean, scaled to the box
+        if squashed:
+            if type(actor.features_extractor).__name__ != "FlattenExtractor" or actor.use_sde:
+                raise ValueError(f"{model_type(model)}: only MlpPolicy with a flatten extractor and no gSDE is supported")
+            modules = [*actor.latent_pi, actor.mu, torch.nn.Tanh()]
+        elif type(policy.features_extractor).__name__ != "FlattenExtractor" or policy.squash_output:
             raise ValueError(f"{model_type(model)}: only MlpPolicy with a flatten extractor and no squashing is supported")
+        else:
+            modules = [*policy.mlp_extractor.policy_net, policy.action_net]
+        low, high = model.action_space.low.astype(float), model.action_space.high.astype(float)
         layers = []
-        for module in [*policy.mlp_extractor.policy_net, policy.action_net]:
+        for module in modules:
             name = type(module).__name__
             if isinstance(module, torch.nn.Linear):
                 layers.append((module.weight.detach().double().numpy().T.copy(), module.bias.detach().double().numpy().copy()))
@@ -91,7 +101,9 @@ class NumpyActor:
                 layers.append(cls.ACTIVATIONS[name])
             else:
                 raise ValueError(f"{model_type(model)}: layer {name} of the policy network is not supported")
-        return cls(layers, model.action_space.low.astype(float), model.action_space.high.astype(float))
+        if squashed:  # SB3's unscale_action: [-1, 1] onto [low, high]
+            layers.append((np.diag((high - low) / 2.0), (high + low) / 2.0))
+        return cls(layers, low, high)
 
     def __call__(self, features: np.ndarray) -> np.ndarray:
         """Actions (..., action_dim) for features (..., n_features)."""

@@ -183,3 +183,46 @@ def test_validate_names_bad_rows_and_folders_and_brackets_the_mean(tmp_path):
     mean, low, high = bootstrap_mean([1.0, 2.0, 3.0, 10.0])
     assert low <= mean <= high and mean == 4.0 and high - low > 1.0
     assert bootstrap_mean([2.0] * 5) == (2.0, 2.0, 2.0)
+
+
+def test_a_sac_trial_on_the_stacked_mix_over_fin_frequencies_trains_and_replays(tmp_path):
+    """agents.trial with algo sac on the realistic yaw mix (a quarter nominal per fin frequency, 6 and 8
+    Hz, frame stack 4): the replay buffer holds all 8 vehicles, SAC does `gradient_steps` updates per
+    vector step once past learning_starts (so per sample: gradient_steps / n_envs), and the saved
+    model runs on the raw realistic and nominal envs as RLViewPolicy, acting as model.predict on the
+    stacked RL id."""
+    import gymnasium as gym
+    from stable_baselines3 import SAC
+
+    from agents.realistic import training_env
+    from agents.seeds import RLViewPolicy
+    from agents.sb3_policy import make_eval_env, trained_env
+    from agents.trial import TrialSpec, run_trial
+    from bauv_gym.evaluation import run_episode
+
+    real = "BAUVYawRealisticRL-v0"
+    kwargs = {"observe_applied": False, **SHORT}
+    spec = TrialSpec(env_id=real, algo="sac", seed=3, total_timesteps=64, n_envs=8, env_kwargs=kwargs, eval_episodes=1,
+                     hyperparams={"learning_starts": 16, "batch_size": 16, "gradient_steps": 2}, n_stack=4,
+                     nominal_share=0.25, fin_frequencies=(6.0, 8.0))
+    summary = run_trial(spec, str(tmp_path))
+    assert summary["timesteps"] == 64 and np.isfinite(summary["return"])
+    path = str(tmp_path / "model.zip")
+    trained = trained_env(path)
+    assert trained.algo == "sac" and trained.n_stack == 4
+    model = SAC.load(path, device="cpu")
+    # vector steps at 8, 16, ..., 64 samples; those past learning_starts=16 (6 of them) train twice each
+    assert model._n_updates == 2 * (64 // 8 - 16 // 8)
+    raw, config = make_eval_env(trained)
+    venv = training_env(real, 1, 7, kwargs, 0.0, 4)
+    obs, betas = venv.reset(), []
+    while True:
+        action = model.predict(obs, deterministic=True)[0]
+        betas.append(float(np.clip(action[0, 0], -1, 1)) * config.bias_limit)
+        obs, _, done, _ = venv.step(action)
+        if done[0]:
+            break
+    traj = run_episode(raw, RLViewPolicy(raw, model_path=path), seed=7)
+    np.testing.assert_allclose(traj.beta[1::config.repeat][:len(betas)], betas, atol=1e-6)
+    nominal = gym.make("BAUVYaw-v0", observation="state", **SHORT)
+    assert np.isfinite(run_episode(nominal, RLViewPolicy(nominal, model_path=path), seed=7).episode_return)
