@@ -7,6 +7,7 @@ the committed table's columns and sections."""
 from __future__ import annotations
 
 import os
+import re
 
 import pytest
 
@@ -51,18 +52,52 @@ def test_the_sampled_model_table_is_what_the_command_prints():
     assert f"| zeros | {sampled_model._fmt(zeros)} | {sampled_model._fmt(sampled_model.THESIS_ZEROS)} |" in page
 
 
-def test_a_quick_reproduce_run_has_the_committed_columns_and_sections(tmp_path):
-    reproduce.main(["--out", str(tmp_path), "--quick", "--cases", "4.III/ours", "--no-figures"])
-    written = (tmp_path / "reproduce.md").read_text()
-    committed = _read("docs/reproduce.md")
-    header = next(line for line in written.splitlines() if line.startswith("| case |"))
-    assert header in committed.splitlines()
-    for heading in (line for line in written.splitlines() if line.startswith("## ")):
-        assert heading in committed.splitlines(), heading
-    # the committed table has one row per case the command lists, in its order
+def _cells(row: str) -> list[str]:
+    return [cell.strip() for cell in row.strip().strip("|").split("|")]
+
+
+@pytest.fixture
+def numpy_kernels(monkeypatch):
+    """The numpy step functions (as tests/test_oracle_vector.py): a 3 s run needs no numba compile."""
+    from bauv_gym import envs
+
+    use_kernels = envs.BAUVEnv._use_kernels
+    monkeypatch.setattr(envs.BAUVEnv, "_use_kernels", lambda self, jit=None: use_kernels(self, False if jit is None else jit))
+
+
+def test_a_quick_reproduce_run_has_the_committed_columns_and_sections(tmp_path, numpy_kernels):
+    """docs/reproduce.md's section is `benchmarks.reproduce --write-docs` output: the full command's stamp, the
+    columns and headings a quick run prints, one row per case of the full list, the same extras per case."""
+    reproduce.main(["--out", str(tmp_path), "--quick", "--cases", "3.I,4.III/ours", "--no-figures"])
+    written = (tmp_path / "reproduce.md").read_text().split("\n", 1)[1]  # below the title, as --write-docs writes it
+    page = _read("docs/reproduce.md")
+    assert page.count(reproduce.DOCS_BEGIN) == 1 and page.count(reproduce.DOCS_END) == 1
+    committed = page.split(reproduce.DOCS_BEGIN, 1)[1].split(reproduce.DOCS_END, 1)[0]
+    stamp = committed.strip().splitlines()[0]
+    assert re.fullmatch(r"`python -m benchmarks\.reproduce [^`]*--write-docs[^`]*`, commit [0-9a-f]{7,}, "
+                        r"\d{4}-\d\d-\d\d \d\d:\d\d UTC: %d runs and the design checks in \d+ s wall, load average "
+                        r"[\d.]+ at the start and [\d.]+ at the end \(\d+ cores\)\." % len(reproduce.CASES), stamp), stamp
+    assert "--quick" not in stamp and "--cases" not in stamp
+    lines, committed_lines = written.splitlines(), committed.splitlines()
+    at = next(i for i, line in enumerate(lines) if line.startswith("| case |"))
+    header, rule = lines[at], lines[at + 1]
+    assert header in committed_lines and committed_lines[committed_lines.index(header) + 1] == rule
     rows = []
     for line in committed.split(header, 1)[1].splitlines()[2:]:
         if not line.startswith("| "):
             break
-        rows.append(line.split("|")[1].strip())
-    assert rows == [case.case_id for case in reproduce.CASES]
+        assert len(_cells(line)) == len(_cells(header)), line  # no cell missing
+        rows.append(_cells(line)[0])
+    assert rows == [case.case_id for case in reproduce.CASES]  # one row per case the command lists, in its order
+    headings = [line for line in committed_lines if line.startswith("## ")]
+    assert [h for h in headings if not h.startswith("## Design checks")] == [l for l in lines if l.startswith("## ")]
+    checks = committed.split("## Design checks", 1)[1].split("\n## ", 1)[0]
+    assert len([line for line in checks.splitlines() if line.startswith("* Trap ")]) == 3 + 2 * 4  # trap 3, 1, 1 in sim, 2 x 8
+
+    def extras(text: str) -> dict[str, list[str]]:
+        block = text.split("## Per-run extras", 1)[1]
+        return {line[2:].split(": ", 1)[0]: [kv.split(" = ")[0] for kv in line.split(": ", 1)[1].split(", ")]
+                for line in block.splitlines() if line.startswith("* ")}
+
+    quick = extras(written)
+    assert quick and all(extras(committed).get(case) == names for case, names in quick.items()), quick
