@@ -97,3 +97,25 @@ def test_the_linear_step_map_repeats_every_fin_period_exactly(cls):
     for beta in (0.3, -0.1, 0.05):
         late.step(np.array([beta])), early.step(np.array([beta]))
         assert np.array_equal(late.state, early.state)
+
+
+# ----- reset and info: plain floats, and the info a snapshot -----
+def test_a_scalar_fin_scale_is_a_plain_float():
+    env = BAUVDiveEnv()
+    for options in (None, {"fin_scale": 1.1}, {"fin_scale": np.float32(0.9)}):
+        _, info = env.reset(seed=1, options=options)
+        assert type(env.fin_scale) is float and type(info["fin_scale"]) is float  # not np.float64: prints 1.1
+        assert type(env.step(np.zeros(1))[4]["fin_scale"]) is float
+    assert env.fin_scale == float(np.float32(0.9))
+
+
+def test_the_info_fin_scale_array_is_a_copy():
+    env = BAUVDiveEnv(randomization="per-coefficient")
+    _, info = env.reset(seed=2)
+    kept = env.fin_scale.copy()
+    info["fin_scale"][:] = 7.0  # a caller writing into its info does not change the episode's fins
+    step_info = env.step(np.zeros(1))[4]
+    np.testing.assert_array_equal(env.fin_scale, kept)
+    np.testing.assert_array_equal(step_info["fin_scale"], kept)
+    step_info["fin_scale"][0, 0] = -1.0
+    np.testing.assert_array_equal(env.step(np.zeros(1))[4]["fin_scale"], kept)
