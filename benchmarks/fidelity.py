@@ -1,6 +1,7 @@
 """Evidence for the open fidelity points of the reproduction (issue 12, sec. 3).
 
-    python -m benchmarks.fidelity [--sections chatter,loads,zeros]
+    python -m benchmarks.fidelity [--sections chatter,loads,zeros] [--quick]
+    python -m benchmarks.fidelity --write-docs   # also docs/reproduce.md (between its fidelity markers)
 
 chatter: ch. 3, why K_hat(0) = 20 clips at 128 Hz: the linear sampled loop (K_hat frozen) is stable
          with the mean fin gain and with all fin harmonics; its periodic steady orbit (the fin's
@@ -9,13 +10,19 @@ loads:   fin force and moment of our runs next to the thesis's figures, split in
          of both, the beta-independent ripple part phi.f_a and the bias part beta phi.f_b.
 zeros:   ch. 6, zeros of the sampled model (eq. 6.4) outside the unit circle against the sampling
          phase within the fin period, and the phase the controller samples at.
-Every number in docs/reproduce.md's "Fidelity" section is printed here; the header names the commit.
+Every table in docs/reproduce.md's "Fidelity points" is printed here; the header names the command, the
+commit, the date (UTC), the wall time and the load. With --write-docs (every section, full episodes) the
+same text replaces the section between docs/reproduce.md's fidelity markers; the prose around it is kept.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
+import shlex
+import sys
+import time
 from typing import NamedTuple
 
 import control
@@ -27,7 +34,8 @@ from bauv_gym.fins import fourier_basis
 from bauv_gym.linearize import linear_model, sampled_model
 from bauv_gym.params import FINS_SEC_3_3, FINS_SEC_6_4, DiveHull, DivePlant
 from baselines.adaptive_yaw import THESIS_DESIGN as YAW_THESIS
-from benchmarks.reproduce import CASES, run_case, run_stamp
+from benchmarks import docs_section
+from benchmarks.reproduce import CASES, DOCS_PATH, EPISODE_S, QUICK_EPISODE_S, run_case, run_stamp
 
 ACTION_LIMIT_DEG = 70.0
 
@@ -159,7 +167,7 @@ def load_split(traj, base) -> LoadSplit:
                      float(np.max(np.abs(rebuilt[1:] - traj.fin_force[1:]))))
 
 
-def loads_section() -> str:
+def loads_section(episode_s: float = EPISODE_S) -> str:
     lines = ["### Fin force and moment against the thesis's figures (peak absolute value over each run)", "",
              "| run | thesis force (N) | net f_p | per fin f | ripple phi.f_a | bias beta phi.f_b | beta f_b0 | "
              "thesis beta_max x f_b0 | thesis moment (N m) | net m_p | per fin m | ripple phi.m_a | bias beta phi.m_b | "
@@ -168,7 +176,7 @@ def loads_section() -> str:
     for run_id in LOAD_RUNS:
         case = by_id[run_id]
         thesis_force, thesis_moment, thesis_beta, _ = THESIS_LOADS[run_id.split("/")[0]]
-        result, traj, base = run_case(case, 60.0)
+        result, traj, base = run_case(case, episode_s)
         s = load_split(traj, base)
         assert s.reconstruction_error < 1e-6 * max(1.0, s.net_force), s  # f_p = -2 phi.(f_a + beta f_b)
         fins = base.nominal_plant.fins
@@ -219,18 +227,43 @@ def zeros_section(phases: int = 16) -> str:
 
 
 SECTIONS = {"chatter": chatter_section, "loads": loads_section, "zeros": zeros_section}
+DOCS_BEGIN = "<!-- fidelity:begin (written by python -m benchmarks.fidelity --write-docs) -->"
+DOCS_END = "<!-- fidelity:end -->"
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--sections", default=None, help=f"comma-separated subset of {','.join(SECTIONS)} (default: all)")
+    parser.add_argument("--quick", action="store_true", help=f"loads over {QUICK_EPISODE_S:g} s episodes (smoke test)")
+    parser.add_argument("--write-docs", action="store_true",
+                        help="also write the output into docs/reproduce.md, between its fidelity markers (every "
+                             "section, full episodes: not with --quick or --sections)")
+    args = parser.parse_args(argv)
+    if args.write_docs and (args.quick or args.sections is not None):
+        parser.error("--write-docs writes docs/reproduce.md's whole fidelity section from full episodes: not with "
+                     + " or ".join(f for f, on in (("--quick", args.quick), (f"--sections {args.sections!r}",
+                                                                              args.sections is not None)) if on))
+    args.chosen = [s.strip() for s in (args.sections or ",".join(SECTIONS)).split(",") if s.strip()]
+    unknown = [s for s in args.chosen if s not in SECTIONS]
+    if unknown or not args.chosen:
+        parser.error(f"--sections {args.sections!r}: unknown {unknown}; valid: {','.join(SECTIONS)}")
+    return args
 
 
 def main(argv: list[str] | None = None) -> str:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--sections", default=",".join(SECTIONS), help=f"comma-separated subset of {','.join(SECTIONS)}")
-    args = parser.parse_args(argv)
-    chosen = [s.strip() for s in args.sections.split(",") if s.strip()]
-    unknown = [s for s in chosen if s not in SECTIONS]
-    if unknown or not chosen:
-        parser.error(f"--sections {args.sections!r}: unknown {unknown}; valid: {','.join(SECTIONS)}")
-    text = f"`python -m benchmarks.fidelity`, {run_stamp()}\n\n" + "\n".join(SECTIONS[s]() for s in chosen)
+    """Print the chosen sections below their stamp; returns that text (with --write-docs also in the docs)."""
+    args = parse_args(argv)
+    command = shlex.join(["python", "-m", "benchmarks.fidelity", *(sys.argv[1:] if argv is None else argv)])
+    started, load_start = time.time(), os.getloadavg()[0]
+    run = {"loads": lambda: loads_section(QUICK_EPISODE_S if args.quick else EPISODE_S)}
+    body = "\n".join(run.get(s, SECTIONS[s])() for s in args.chosen)
+    stamp = (f"`{command}`, {run_stamp()}: sections {', '.join(args.chosen)} in {time.time() - started:.0f} s wall, "
+             f"load average {load_start:.1f} at the start and {os.getloadavg()[0]:.1f} at the end ({os.cpu_count()} cores).")
+    text = f"{stamp}\n\n{body}"
     print(text)
+    if args.write_docs:
+        docs_section.write_section(DOCS_PATH, DOCS_BEGIN, DOCS_END, text)
+        print(f"wrote {DOCS_PATH} (between its fidelity markers)", file=sys.stderr)
     return text
 
 
