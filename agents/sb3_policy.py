@@ -159,8 +159,6 @@ class SB3Policy(Controller):
     def _design(self, model_path: str, config, algo: str | None, vecnormalize: str | None, n_stack: int = 1) -> None:
         from bauv_gym.wrappers import FEATURE_SPECS
 
-        from .realistic import FrameStack
-
         if not os.path.isfile(model_path):
             raise ValueError(f"model_path={model_path!r} does not exist")
         self.algo = algo or algorithm_of(model_path)
@@ -168,9 +166,8 @@ class SB3Policy(Controller):
         self.config = config
         self.spec = FEATURE_SPECS[self.plane]
         self.obs_rms = None
-        self._integral = np.zeros((), dtype=np.float32)
-        self.frames = FrameStack(n_stack)
-        self._base = residual_base(self._residual, config, 1)  # _reset makes each episode's; this one sizes the features
+        self.n_stack = int(n_stack)
+        self._replay = self._new_replay()  # _reset makes each episode's; this one sizes the features
         if vecnormalize:
             import pickle
 
@@ -179,57 +176,97 @@ class SB3Policy(Controller):
             if stats.norm_obs:
                 self.obs_rms, self.clip_obs, self.epsilon = stats.obs_rms, stats.clip_obs, stats.epsilon
         expected = self.model.observation_space.shape
-        size = self._features(np.zeros(self.designed_for.observation_shape, dtype=np.float32)).shape
-        size = (size[0] * self.frames.n_stack,)
+        size = self._frame(np.zeros(self.designed_for.observation_shape, dtype=np.float32)).shape
+        size = (size[0] * self.n_stack,)
         if tuple(expected) != tuple(size):
             raise ValueError(f"{model_path!r} expects observations of shape {tuple(expected)}; this env gives {tuple(size)} "
                              "(another env id or RL settings than the model was trained with?)")
 
+    def _new_replay(self) -> "ViewReplay | None":
+        if self.config is None:
+            return None
+        return ViewReplay(self.config, self.spec, self.control_period, self.n_stack, self._residual, (), self._normalised)
+
     def _reset(self) -> None:
-        from .realistic import FrameStack
-
-        self._count = 0
-        self._beta = 0.0
-        self._integral = np.zeros((), dtype=np.float32)
+        self._count = 0  # raw ids: the control steps so far
         self._lstm_state = None
-        self.frames = FrameStack(self.frames.n_stack)  # a fresh one: batch copies (copy.copy) must not share it
-        self._base = residual_base(self._residual, self.config, 1)
+        self._replay = self._new_replay()  # a fresh one: batch copies (copy.copy) must not share it
 
-    def _features(self, obs: np.ndarray) -> np.ndarray:
-        from bauv_gym.wrappers import rl_features
+    def _normalised(self, x: np.ndarray) -> np.ndarray:
+        """Features as the run's VecNormalize saw them (unchanged when it did not normalise observations)."""
+        if self.obs_rms is None:
+            return x
+        x = np.clip((x - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + self.epsilon), -self.clip_obs, self.clip_obs)
+        return x.astype(np.float32)
 
+    def _frame(self, obs: np.ndarray) -> np.ndarray:
+        """One frame of what the model sees for raw observation `obs` (at design time: sizes the input)."""
         x = np.asarray(obs, dtype=np.float32)
-        if self.config is not None:
-            x = rl_features(x, self._integral, self.spec, self.config.applied_scale)
-        if self._residual is not None:
-            from bauv_gym.residual import residual_features
+        return self._normalised(x if self._replay is None else self._replay.features(x))
 
-            x = residual_features(x, self._base.beta[0], self.config)
-        if self.obs_rms is not None:
-            x = np.clip((x - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + self.epsilon), -self.clip_obs, self.clip_obs)
-            x = x.astype(np.float32)
-        return x
+    def _predict(self, x: np.ndarray, first: bool) -> np.ndarray:
+        """model.predict of one (stacked) observation, deterministic, carrying a recurrent policy's state."""
+        action, self._lstm_state = self.model.predict(x, state=self._lstm_state, episode_start=np.array([first]),
+                                                      deterministic=True)
+        return np.asarray(action).reshape(-1)[:1]
 
     def _act(self, obs: np.ndarray) -> float:
+        if self._replay is None:
+            action = self._predict(np.asarray(obs, dtype=np.float32), self._count == 0)
+            self._count += 1
+            return float(action[0])
+        replay = self._replay
+        # float32, as the wrapper sees the raw env's observation
+        return float(replay.step(np.asarray(obs, dtype=np.float32), lambda x: self._predict(x, replay.count == 0)))
+
+
+class ViewReplay:
+    """The schedule of an RL view (`config`: bauv_gym.wrappers.RLConfig or bauv_gym.residual.ResidualConfig)
+    replayed on the raw env, for one episode (`shape` ()) or a batch (`shape` (n,)): the error integral
+    after every control step, the residual base's angle at every control step, and every `repeat`
+    steps the features (`prepare`d, e.g. normalised), stacked over `n_stack` agent steps, given to
+    `actor` for the action. Used by SB3Policy (model.predict) and agents.seeds.RLViewPolicy (a
+    float64 actor)."""
+
+    def __init__(self, config, spec, control_period: float, n_stack: int, base_design, shape: tuple = (), prepare=None):
+        from .realistic import FrameStack
+
+        self.config, self.spec, self.control_period, self.shape = config, spec, control_period, tuple(shape)
+        self.prepare = prepare
+        self.count = 0  # control steps so far
+        self.integral = np.zeros(self.shape, dtype=np.float32)
+        self.frames = FrameStack(n_stack)  # SB3's VecFrameStack over the agent steps (agents.realistic)
+        self.base = residual_base(base_design, config, self.shape[0] if self.shape else 1)
+        self.action = None  # (*shape, 1): the agent's last action
+        self.beta = np.zeros(self.shape, dtype=np.float32)  # its bias angle (rad)
+
+    def features(self, x: np.ndarray) -> np.ndarray:
+        """The view's features (*shape, m) of raw float32 observations `x` (*shape, obs_dim) (without `prepare`)."""
+        from bauv_gym.residual import residual_features
+        from bauv_gym.wrappers import rl_features
+
+        features = rl_features(x, self.integral, self.spec, self.config.applied_scale)
+        if self.base is not None:
+            features = residual_features(features, self.base.beta.reshape(self.shape), self.config)
+        return features
+
+    def step(self, x: np.ndarray, actor):
+        """The bias angle(s) (rad, `shape`) for raw float32 observations `x` (*shape, obs_dim); `actor` maps
+        the stacked features (*shape, m * n_stack) to actions (*shape, 1) (clipped to [-1, 1] here)."""
         from bauv_gym.wrappers import bias_angle, integrate_error
 
-        if self.config is None:
-            action, self._lstm_state = self.model.predict(np.asarray(obs, dtype=np.float32), state=self._lstm_state,
-                                                          episode_start=np.array([self._count == 0]), deterministic=True)
-            self._count += 1
-            return float(np.asarray(action).reshape(-1)[0])
-        obs = np.asarray(obs, dtype=np.float32)  # float32, as the wrapper sees the raw env's observation
-        if self._count > 0:  # RLWrapper integrates the error after every control step
-            self._integral = integrate_error(self._integral, obs, self.control_period, self.spec)
-        if self._base is not None:  # the residual view's base: its angle for this control step
-            self._base.advance(obs[None])
-        if self._count % self.config.repeat == 0:
-            action, self._lstm_state = self.model.predict(self.frames.push(self._features(obs)), state=self._lstm_state,
-                                                          episode_start=np.array([self._count == 0]), deterministic=True)
-            self._action = np.asarray(action).reshape(-1)[:1]
-            self._beta = float(bias_angle(self._action, self.config.bias_limit)[0])
-        self._count += 1
-        return self._beta if self._base is None else float(self._base.angle(self._action[None])[0, 0])
+        if self.count > 0:  # RLWrapper integrates the error after every control step
+            self.integral = integrate_error(self.integral, x, self.control_period, self.spec)
+        if self.base is not None:  # the residual view's base: its angle for this control step
+            self.base.advance(x.reshape(-1, x.shape[-1]))
+        if self.count % self.config.repeat == 0:
+            features = self.features(x)
+            self.action = actor(self.frames.push(features if self.prepare is None else self.prepare(features)))
+            self.beta = bias_angle(self.action[..., 0], self.config.bias_limit)
+        self.count += 1
+        if self.base is None:
+            return self.beta
+        return self.base.angle(self.action.reshape(-1, 1))[:, 0].reshape(self.shape)
 
 
 def residual_design(env, config):

@@ -17,9 +17,8 @@ import numpy as np
 from baselines.base import Controller
 
 from .aggregate import METRICS, iqm_interval, median_seed
-from .sb3_policy import residual_base, residual_design
+from .sb3_policy import ViewReplay, residual_design
 from .policy import NumpyActor
-from .realistic import FrameStack
 from .trial import episode_summary
 
 _LOADED: dict[str, tuple] = {}  # model path -> (actor, RL view settings, trained plane); one load per process
@@ -88,31 +87,12 @@ class RLViewPolicy(Controller):
         self._residual = residual_design(self._env, self.config)  # residual ids: the view's base controller
 
     def _reset(self) -> None:
-        self._count = 0
-        self._beta = np.zeros(self.batch_shape, dtype=np.float32)
-        self._integral = np.zeros(self.batch_shape, dtype=np.float32)
-        self._frames = FrameStack(self.n_stack)  # SB3's VecFrameStack over the agent steps (agents.realistic)
-        self._base = residual_base(self._residual, self.config, self.batch_shape[0] if self.batch_shape else 1)
+        self._replay = ViewReplay(self.config, self.spec, self.control_period, self.n_stack, self._residual, self.batch_shape)
 
     def _act(self, obs: np.ndarray):
         """obs (obs_dim,), or (obs_dim, n) in a batch -> bias angle(s) (rad)."""
-        from bauv_gym.residual import residual_features
-        from bauv_gym.wrappers import bias_angle, integrate_error, rl_features
-
-        x = np.asarray(obs, dtype=np.float32).T  # float32, as the wrapper sees the raw env's observation; (n, obs_dim)
-        if self._count > 0:
-            self._integral = integrate_error(self._integral, x, self.control_period, self.spec)
-        base = self._base
-        if base is not None:  # the residual view's base: its angle for this control step
-            base.advance(x.reshape(-1, x.shape[-1]))
-        if self._count % self.config.repeat == 0:
-            features = rl_features(x, self._integral, self.spec, self.config.applied_scale)
-            if base is not None:
-                features = residual_features(features, base.beta.reshape(np.shape(self._integral)), self.config)
-            self._action = self.actor(self._frames.push(features))
-            self._beta = bias_angle(self._action[..., 0], self.config.bias_limit)
-        self._count += 1
-        beta = self._beta if base is None else base.angle(self._action.reshape(-1, 1))[:, 0].reshape(self.batch_shape)
+        # float32, as the wrapper sees the raw env's observation; (n, obs_dim)
+        beta = self._replay.step(np.asarray(obs, dtype=np.float32).T, self.actor)
         return beta if self.batch_shape else float(beta)
 
 
