@@ -101,3 +101,96 @@ def test_a_quick_reproduce_run_has_the_committed_columns_and_sections(tmp_path, 
 
     quick = extras(written)
     assert quick and all(extras(committed).get(case) == names for case, names in quick.items()), quick
+
+
+# ----- benchmarks.fidelity --write-docs: the section between docs/reproduce.md's fidelity markers ---------------
+@pytest.fixture(scope="module")
+def quick_fidelity() -> str:
+    """`python -m benchmarks.fidelity --quick` (3 s episodes for the loads table; 3 s on the numpy kernels)."""
+    from bauv_gym import envs
+
+    use_kernels = envs.BAUVEnv._use_kernels
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(envs.BAUVEnv, "_use_kernels", lambda self, jit=None: use_kernels(self, False if jit is None else jit))
+        return fidelity.main(["--quick"])
+
+
+def _fidelity_section(page: str) -> str:
+    assert page.count(fidelity.DOCS_BEGIN) == 1 and page.count(fidelity.DOCS_END) == 1
+    return page.split(fidelity.DOCS_BEGIN, 1)[1].split(fidelity.DOCS_END, 1)[0]
+
+
+# columns that do not depend on the run's length: the thesis's figures, and the beta-independent ripple (the fin
+# table sampled at the control rate, whole fin periods from the first step on)
+FIXED_COLUMNS = ("thesis force (N)", "ripple phi.f_a", "thesis beta_max x f_b0", "thesis moment (N m)",
+                 "ripple phi.m_a", "thesis beta_max x m_b0")
+
+
+def loads_problems(committed: str, printed: str) -> list[str]:
+    """How the committed loads table and its notes differ from a quick run's (an empty list: the same structure)."""
+    heading = next(line for line in printed.splitlines() if line.startswith("### Fin force"))
+    if heading not in committed:
+        return [f"no heading {heading!r}"]
+    ours, theirs = _table_rows(printed, heading), _table_rows(committed, heading)
+    if theirs[:2] != ours[:2]:
+        return [f"header or rule {theirs[:2]} is not {ours[:2]}"]
+    columns = _cells(ours[0])
+    problems = [f"{len(_cells(row))} cells, not {len(columns)}: {row}" for row in theirs[2:] if len(_cells(row)) != len(columns)]
+    runs = [_cells(row)[0].split(" (")[0] for row in theirs[2:]]  # "6.II/ours (terminated at ...)": the run id
+    if runs != list(fidelity.LOAD_RUNS):
+        problems.append(f"rows {runs}, not {list(fidelity.LOAD_RUNS)}")
+    for mine, row in zip(ours[2:], theirs[2:]):
+        for name in FIXED_COLUMNS:
+            i = columns.index(name)
+            if len(_cells(row)) == len(columns) and _cells(row)[i] != _cells(mine)[i]:
+                problems.append(f"{_cells(row)[0]} {name}: {_cells(row)[i]}, the command prints {_cells(mine)[i]}")
+        problems += [f"{_cells(row)[0]}: {cell!r} is not a number" for cell in _cells(row)[1:]
+                     if not re.fullmatch(r"-?\d+(\.\d+)?", cell)]
+    notes = lambda text: [line for line in text.split(heading, 1)[1].split("\n### ", 1)[0].splitlines()  # noqa: E731
+                          if line and not line.startswith("|")]
+    problems += [f"note {line!r} is not in the docs" for line in notes(printed) if line not in notes(committed)]
+    return problems
+
+
+def test_the_fidelity_section_has_the_full_commands_stamp_and_a_quick_runs_sections(quick_fidelity):
+    section = _fidelity_section(_read("docs/reproduce.md"))
+    stamp = section.strip().splitlines()[0]
+    assert re.fullmatch(r"`python -m benchmarks\.fidelity --write-docs`, commit [0-9a-f]{7,}, \d{4}-\d\d-\d\d \d\d:\d\d UTC: "
+                        r"sections chatter, loads, zeros in \d+ s wall, load average [\d.]+ at the start and [\d.]+ at "
+                        r"the end \(\d+ cores\)\.", stamp), stamp
+    headings = [line for line in quick_fidelity.splitlines() if line.startswith("### ")]
+    assert len(headings) == len(fidelity.SECTIONS) and [l for l in section.splitlines() if l.startswith("### ")] == headings
+
+
+def test_the_fidelity_loads_table_has_a_quick_runs_structure(quick_fidelity):
+    assert quick_fidelity.startswith("`python -m benchmarks.fidelity --quick`, commit ")
+    assert loads_problems(_fidelity_section(_read("docs/reproduce.md")), quick_fidelity) == []
+
+
+def _drop_column(table_line: str, at: int) -> str:
+    cells = table_line.strip().strip("|").split("|")
+    return "|" + "|".join(cells[:at] + cells[at + 1:]) + "|"
+
+
+@pytest.mark.parametrize("planted", ["a column gone", "a row gone", "rows swapped", "a thesis figure changed",
+                                     "a cell emptied", "a note changed", "the rule gone"])
+def test_the_loads_check_finds_each_kind_of_change(quick_fidelity, planted):
+    section = _fidelity_section(_read("docs/reproduce.md"))
+    rows = _table_rows(section, next(l for l in section.splitlines() if l.startswith("### Fin force")))
+    table = "\n".join(rows)
+    if planted == "a column gone":
+        changed = "\n".join(_drop_column(row, 5) for row in rows)
+    elif planted == "a row gone":
+        changed = "\n".join(rows[:3] + rows[4:])
+    elif planted == "rows swapped":
+        changed = "\n".join(rows[:2] + [rows[3], rows[2]] + rows[4:])
+    elif planted == "a thesis figure changed":
+        changed = table.replace("| 5.I | 30 |", "| 5.I | 31 |")
+    elif planted == "a cell emptied":
+        changed = table.replace("| 4.I/2 m | 12 | ", "| 4.I/2 m | 12 |  | ", 1).replace(" | 22.23 |", " |", 1)
+    elif planted == "a note changed":
+        changed, section = table, section.replace("6.II 76 N, 0.48 N m", "6.II 76 N, 0.49 N m")
+    else:
+        changed = "\n".join(rows[:1] + rows[2:])
+    assert changed != table or planted == "a note changed"
+    assert loads_problems(section.replace(table, changed), quick_fidelity)
