@@ -119,3 +119,40 @@ def test_the_info_fin_scale_array_is_a_copy():
     np.testing.assert_array_equal(step_info["fin_scale"], kept)
     step_info["fin_scale"][0, 0] = -1.0
     np.testing.assert_array_equal(env.step(np.zeros(1))[4]["fin_scale"], kept)
+
+
+# ----- the per-coefficient draw and the reference-rate warning -----
+@pytest.mark.parametrize("u", [0.25, 0.1])
+def test_per_coefficient_fin_scales_spread_over_the_whole_range(u):
+    # 36 independent U[1 - u, 1 + u] factors: all inside, some in each outer quarter of the range (chance of none in one
+    # quarter per seed: 0.75^36 ~ 3e-5; the seeds are fixed)
+    env = BAUVDiveEnv(randomization="per-coefficient", fin_uncertainty=u)
+    for seed in (0, 1, 2):
+        scale = env.reset(seed=seed)[1]["fin_scale"]
+        assert scale.shape == (9, 4) and np.all((scale >= 1.0 - u) & (scale <= 1.0 + u))
+        assert scale.min() < 1.0 - u / 2 and scale.max() > 1.0 + u / 2
+
+
+def _warnings_of(reset):
+    import warnings
+
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        reset()
+    return [str(w.message) for w in record]
+
+
+def test_the_vector_env_warns_for_its_largest_target():
+    # seed 1: targets (0.236, -4.77, -8.29) m; seed 3: (-8.29, 8.86, 6.10) m: the warning names the largest |target|
+    for seed, named in ((1, "-8.28702"), (3, "8.86112")):
+        env = BAUVDiveVectorEnv(num_envs=3, target_range=(-10.0, 10.0))
+        messages = _warnings_of(lambda: env.reset(seed=seed))
+        assert len(messages) == 1 and messages[0].startswith(f"the filter reference to {named} m asks for a depth rate")
+
+
+def test_a_reference_asking_exactly_for_the_forward_speed_does_not_warn():
+    # the filter reference's steepest rate is 0.12490015827599166 m/s per metre of target (the 1/128 s step table):
+    # this target asks for 0.8 m/s = U exactly (trackable), the next float up for more
+    exact = 6.405115982577391
+    assert _warnings_of(lambda: BAUVDiveEnv().reset(seed=0, options={"target": exact})) == []
+    assert len(_warnings_of(lambda: BAUVDiveEnv().reset(seed=0, options={"target": np.nextafter(exact, 7.0)}))) == 1
