@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from bauv_gym.evaluation import bootstrap_ci
 from benchmarks import atomic, cli
 
 CONDITIONS = {"realistic": {"realism": "realistic"}, "nominal": {}}
@@ -62,10 +63,10 @@ def classical_maker(label: str, plane: str, condition: str):
 
 
 def bootstrap_mean(values, reps: int = 2000, seed: int = 0) -> tuple[float, float, float]:
+    """(mean, low, high): the mean of `values` and its 95 % percentile-bootstrap interval
+    (bauv_gym.evaluation.bootstrap_ci with method="percentile", the method docs/rl.md's figures used)."""
     x = np.asarray(values, dtype=float)
-    rng = np.random.default_rng(seed)
-    boot = x[rng.integers(0, x.size, (reps, x.size))].mean(axis=1)
-    return float(x.mean()), float(np.percentile(boot, 2.5)), float(np.percentile(boot, 97.5))
+    return (float(x.mean()), *bootstrap_ci(x, np.mean, n_resamples=reps, seed=seed, method="percentile"))
 
 
 def validate(plane: str, agents: dict[str, str], classical: list[str], episodes: int, start: int = START) -> dict[str, Any]:

@@ -229,13 +229,17 @@ NAN_INTERVAL = Interval(float("nan"), float("nan"))
 
 
 def bootstrap_ci(values, statistic: Callable[[np.ndarray], float] = np.mean, confidence: float = 0.95,
-                 n_resamples: int = 2000, seed: int = 0) -> Interval:
-    """Two-sided BCa bootstrap interval (scipy.stats.bootstrap), percentile where BCa is undefined.
+                 n_resamples: int = 2000, seed: int = 0, method: str = "BCa") -> Interval:
+    """Two-sided BCa bootstrap interval (scipy.stats.bootstrap), percentile where BCa is undefined;
+    `method="percentile"`: the percentile interval, the (100 -+ 100 `confidence`) / 2 percentiles of the
+    resampled statistics (2.5 and 97.5 % exactly at 0.95: agents.validate's figures).
 
     A constant sample gives the point itself; fewer than 2 values give NaN.
     """
     from scipy import stats
 
+    if method not in ("BCa", "percentile"):
+        raise ValueError(f"method={method!r} is not valid; choose 'BCa' or 'percentile'")
     x = np.asarray(values, dtype=float)
     if x.size < 2:
         return NAN_INTERVAL
@@ -243,6 +247,11 @@ def bootstrap_ci(values, statistic: Callable[[np.ndarray], float] = np.mean, con
         return Interval(float(x[0]), float(x[0]))
 
     vectorized = statistic in (np.mean, np.median)  # these take axis=; others get one resample at a time
+    if method == "percentile":
+        res = stats.bootstrap((x,), statistic, vectorized=vectorized, n_resamples=n_resamples, method="percentile",
+                              rng=np.random.default_rng(seed))
+        low, high = np.percentile(res.bootstrap_distribution, [(100 - 100 * confidence) / 2, (100 + 100 * confidence) / 2])
+        return Interval(float(low), float(high))
     for method in ("BCa", "percentile"):
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore")  # BCa on a near-degenerate sample warns, then we fall back
