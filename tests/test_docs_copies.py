@@ -1,0 +1,128 @@
+"""The docs' tables that copy a committed file a command wrote are that file's figures (issue 14, sec. 3).
+
+agents/README.md's per-seed tables of the shipped multi-seed models are each seed's `trial.json` and
+`evaluation.json` (agents.tune) with the IQM row of the folder's `summary.md` (agents.aggregate, via
+agents.recipe); docs/rl.md's multi-seed table is the same `summary.md`; the stage table is the
+`stages/stage<k>.json` records of agents.train. Nothing is recomputed: the committed files are read
+and formatted at the precision the docs give, so a model folder re-shipped without its table (or a
+table edited by hand) fails here.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+MODELS = os.path.join(ROOT, "agents", "models")
+# model folder -> (the text just above its per-seed table in agents/README.md, the steady RMS unit)
+PER_SEED = {
+    "yaw-rl": ("`models/yaw-rl` (steady RMS error in rad):", "rad"),
+    "dive-rl": ("`models/dive-rl` (steady RMS error in m):", "m"),
+    "yaw-rl-realistic": ("20 realistic episodes at 8 Hz, seeds 500-519; the IQM row is", "rad"),
+}
+
+
+def _read(*parts: str) -> str:
+    with open(os.path.join(ROOT, *parts), encoding="utf-8") as handle:
+        return handle.read()
+
+
+def _json(*parts: str) -> dict:
+    return json.loads(_read(*parts))
+
+
+def _cells(row: str) -> list[str]:
+    return [cell.strip() for cell in row.strip().strip("|").split("|")]
+
+
+def table_after(text: str, anchor: str) -> list[list[str]]:
+    """The cells of the first table below the (unique) line part `anchor`, header and rule included."""
+    assert text.count(anchor) == 1, anchor
+    rows = []
+    for line in text.split(anchor, 1)[1].splitlines()[1:]:
+        if line.startswith("|"):
+            rows.append(_cells(line))
+        elif rows:
+            break
+    return rows
+
+
+def summary_row(model: str) -> dict[str, str]:
+    """summary.md's one data row (agents.aggregate's markdown), by column name."""
+    header, _, row = [_cells(line) for line in _read("agents", "models", model, "summary.md").splitlines()[:3]]
+    return dict(zip(header, row))
+
+
+def per_seed_problems(model: str, table: list[list[str]], unit: str) -> list[str]:
+    """How a per-seed table differs from the model folder's records (an empty list: it is their copy)."""
+    summary = _json("agents", "models", model, "summary.json")["rows"][0]
+    expected = [["seed", "training wall time", "return (raw env)", "reached 5 %", "failed",
+                 "steady RMS error, median over episodes"], ["---"] * 6]
+    for seed in summary["seeds"]:
+        trial = _json("agents", "models", model, "seeds", f"seed{seed}", "trial.json")
+        evaluation = _json("agents", "models", model, "seeds", f"seed{seed}", "evaluation.json")
+        score, n = evaluation["summary"], len(evaluation["episodes"])
+        expected.append([f"{seed}{' (shipped)' if seed == summary['median_seed'] else ''}", f"{trial['wall_time_s']:.0f} s",
+                         f"{score['return']:.4g}", f"{round(score['reached_5pct'] * n)} / {n}",
+                         f"{round(score['failed'] * n)} / {n}", f"{score['rms_error_steady_median']:.3g} {unit}"])
+    iqm = summary_row(model)
+    expected.append(["IQM [95 % CI]", "", iqm["return IQM [95 % CI]"], iqm["reached 5 %"], iqm["failed"],
+                     f"{iqm['steady RMS (median of episodes)']} {unit}"])
+    if len(table) != len(expected):
+        return [f"{len(table)} rows, the records give {len(expected)}"]
+    problems = []
+    for got, want in zip(table, expected):
+        got = got[:-1] + [got[-1].split(" (")[0]]  # "0.000529 rad (0.030 deg)": the degrees are the reader's
+        if got != want:
+            problems.append(f"{got} is not {want}")
+    return problems
+
+
+@pytest.mark.parametrize("model", sorted(PER_SEED))
+def test_the_per_seed_tables_copy_the_shipped_records(model):
+    anchor, unit = PER_SEED[model]
+    assert per_seed_problems(model, table_after(_read("agents", "README.md"), anchor), unit) == []
+
+
+@pytest.mark.parametrize("planted", ["a seed's return", "the shipped mark", "a row gone", "the IQM row", "a column gone"])
+def test_the_per_seed_check_finds_each_kind_of_change(planted):
+    table = table_after(_read("agents", "README.md"), PER_SEED["yaw-rl"][0])
+    if planted == "a seed's return":
+        table[2][2] = "-0.07598"
+    elif planted == "the shipped mark":
+        table[5][0], table[4][0] = "3", "2 (shipped)"
+    elif planted == "a row gone":
+        del table[3]
+    elif planted == "the IQM row":
+        table[-1][2] = table[-1][2].replace("-0.05702", "-0.05703")
+    else:
+        table = [row[:4] + row[5:] for row in table]
+    assert per_seed_problems("yaw-rl", table, "rad")
+
+
+def test_the_rl_page_quotes_the_multi_seed_summaries():
+    table = table_after(_read("docs", "rl.md"), "table and wall times in agents/README.md):")
+    assert [row[0] for row in table[2:]] == ["`BAUVDiveRL-v0`", "`BAUVYawRL-v0`"]
+    for row, (model, unit) in zip(table[2:], (("dive-rl", "m"), ("yaw-rl", "rad"))):
+        summary, per_seed = summary_row(model), _json("agents", "models", model, "summary.json")["rows"][0]
+        assert row[0].strip("`") == summary["env id"] and row[1] == summary["seeds"]
+        assert row[2] == summary["reached 5 %"]
+        assert row[3] == "0 / 20 every seed" and per_seed["failed_per_seed"] == [0.0] * len(per_seed["seeds"])
+        assert row[4].split(" (")[0] == f"{summary['steady RMS (median of episodes)']} {unit}"
+
+
+def test_the_stage_table_copies_the_stage_records():
+    table = table_after(_read("agents", "README.md"), "absolute path); `agents/recipes/` is the same chain")
+    assert table[0] == ["model", "stage", "command", "wall time", "steps (cumulative)"]
+    expected, model = [], None
+    for row in table[2:]:
+        model = row[0].strip("`").split("/")[-1] if row[0] else model
+        record = _json("agents", "models", model, "stages", f"stage{row[1]}.json")
+        expected.append([row[0], row[1], f"`{record['command']}`", f"{record['wall_time_s'] / 60:.1f} min",
+                         f"{record['timesteps']:,}"])
+    assert table[2:] == expected
+    assert [(r[0], r[1]) for r in table[2:]] == [("`models/dive`", "1"), ("", "2"), ("", "3"),
+                                                 ("`models/yaw`", "1"), ("", "2"), ("", "3")]
