@@ -1,8 +1,10 @@
-"""The tables docs/reproduce.md and docs/model.md copy from a command are what the command prints
-today (issue 14, sec. 3). Only the cheap, deterministic ones are recomputed here (a few seconds):
-benchmarks.fidelity's ch. 3 loop table and ch. 6 zero table, and benchmarks.sampled_model's poles
-and zeros; for benchmarks.reproduce, whose full run takes minutes, a quick run of one case must give
-the committed table's columns and sections."""
+"""The tables docs/reproduce.md, docs/model.md and docs/controllers.md copy from a command are what the
+command prints today (issue 14, sec. 3). Only the cheap, deterministic ones are recomputed here (a few
+seconds): benchmarks.fidelity's ch. 3 loop table and ch. 6 zero table, benchmarks.sampled_model's poles
+and zeros, and the rows of baselines.adaptive_dive's table whose episodes end early; for
+benchmarks.reproduce and benchmarks.fidelity's loads table, whose full runs take minutes, a quick run
+must give the committed sections' stamps, columns, rows and headings (docs/testing.md, "Docs from the
+commands", lists every table and what checks it)."""
 
 from __future__ import annotations
 
@@ -194,3 +196,22 @@ def test_the_loads_check_finds_each_kind_of_change(quick_fidelity, planted):
         changed = "\n".join(rows[:1] + rows[2:])
     assert changed != table or planted == "a note changed"
     assert loads_problems(section.replace(table, changed), quick_fidelity)
+
+
+# ----- python -m baselines.adaptive_dive: docs/controllers.md's "Measured results" table -------------------------
+# the cases whose episodes end within seconds (the thesis F* rows, our F* from the thesis theta_p(0), case II at 2 m):
+# 15 of the 27 rows in about 3 s of CPU on the numpy kernels; the other 12 run 60 s episodes (about 20 s)
+QUICK_ADAPTIVE_DIVE = (1, 2, 3, 4, 7)
+
+
+def test_the_adaptive_dive_table_is_what_the_command_prints(numpy_kernels):
+    from baselines import adaptive_dive
+
+    committed = _table_rows(_read("docs/controllers.md"), "### Measured results")
+    cases = tuple(adaptive_dive.REPORT_CASES[i] for i in QUICK_ADAPTIVE_DIVE)
+    printed = adaptive_dive.report(cases).splitlines()
+    assert committed[:2] == printed[:2]
+    assert [tuple(_cells(row)[:4]) for row in committed[2:]] == [
+        (label, reference, str(target), str(scale)) for label, reference, target, _ in adaptive_dive.REPORT_CASES
+        for scale in (0.75, 1.0, 1.25)]  # every case the command runs, in its order
+    assert all(row in committed for row in printed[2:]), [row for row in printed[2:] if row not in committed]
