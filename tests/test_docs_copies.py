@@ -126,3 +126,63 @@ def test_the_stage_table_copies_the_stage_records():
     assert table[2:] == expected
     assert [(r[0], r[1]) for r in table[2:]] == [("`models/dive`", "1"), ("", "2"), ("", "3"),
                                                  ("`models/yaw`", "1"), ("", "2"), ("", "3")]
+
+
+# docs/rl.md's realistic-training table condenses agents/README.md's screening table: row -> (plane, variant prefix)
+CONDENSED = [("dive", "(a)"), ("dive", "(b)"), ("dive", "(d)"), ("dive", "(e)"), ("yaw", "(a)"), ("yaw", "(b)"),
+             ("yaw", "(e) (b)")]
+
+
+def _rounded_as(quoted: str, value: str) -> bool:
+    """`quoted` (e.g. '0.092 m', '6 %') is `value` (e.g. '0.0917 m', '0.06') at the quoted precision."""
+    number, full = quoted.split()[0], float(value.split()[0])
+    if quoted.endswith("%"):
+        return abs(float(number) / 100 - full) < 1e-9
+    decimals = len(number.split(".")[1]) if "." in number else 0
+    # within half a unit of the quoted last digit, inclusive: '0.0031' may round the value that '0.00315' rounds
+    return quoted.split()[1:] == value.split()[1:] and abs(full - float(number)) <= 0.5 * 10 ** -decimals * (1 + 1e-9)
+
+
+def condensed_problems(short: list[list[str]], full: list[list[str]]) -> list[str]:
+    """How docs/rl.md's rows differ from agents/README.md's they quote (empty: every figure is a rounding of its)."""
+    columns = {}
+    for i, name in enumerate(full[0]):  # the realistic columns come first, then the nominal ones of the same names
+        columns.setdefault(name, i)
+    variant = next(c for c in full[0] if c.startswith("variant"))
+    rows = {(r[0], r[columns[variant]]): r for r in full[2:]}
+    problems = [] if len(short) - 2 == len(CONDENSED) else [f"{len(short) - 2} rows, not {len(CONDENSED)}"]
+    for row, (plane, prefix) in zip(short[2:], CONDENSED):
+        source = next(r for (p, v), r in rows.items() if p == plane and v.startswith(prefix + " "))
+        steps = f"{round(int(source[columns['steps a seed']].replace(',', '')) / 1000)}k"
+        checks = [(row[0], plane), (row[2], steps), (row[3], source[columns["realistic: return [95 % CI]"]].split(" [")[0])]
+        problems += [f"{row[:2]}: {got!r} is not {want!r}" for got, want in checks if got != want]
+        for cell, name in ((row[4], "steady RMS"), (row[5], "failed")):
+            if not _rounded_as(cell, source[columns[name]]):
+                problems.append(f"{row[:2]} {name}: {cell!r} is not {source[columns[name]]!r}")
+        if row[6]:  # "servo k=2 tuned: -159, 0.0230 m, 2.5 % failed": the classical row of the same plane
+            label, figures = row[6].split(": ")
+            classical = rows[(plane, f"{label} (classical)")]
+            ret, rms, failed = figures.removesuffix(" failed").split(", ")
+            if ret != classical[columns["realistic: return [95 % CI]"]].split(" [")[0] or not _rounded_as(
+                    rms, classical[columns["steady RMS"]]) or not _rounded_as(failed, classical[columns["failed"]]):
+                problems.append(f"{row[:2]}: {row[6]!r} is not the {label} row {classical[4:8]}")
+    return problems
+
+
+def _screening_tables() -> tuple[list[list[str]], list[list[str]]]:
+    short = table_after(_read("docs", "rl.md"), "Screening (2 seeds a variant, 2026-12-13")
+    full = table_after(_read("agents", "README.md"), "steady RMS = IQM over seeds of the median over completed episodes")
+    return short, full
+
+
+def test_the_rl_page_condenses_the_screening_table():
+    assert condensed_problems(*_screening_tables()) == []
+
+
+@pytest.mark.parametrize("planted", [(2, 3, "-490"), (3, 4, "0.13 m"), (5, 5, "5 %"), (1, 6, "servo k=2 tuned: -158, 0.0230 m, "
+                                                                                 "2.5 % failed"), (6, 2, "600k")])
+def test_the_condensed_check_finds_a_changed_figure(planted):
+    short, full = _screening_tables()
+    row, column, cell = planted
+    short[row + 1][column] = cell
+    assert condensed_problems(short, full)
