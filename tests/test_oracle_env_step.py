@@ -156,3 +156,56 @@ def test_a_reference_asking_exactly_for_the_forward_speed_does_not_warn():
     exact = 6.405115982577391
     assert _warnings_of(lambda: BAUVDiveEnv().reset(seed=0, options={"target": exact})) == []
     assert len(_warnings_of(lambda: BAUVDiveEnv().reset(seed=0, options={"target": np.nextafter(exact, 7.0)}))) == 1
+
+
+# ----- the observation layout, the initial-state draw, a wave at the fin frequency, the kernel choice -----
+def test_observation_layout_by_hand():
+    from bauv_gym.envs import ObservationLayout, observation_layout
+
+    # y, r, y - r, sin, cos; then the n plant states; then the applied angle
+    assert observation_layout(4, "output", False) == ObservationLayout(0, 1, 2, slice(3, 5), None, None)
+    assert observation_layout(4, "state", False) == ObservationLayout(0, 1, 2, slice(3, 5), slice(5, 9), None)
+    assert observation_layout(5, "state", True) == ObservationLayout(0, 1, 2, slice(3, 5), slice(5, 10), 10)
+    env = BAUVDiveEnv(observation="state", actuator_delay_steps=1)
+    obs, info = env.reset(seed=0, options={"target": 1.5, "initial_state": [0.1, 0.2, 0.3, 0.4]})
+    obs, _, _, _, info = env.step(np.array([0.5]))
+    lay = env.observation_layout
+    assert lay == ObservationLayout(0, 1, 2, slice(3, 5), slice(5, 9), 9)
+    assert obs[lay.output] == np.float32(info["true_output"]) and obs[lay.reference] == np.float32(info["reference"])
+    assert obs[lay.tracking_error] == np.float32(info["tracking_error"])
+    np.testing.assert_array_equal(obs[lay.state], np.float32(env.state))
+    assert obs[lay.applied_bias_angle] == 0.0 and info["applied_bias_angle"] == 0.0  # the one-step delay applies 0 first
+    assert env.step(np.array([0.1]))[0][lay.applied_bias_angle] == np.float32(0.5)
+
+
+def test_initial_states_are_drawn_over_their_range():
+    # z ~ U[-2, -1] m, theta ~ U[0.1, 0.3] rad: inside, and both halves of each range reached over 12 seeds
+    env = BAUVDiveEnv(initial_state_range={"z": (-2.0, -1.0), "theta": (0.1, 0.3)})
+    starts = []
+    for seed in range(12):
+        env.reset(seed=seed)
+        starts.append(env.state)
+    starts = np.array(starts)
+    z, theta = starts[:, 2], starts[:, 3]
+    assert np.all(starts[:, :2] == 0.0)
+    assert np.all((z >= -2.0) & (z <= -1.0)) and z.min() < -1.5 < z.max()
+    assert np.all((theta >= 0.1) & (theta <= 0.3)) and theta.min() < 0.2 < theta.max()
+
+
+@pytest.mark.parametrize("cls, f", [(BAUVDiveEnv, 8.0), (BAUVYawEnv, 2.5)])
+def test_a_wave_at_the_fin_frequency_has_the_fin_omega(cls, f):
+    env = cls(fin_frequency=f, disturbance={"wave": {"force": 1.0, "frequency": "fin"}})
+    env.reset(seed=0)
+    assert env.true_disturbance.wave_omega == 2.0 * math.pi * f
+
+
+def test_jit_false_gives_the_plain_numpy_kernels():
+    from bauv_gym import accel, realism
+
+    for cls, model in ((BAUVDiveEnv, "nonlinear"), (BAUVYawEnv, "linear")):
+        env = cls(model=model)
+        env._use_kernels(jit=False)
+        plane = env.spec_plane
+        assert env._step_kernel is accel.single_step_kernel(plane.derivatives, plane.coefficient_type, model, False)
+        assert env._net_fin_load_of_row is accel._net_fin_load_of_row
+        assert env._fill_stage_inputs is realism.fill_stage_inputs
