@@ -215,3 +215,53 @@ def test_the_adaptive_dive_table_is_what_the_command_prints(numpy_kernels):
         (label, reference, str(target), str(scale)) for label, reference, target, _ in adaptive_dive.REPORT_CASES
         for scale in (0.75, 1.0, 1.25)]  # every case the command runs, in its order
     assert all(row in committed for row in printed[2:]), [row for row in printed[2:] if row not in committed]
+
+
+# ----- the prose of docs/reproduce.md's fidelity points quotes the fidelity section --------------------------------
+def _fidelity_prose() -> str:
+    page = _read("docs/reproduce.md")
+    return " ".join(page.split("## Fidelity points", 1)[1].split(fidelity.DOCS_BEGIN, 1)[0].split())
+
+
+def test_the_fidelity_points_quote_the_ch3_orbit_and_the_ch6_zeros():
+    """Points 1 and 5: the figures the prose quotes, recomputed with the command's functions (2 s)."""
+    prose = _fidelity_prose()
+    slow, fast = fidelity.yaw_orbit(16, 20.0), fidelity.yaw_orbit(256, 20.0)
+    assert f"radius per fin period {slow.radius_mean_gain:.5f}, the lambda mode; next mode " \
+           f"{slow.next_mean_gain:.2f} / {slow.next_harmonics:.2f}" in prose
+    assert f"beta swings {slow.beta_min_deg:.0f} ... {slow.beta_max_deg:+.0f} deg at 128 Hz" in prose
+    assert f"but {fast.beta_min_deg:.0f} ... {fast.beta_max_deg:+.0f} deg at 2048 Hz" in prose
+    zeros = [[float(z) for z in _cells(row)[1].split(", ")] + [int(_cells(row)[2])]
+             for row in _table_rows(fidelity.zeros_section(), fidelity.zeros_section().splitlines()[0])[2:]]
+    one = [j for j, row in enumerate(zeros) if row[-1] == 1]
+    quoted = re.search(r"At (\d+) of (\d+) phases \(j = ([\d, -]+)\) one zero, ([\d.]+), is outside", prose)
+    listed = [j for part in quoted.group(3).split(", ") for j in
+              (range(int(part.split("-")[0]), int(part.split("-")[1]) + 1) if "-" in part else [int(part)])]
+    assert (int(quoted.group(1)), int(quoted.group(2)), listed) == (len(one), len(zeros), one)
+    assert {f"{row[2]:.4f}" for row in zeros} >= {quoted.group(4)}  # the zero near 1.13 at every phase
+    two = [row[0] for row in zeros if row[-1] == 2]
+    other = re.search(rf"at the other {len(two)}, a zero at (-[\d.]+) \.\.\. (-[\d.]+) is outside too", prose)
+    # the prose rounds the zeros to 3 decimals, the table to 4: -1.0025 in the table may be -1.003
+    assert other and all(abs(float(q) - v) <= 0.00055 for q, v in zip(other.groups(), (max(two), min(two)))), other
+    assert f"(two unstable zeros: {zeros[0][0]:.3f}, {zeros[0][2]:.3f})" in prose and zeros[0][-1] == 2
+
+
+def test_the_fidelity_points_quote_the_loads_table():
+    """Point 4: its figures are the committed loads table's (which a quick run checks above)."""
+    prose, section = _fidelity_prose(), _fidelity_section(_read("docs/reproduce.md"))
+    heading = next(line for line in section.splitlines() if line.startswith("### Fin force"))
+    rows = _table_rows(section, heading)
+    cells = {_cells(row)[0].split(" (")[0]: dict(zip(_cells(rows[0]), _cells(row))) for row in rows[2:]}
+    for run in ("3.I/ours", "4.I/2 m", "5.I"):
+        assert f"{cells[run]['per fin f']} / {cells[run]['thesis force (N)']} N in {run}" in prose
+    assert f"the arm: {float(cells['4.I/2 m']['net m_p']):.0f} N m against {cells['4.I/2 m']['thesis moment (N m)']} N m" in prose
+    for run in ("6.I/ours", "6.II/ours"):
+        assert f"{cells[run]['thesis beta_max x f_b0']} vs {cells[run]['thesis force (N)']} N" in prose
+    assert f"bias part {cells['4.I/2 m']['bias beta phi.f_b']} N per fin" in prose
+    assert f"its force is the ripple ({cells['6.I/ours']['ripple phi.f_a']} of {cells['6.I/ours']['per fin f']} N)" in prose
+    notes = section.split(heading, 1)[1]
+    sec33 = re.search(r"sec3\.3 set.*?phi\.f_a: .*?peak ([\d.]+);.*?phi\.m_a: .*?peak ([\d.]+);", notes)
+    assert f"alone peaks at {sec33.group(1)} N per fin" in prose and f"peaks at {float(sec33.group(2)):.2f} N m" in prose
+    per_rad = re.findall(r"(\d\.\w+) (\d+) N, ([\d.]+) N m", notes.split("per rad): ", 1)[1].splitlines()[0])
+    force, moment = [int(f) for _, f, _ in per_rad], [float(m) for _, _, m in per_rad]
+    assert f"figure / beta_max = {min(force)}-{max(force)} N/rad and {min(moment):.2f}-{max(moment):.2f} N m/rad" in prose
