@@ -212,7 +212,7 @@ class SB3Policy(Controller):
 
     def _act(self, obs: np.ndarray) -> float:
         if self._replay is None:
-            action = self._predict(np.asarray(obs, dtype=np.float32), self._count == 0)
+            action = self._predict(self._normalised(np.asarray(obs, dtype=np.float32)), self._count == 0)
             self._count += 1
             return float(action[0])
         replay = self._replay

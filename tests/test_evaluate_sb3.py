@@ -152,3 +152,35 @@ def test_observation_shape_mismatch_is_an_error(tmp_path):
     raw, config = make_eval_env(TrainedEnv("BAUVDiveRL-v0"))  # 9 features; the yaw model expects 8
     with pytest.raises(ValueError, match="expects observations of shape"):
         SB3Policy(raw, model_path=str(tmp_path / "yaw.zip"), config=config)
+
+
+def test_a_raw_id_model_with_normalised_observations_sees_them_normalised(tmp_path):
+    """A raw-id model trained under VecNormalize(norm_obs=True): SB3Policy feeds it the observation
+    normalised with the saved statistics, as training did (the same actions as predict on
+    VecNormalize.normalize_obs of the raw observation)."""
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    import bauv_gym  # noqa: F401
+    from agents.sb3_policy import SB3Policy, TrainedEnv, make_eval_env
+    from bauv_gym.evaluation import run_episode
+
+    venv = VecNormalize(DummyVecEnv([lambda: gym.make("BAUVYaw-v0", **SHORT)]), norm_obs=True, norm_reward=False)
+    model = PPO("MlpPolicy", venv, seed=0, device="cpu", n_steps=64, batch_size=32, n_epochs=2).learn(128)
+    model.save(str(tmp_path / "norm.zip"))
+    venv.save(str(tmp_path / "vecnormalize.pkl"))
+    assert np.any(np.abs(venv.obs_rms.mean) > 1e-2)  # statistics that move the observation
+    raw, config = make_eval_env(TrainedEnv("BAUVYaw-v0", dict(SHORT)))
+    policy = SB3Policy(raw, model_path=str(tmp_path / "norm.zip"), vecnormalize=str(tmp_path / "vecnormalize.pkl"))
+    env = gym.make("BAUVYaw-v0", **SHORT)
+    obs, _ = env.reset(seed=2)
+    betas = []
+    while True:
+        action, _ = model.predict(venv.normalize_obs(obs.astype(np.float32)), deterministic=True)
+        obs, _, terminated, truncated, info = env.step(action)
+        betas.append(info["bias_angle"])
+        if terminated or truncated:
+            break
+    traj = run_episode(raw, policy, seed=2)
+    assert np.allclose(traj.beta[1:], betas)
