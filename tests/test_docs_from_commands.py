@@ -265,3 +265,17 @@ def test_the_fidelity_points_quote_the_loads_table():
     per_rad = re.findall(r"(\d\.\w+) (\d+) N, ([\d.]+) N m", notes.split("per rad): ", 1)[1].splitlines()[0])
     force, moment = [int(f) for _, f, _ in per_rad], [float(m) for _, _, m in per_rad]
     assert f"figure / beta_max = {min(force)}-{max(force)} N/rad and {min(moment):.2f}-{max(moment):.2f} N m/rad" in prose
+
+
+def test_the_controllers_page_quotes_the_ch3_orbit():
+    """docs/controllers.md's K_hat(0) row: the ch. 3 loop figures of `benchmarks.fidelity --sections chatter`."""
+    row = next(line for line in _read("docs/controllers.md").splitlines() if line.startswith("| K_hat(0) | 20 | 4 |"))
+    calm, slow, fast = fidelity.yaw_orbit(16, 4.0), fidelity.yaw_orbit(16, 20.0), fidelity.yaw_orbit(256, 20.0)
+    for quoted in (f"radius per fin period {slow.radius_mean_gain:.5f}, the slow lambda mode; next mode "
+                   f"{slow.next_mean_gain:.2f} / {slow.next_harmonics:.2f}",
+                   f"({fidelity.open_loop_r_ripple_deg_s():.2f} deg/s half peak-to-peak open loop)",
+                   f"beta swings {slow.beta_min_deg:.0f} ... {slow.beta_max_deg:+.0f} deg at K = 20 "
+                   f"(r ripple {slow.r_ripple_deg_s:.2f} deg/s",
+                   f"against {calm.beta_min_deg:.0f} ... {calm.beta_max_deg:+.0f} deg at K = 4",
+                   f"(r {fast.r_ripple_deg_s:.2f} deg/s, beta {fast.beta_min_deg:.0f} ... {fast.beta_max_deg:+.0f} deg"):
+        assert quoted in row, quoted
