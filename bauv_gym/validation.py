@@ -5,9 +5,11 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
+
 
 def checked_number(name: str, value: Any, low: float = -math.inf, high: float = math.inf, allow_inf: bool = False, unit: str = "") -> float:
-    """`value` as a float in [low, high] (NaN, bools, non-numbers and, unless allowed, infinities refused).
+    """`value` as a float in [low, high] (NaN, bools (NumPy's too), non-numbers and, unless allowed, infinities refused).
 
     The ValueError names the argument, the value and the valid range.
     """
@@ -21,8 +23,9 @@ def checked_number(name: str, value: Any, low: float = -math.inf, high: float = 
     else:
         valid = f"a number in [{low}, {high}]"
     suffix = f" ({unit}{', inf = none' if allow_inf else ''})" if unit else ""
-    text = f"{name}={value!r} is not valid; it must be {valid}{suffix}"
-    if isinstance(value, bool):
+    shown = value.item() if isinstance(value, np.generic) else value  # 1.5, not numpy 2's np.float64(1.5)
+    text = f"{name}={shown!r} is not valid; it must be {valid}{suffix}"
+    if isinstance(value, (bool, np.bool_)):
         raise ValueError(text)
     try:
         number = float(value)

@@ -56,3 +56,13 @@ def test_bools_and_non_numbers_get_the_same_message():
     refuses("e='fast' is not valid; it must be a finite number", "e", "fast")
     refuses("e=None is not valid; it must be a finite number", "e", None)
     assert checked_number("e", "2.5") == 2.5  # anything float() reads is a number
+
+
+def test_numpy_bools_are_refused_and_numpy_scalars_print_as_plain_numbers():
+    import numpy as np
+
+    refuses("e=True is not valid; it must be a finite number", "e", np.True_)
+    refuses("e=False is not valid; it must be a number in [-1.0, 1.0]", "e", np.False_, -1.0, 1.0)
+    refuses("e=1.5 is not valid; it must be a number in [0.0, 1.0]", "e", np.float64(1.5), 0.0, 1.0)
+    refuses("e=nan is not valid; it must be a finite number", "e", np.float32("nan"))
+    assert checked_number("e", np.float32(0.5), 0.0, 1.0) == 0.5
