@@ -209,3 +209,20 @@ def test_jit_false_gives_the_plain_numpy_kernels():
         assert env._step_kernel is accel.single_step_kernel(plane.derivatives, plane.coefficient_type, model, False)
         assert env._net_fin_load_of_row is accel._net_fin_load_of_row
         assert env._fill_stage_inputs is realism.fill_stage_inputs
+
+
+# ----- the constructor hands the realism layer the observation mode and the sensor kwargs -----
+def test_the_realistic_preset_observes_every_state_in_state_mode():
+    # docs/model.md's realistic sensors: w 0.01 m/s, q 0.5 deg/s, z 0.01 m, theta 0.2 deg; output mode: z alone
+    state = BAUVDiveEnv(realism="realistic", observation="state").realism.noise_std
+    np.testing.assert_allclose(state, [0.01, math.radians(0.5), 0.01, math.radians(0.2)], rtol=1e-12)
+    np.testing.assert_array_equal(BAUVDiveEnv(realism="realistic").realism.noise_std, [0.0, 0.0, 0.01, 0.0])
+
+
+def test_sensor_noise_kwargs_reach_the_sensors():
+    np.testing.assert_array_equal(BAUVDiveEnv(sensor_noise_std=0.1).realism.noise_std, [0.0, 0.0, 0.1, 0.0])
+    np.testing.assert_array_equal(BAUVYawEnv(observation="state", sensor_noise_std={"r": 0.2, "Y": 0.3}).realism.noise_std,
+                                  [0.0, 0.2, 0.0, 0.0, 0.3])
+    env = BAUVDiveEnv(sensor_noise_std=0.1)
+    obs, info = env.reset(seed=0)
+    assert obs[0] != np.float32(info["true_output"])  # the observed depth is the noisy one
