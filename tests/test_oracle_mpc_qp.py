@@ -1,0 +1,126 @@
+"""The MPC's condensed QP (baselines/_mpc_qp.py): warm starts, spawned copies, envelope rows and angle rows (mutation run 7).
+
+Scalar and two-state periodic plants, each QP a few OSQP solves (milliseconds). The warm-start checks use what OSQP
+documents: a solve warm-started at its own solution stops at one of the first termination checks (`check_termination`,
+every 10 iterations), where a cold one needs several; the optimum itself is checked against an exact active-set search
+(tests/test_mutation_kills.py's `_brute_force_qp`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("osqp")
+
+from test_mutation_kills import _brute_force_qp, _linear_rows_of_state, _scalar_model, _states_along  # noqa: E402
+
+from baselines import _mpc_qp  # noqa: E402
+from baselines._mpc_qp import OSQP_SETTINGS, SLACK_LINEAR, CondensedQP  # noqa: E402
+from baselines._periodic_lq import PeriodicModel, periodic_gains, periodic_riccati, rate_augmented  # noqa: E402
+
+FIRST_CHECK = OSQP_SETTINGS["check_termination"]  # 10
+
+
+def _qp(prestabilised=True, envelope=5.0, eps=1e-6, horizon=3, every=3, model=None):
+    model = _scalar_model(a=1.05, b=(1.0, 0.5)) if model is None else model
+    Q, r = np.eye(model.A.shape[1]), 0.5
+    P = periodic_riccati(model, Q, r)
+    return CondensedQP(model, P, periodic_gains(model, P, r), Q, r, horizon, 0.4, None, np.array([envelope]), every, eps,
+                       prestabilised=prestabilised)
+
+
+# the first QP test's case (tests/test_mutation_kills.py): from dx0 = 1 at phase 0 the moves -0.5, -0.3 hit the bound 0.4
+X_ORBIT = np.array([[0.0], [0.0], [0.0], [0.2]])
+U_ORBIT = np.array([0.1, -0.1, 0.0])
+
+
+@pytest.mark.parametrize("prestabilised", [True, False])
+def test_a_solve_warm_started_at_its_own_answer_stops_at_the_first_check(prestabilised):
+    # the envelope 5 is far: the bounds-only stage settles it
+    qp = _qp(prestabilised)
+    du, ok = qp.solve(0, np.array([1.0]), X_ORBIT, U_ORBIT, None)
+    cold = qp.last_info[1]
+    assert ok and qp.last_info[0] == "solved" and cold > FIRST_CHECK
+    np.testing.assert_allclose(U_ORBIT[:2] + du[:2], [-0.4, -0.4], atol=1e-6)  # both bound rows active
+    # what the bounds-only stage keeps: (v, slack 0) and its move rows' duals, the envelope and slack rows' cold ones
+    assert qp.last_v.shape == (4,) and qp.last_v[3] == 0.0
+    np.testing.assert_array_equal(qp.last_y[3:], qp.cold_dual()[3:])
+    again, ok = qp.solve(0, np.array([1.0]), X_ORBIT, U_ORBIT, (qp.last_v.copy(), qp.last_y.copy()))
+    assert ok and qp.last_info == ("solved", FIRST_CHECK)
+    np.testing.assert_allclose(again, du, atol=1e-6)
+
+
+@pytest.mark.parametrize("prestabilised", [True, False])
+def test_the_full_qp_warm_started_at_its_own_answer_stops_within_two_checks(prestabilised, monkeypatch):
+    # the envelope 0.25 binds; envelope=True goes to the full QP at once (budget raised so the cold solve converges)
+    monkeypatch.setattr(_mpc_qp, "ITERATION_BUDGET", 5000)
+    qp = _qp(prestabilised, envelope=0.25)
+    du, ok = qp.solve(0, np.array([1.0]), X_ORBIT, U_ORBIT, None, envelope=True)
+    assert ok and qp.last_info[1] > FIRST_CHECK
+    v, y = qp.last_v.copy(), qp.last_y.copy()
+    assert v.shape == (4,) and y.shape == (qp.n_rows,)
+    assert y[-1] == pytest.approx(-SLACK_LINEAR, rel=1e-3)  # s = 0 at the optimum: its row's dual balances the price
+    again, ok = qp.solve(0, np.array([1.0]), X_ORBIT, U_ORBIT, (v, y), envelope=True)
+    # here 160 (prestabilised) / 90 (plain) cold, 20 / 10 warm; warm from v alone or y alone: 90 to 200
+    assert ok and qp.last_info[0] == "solved" and qp.last_info[1] <= 2 * FIRST_CHECK
+    np.testing.assert_allclose(again, du, atol=1e-6)
+
+
+def test_a_new_and_a_spawned_qp_start_cold():
+    qp = _qp()
+    cold_v, cold_y = np.zeros(4), qp.cold_dual()
+    np.testing.assert_array_equal(cold_y, [0.0] * (qp.n_rows - 1) + [-SLACK_LINEAR])
+    for fresh in (qp, qp.spawn()):
+        x, y = fresh.shifted_warm_start()  # nothing solved yet: v = 0, s = 0, no constraint active
+        np.testing.assert_array_equal(x, cold_v)
+        np.testing.assert_array_equal(y, cold_y)
+    qp.solve(0, np.array([1.0]), X_ORBIT, U_ORBIT, None)
+    assert set(qp.solvers) == {(0, True)}
+    child = qp.spawn()  # the matrices shared, no solver and a cold warm start of its own
+    assert child.solvers == {} and child._phases is qp._phases
+    np.testing.assert_array_equal(child.last_v, cold_v)
+    np.testing.assert_array_equal(child.last_y, cold_y)
+    assert np.any(qp.last_v != 0.0)  # the parent keeps its own
+
+
+@pytest.mark.parametrize("horizon, every, rows", [(3, 3, [3]), (5, 2, [2, 4]), (6, 3, [3, 6]), (4, 1, [1, 2, 3, 4])])
+def test_envelope_rows_every_few_steps_within_the_horizon(horizon, every, rows):
+    qp = _qp(horizon=horizon, every=every)
+    assert qp.rows == rows
+    # rows: the horizon's moves, then a lower and an upper envelope row per row and state, then the slack's
+    assert qp.n_rows == horizon + 2 * len(rows) + 1
+    assert qp.phase(0).constraints.shape == (qp.n_rows, horizon + 1)
+
+
+def _two_state_model():
+    """x' = A[p] x + B[p] u + D[p], two states (position, velocity), b alternating: the output is the first state."""
+    A = np.array([[[1.0, 0.5], [0.0, 0.95]], [[1.0, 0.5], [0.0, 0.9]]])
+    B = np.array([[0.1, 1.0], [0.05, 0.5]])
+    return PeriodicModel(A, B, np.zeros((2, 2)), np.array([1.0, 0.0]), 0.5)
+
+
+def test_the_angle_rows_bound_the_last_state_of_a_three_state_model(monkeypatch):
+    """The rate-augmented two-state plant ([x1, x2, beta], input dbeta): the angle rows bound beta, the last of three
+    states (not x2), against the exact active-set search."""
+    monkeypatch.setattr(_mpc_qp, "ITERATION_BUDGET", 5000)
+    model = rate_augmented(_two_state_model())
+    Q, r, N = np.diag([1.0, 0.1, 0.0]), 0.5, 3
+    P = periodic_riccati(model, Q, r)
+    K = periodic_gains(model, P, r)
+    rate, angle = 0.5, 0.15
+    qp = CondensedQP(model, P, K, Q, r, N, rate, angle, np.array([50.0, 50.0]), N, 1e-10)
+    p0, dx0, u_orbit = 1, np.array([1.0, -0.5, 0.1]), np.zeros(N)
+    x_orbit = np.zeros((N + 1, 3))
+    x_orbit[1:, 1] = 0.7  # the orbit's velocity: an angle bound read from it instead would be met with other moves
+    x_orbit[1:, 2] = 0.05  # the orbit's own angle
+    rows = [(e, 0.0, -rate, rate) for e in np.eye(N)]
+    for k in range(1, N + 1):
+        a, c = _linear_rows_of_state(model, p0, dx0, N, k, 2)
+        rows.append((a, c + 0.05, -angle, angle))
+    expected = _brute_force_qp(model, Q, r, P[(p0 + N) % 2], p0, dx0, rows)
+    du, ok = qp.solve(p0, dx0, x_orbit, u_orbit, None)
+    assert ok
+    np.testing.assert_allclose(du, expected, atol=1e-6)
+    angles = _states_along(model, p0, dx0, du)[1:, 2] + 0.05
+    assert np.max(np.abs(angles)) == pytest.approx(angle, abs=1e-6)  # the angle limit binds
