@@ -226,3 +226,19 @@ def test_sensor_noise_kwargs_reach_the_sensors():
     env = BAUVDiveEnv(sensor_noise_std=0.1)
     obs, info = env.reset(seed=0)
     assert obs[0] != np.float32(info["true_output"])  # the observed depth is the noisy one
+
+
+def test_the_realistic_preset_is_the_plane_s_and_its_delay_follows_the_control_period():
+    # docs/model.md: output noise depth 0.01 m, heading 0.5 deg; a 0.03125 s transport delay: 4 steps of 1/128 s, 2 of 1/64 s
+    np.testing.assert_allclose(BAUVYawEnv(realism="realistic").realism.noise_std, [0, 0, math.radians(0.5), 0, 0], rtol=1e-12)
+    assert BAUVDiveEnv(realism="realistic").actuator_delay_steps == 4
+    assert BAUVDiveEnv(realism="realistic", control_period=1 / 64).actuator_delay_steps == 2
+
+
+def test_the_nominal_plant_has_the_chosen_fins_and_moment_arm():
+    from bauv_gym.params import FIN_SETS
+
+    env = BAUVDiveEnv(fin_set="sec6.4", d_cg=0.123, fin_frequency=5.0)
+    plant = env.nominal_plant
+    assert plant.fins == FIN_SETS["sec6.4"] and plant.d_cg == 0.123 and plant.fin_frequency == 5.0
+    assert BAUVYawEnv(d_cg=-0.05).nominal_plant.d_cg == -0.05
