@@ -242,3 +242,16 @@ def test_the_nominal_plant_has_the_chosen_fins_and_moment_arm():
     plant = env.nominal_plant
     assert plant.fins == FIN_SETS["sec6.4"] and plant.d_cg == 0.123 and plant.fin_frequency == 5.0
     assert BAUVYawEnv(d_cg=-0.05).nominal_plant.d_cg == -0.05
+
+
+@pytest.mark.parametrize("model", ["nonlinear", "linear"])
+def test_a_control_period_of_one_fin_period_repeats_its_step_map_exactly(model):
+    # control period = fin period (1/8 s at 8 Hz): one control step a fin period, so every step sees the same fin loads
+    # (one table row) and, linear, the same hold: from the same state and action, step 3 and step 0 agree bit for bit
+    late, early = BAUVDiveEnv(control_period=0.125, model=model), BAUVDiveEnv(control_period=0.125, model=model)
+    late.reset(seed=5)
+    for beta in (0.2, -0.1, 0.15):
+        late.step(np.array([beta]))
+    early.reset(seed=5, options={"initial_state": late.state})
+    late.step(np.array([0.05])), early.step(np.array([0.05]))
+    assert np.array_equal(late.state, early.state)
