@@ -14,6 +14,7 @@ import pytest
 from test_oracle_vector import numpy_kernels  # noqa: F401  (autouse: the numpy kernels, no compile)
 
 from bauv_gym.envs import BAUVDiveEnv, BAUVYawEnv
+from bauv_gym.integrate import BIAS_ANGLE
 from bauv_gym.vector import BAUVDiveVectorEnv
 
 
@@ -255,3 +256,34 @@ def test_a_control_period_of_one_fin_period_repeats_its_step_map_exactly(model):
     early.reset(seed=5, options={"initial_state": late.state})
     late.step(np.array([0.05])), early.step(np.array([0.05]))
     assert np.array_equal(late.state, early.state)
+
+
+def test_the_action_space_is_symmetric_about_zero():
+    env = BAUVYawEnv(max_bias_angle=0.5)
+    assert env.action_space.low[0] == np.float32(-0.5) and env.action_space.high[0] == np.float32(0.5)
+    assert env.action_space.contains(np.array([-0.4], dtype=np.float32))
+
+
+def test_a_constant_disturbance_force_reaches_the_step():
+    # dive: F_0 = 2 N, M_0 = -0.3 N m, reported at the end of every step (docs: Info)
+    env = BAUVDiveEnv(disturbance={"force": 2.0, "moment": -0.3})
+    _, info = env.reset(seed=0)
+    assert (info["disturbance_force"], info["disturbance_moment"]) == (2.0, -0.3)
+    info = env.step(np.zeros(1))[4]
+    assert (info["disturbance_force"], info["disturbance_moment"]) == (2.0, -0.3)
+    # and it moves the vehicle: heave from rest in one step with the fins' load alone differs
+    calm = BAUVDiveEnv()
+    calm.reset(seed=0)
+    calm.step(np.zeros(1))
+    assert not np.array_equal(env.state, calm.state)
+
+
+def test_the_stage_angles_of_a_lagged_actuator_by_hand():
+    # tau = 0.05 s, 2 sub-steps of h = T/2 (T = 1/128 s): the stage times 0, h/2, h, 3h/2, T; from rest a held command u
+    # gives u (1 - exp(-s / tau)) at each (actuator.lagged_at, no rate limit)
+    env = BAUVDiveEnv(actuator_time_constant=0.05, substeps=2)
+    env.reset(seed=0)
+    T, u = 1 / 128, 0.4
+    inputs = env._stage_inputs(u, 0)
+    s = np.array([0.0, 0.25, 0.5, 0.75, 1.0]) * T
+    np.testing.assert_allclose(inputs[:, BIAS_ANGLE], u * (1.0 - np.exp(-s / 0.05)), rtol=0, atol=1e-15)
