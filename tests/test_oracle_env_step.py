@@ -287,3 +287,11 @@ def test_the_stage_angles_of_a_lagged_actuator_by_hand():
     inputs = env._stage_inputs(u, 0)
     s = np.array([0.0, 0.25, 0.5, 0.75, 1.0]) * T
     np.testing.assert_allclose(inputs[:, BIAS_ANGLE], u * (1.0 - np.exp(-s / 0.05)), rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("cls", [BAUVDiveEnv, BAUVYawEnv])
+def test_before_its_first_reset_the_env_reports_the_nominal_vehicle_at_rest(cls):
+    env = cls()
+    np.testing.assert_array_equal(env.state, np.zeros(len(cls.spec_plane.state_names)))
+    assert env.time == 0.0 and env.target == 0.0 and env.fin_scale == 1.0
+    assert env.true_plant is env.nominal_plant and env.true_disturbance is None and env.applied_bias_angle == 0.0
