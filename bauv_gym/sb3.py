@@ -23,6 +23,8 @@ Semantics, as SB3's own VecEnvs:
   control step, ``env_reward``, ``env_steps``, the two keys above); the others are empty, so the
   per-step cost does not grow with the info. ``last_infos`` holds the raw vector env's info (dict of
   arrays) of the last control step for every vehicle. Wrap in ``VecMonitor`` for episode statistics.
+- Cost: the vector env's info dict is built only for a control step that ends an episode, and the
+  last; ended vehicles restart in one batched call that observes only them.
 - Seeding: ``seed(s)`` then ``reset()`` seeds vehicle i with ``s + i``, as ``DummyVecEnv``.
 
 Residual ids (``BAUVDiveResidualRL-v0`` ..., :mod:`bauv_gym.residual`) work the same way; their base
@@ -149,66 +151,85 @@ class BAUVVecEnv(VecEnv):
         command = self._command()
         end_beta = np.zeros(n, dtype=np.float32)  # residual ids: the base's angle at each ended vehicle's last step
         env_reward = np.zeros(n)
-        env_steps = np.zeros(n, dtype=np.int64)
+        env_steps = np.full(n, repeat, dtype=np.int64)  # control steps taken: the repeat, or up to the episode's end
         terminated = np.zeros(n, dtype=bool)
         truncated = np.zeros(n, dtype=bool)
-        active = np.ones(n, dtype=bool)
+        active, all_active = np.ones(n, dtype=bool), True
         raw_obs = self._raw_obs
         ended_infos: dict[int, dict[str, Any]] = {}
         restarted: dict[int, Any] = {}  # vehicle -> its generator's state before the vector env restarted it
         for j in range(repeat):
-            if j > 0 and not active.all():
+            if not all_active:
                 restarted.update({int(i): _generator_state(venv, i) for i in np.flatnonzero(~active) if int(i) not in restarted})
-            obs, reward, term, trunc, info = venv.step(self._control_angle(command))
-            if active.all():
+            # the info as rows: its dict (vector env `_infos`) is built only for a control step that ends an episode, and the last
+            obs, reward, term, trunc, rows = venv._step_rows(self._control_angle(command))
+            info = None
+            if all_active:
                 env_reward += reward
-                env_steps += 1
                 self._error_integral = integrate_error(self._error_integral, obs, self.dt, self.spec_features)
                 raw_obs = obs
+                ended = term | trunc
             else:  # vehicles whose episode ended earlier in this repeat are not part of this step
                 env_reward[active] += reward[active]
-                env_steps[active] += 1
                 self._error_integral[active] = integrate_error(self._error_integral[active], obs[active], self.dt, self.spec_features)
                 raw_obs = np.where(active[:, None], obs, raw_obs)
-            ended = active & (term | trunc)
-            self.last_infos = info
+                ended = active & (term | trunc)
             if ended.any():
+                info = venv._infos(rows)
                 terminated |= ended & term
                 truncated |= ended & trunc
+                env_steps[ended] = j + 1
                 for i in np.flatnonzero(ended):
                     ended_infos[int(i)] = {k: v[i] for k, v in info.items() if not k.startswith("_")}
                 if base is not None:
                     end_beta[ended] = base.beta[ended]
                 active &= ~ended
+                all_active = False
                 if not active.any():
                     break
             if base is not None and j < repeat - 1:  # the next control step's base angle (ended vehicles restart below)
                 base.advance(obs)
+        self.last_infos = venv._infos(rows) if info is None else info
         rewards = learner_reward(env_reward, env_steps, terminated, self.reward_params).astype(np.float32)
-        features = self._features(raw_obs, self._error_integral, end_beta)
         dones = terminated | truncated
         infos: list[dict[str, Any]] = [{} for _ in range(n)]
-        if dones.any():
+        if not dones.any():
+            if base is not None:
+                base.advance(raw_obs)
+            features = self._features(raw_obs, self._error_integral)
+        else:
             ended = np.flatnonzero(dones)
-            for i in restarted:  # the vector env already drew their next episode: draw the same one again, now
-                _set_generator_state(venv, i, restarted[i])
-            first_obs, _ = venv.reset(options={RESET_MASK: dones})
+            first_obs = self._restart(ended, restarted)
+            if base is None:  # the ended vehicles' last and first features in one call
+                both = self._features(np.concatenate([raw_obs, first_obs[ended]]),
+                                      np.concatenate([self._error_integral, np.zeros(len(ended), dtype=np.float32)]))
+                last, first = both[:n], both[n:]
+            else:
+                last = self._features(raw_obs, self._error_integral, end_beta)
             for i in ended:
                 infos[i] = dict(ended_infos[int(i)], env_reward=float(env_reward[i]), env_steps=int(env_steps[i]),
-                                terminal_observation=features[i].copy())
+                                terminal_observation=last[i].copy())
                 infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
             raw_obs = np.where(dones[:, None], first_obs, raw_obs)
             self._error_integral[dones] = 0.0
             if base is None:
-                features[dones] = self._features(raw_obs[dones], self._error_integral[dones])
-            else:
+                features = last
+                features[dones] = first
+            else:  # every vehicle's next base angle is in its observation
                 base.restart(dones, raw_obs)
-        elif base is not None:
-            base.advance(raw_obs)
-        if base is not None:  # every vehicle's next base angle is in its observation
-            features = self._features(raw_obs, self._error_integral)
+                features = self._features(raw_obs, self._error_integral)
         self._raw_obs = raw_obs
         return features, rewards, dones, infos
+
+    def _restart(self, ended: np.ndarray, restarted: dict[int, Any]) -> np.ndarray:
+        """New episodes for vehicles `ended` (indices): (N, d) raw observations whose rows `ended` are their first ones."""
+        venv = self.vector_env
+        for i, state in restarted.items():  # the vector env already drew their next episode: draw the same one again, now
+            _set_generator_state(venv, i, state)
+        venv._restart(ended, [None] * self.num_envs, {})
+        first_obs = np.empty((self.num_envs,) + venv.single_observation_space.shape, dtype=np.float32)
+        venv._observe(first_obs, ended)
+        return first_obs
 
     # ----- the rest of the VecEnv API ------------------------------------------------------
     def close(self) -> None:

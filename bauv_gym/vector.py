@@ -177,10 +177,7 @@ class BAUVVectorEnv(VectorEnv):
             mask = np.asarray(mask)
             if mask.shape != (n,) or mask.dtype != np.bool_ or not mask.any():
                 raise ValueError(f"options['{RESET_MASK}'] must be a bool array of shape ({n},) with a True entry")
-        indices = np.flatnonzero(mask)
-        self._reset_envs(indices, [seeds[i] for i in indices], options)
-        self._autoreset[indices] = False
-        self._needs_reset = False
+        self._restart(np.flatnonzero(mask), seeds, options)
         every = np.arange(n)
         obs, info = np.empty((n,) + self.single_observation_space.shape, dtype=np.float32), np.empty((len(INFO_ROWS), n))
         self._observe(obs, every)
@@ -188,6 +185,13 @@ class BAUVVectorEnv(VectorEnv):
         return obs, self._infos(info, mask)
 
     def step(self, actions):
+        obs, reward, terminated, truncated, info = self._step_rows(actions)
+        return obs, reward, terminated, truncated, self._infos(info)
+
+    def _step_rows(self, actions):
+        """`step` with the info as its rows (stepping.INFO_ROWS, (rows, N)) instead of the dict: `_infos(rows)` right after
+        gives the dict `step` returns. bauv_gym.sb3 builds it only for the control steps it reads (the dict is about a sixth
+        of a 64-vehicle step's time)."""
         if self._needs_reset:
             raise RuntimeError("call reset() before step()")
         t = self.template
@@ -222,12 +226,19 @@ class BAUVVectorEnv(VectorEnv):
             self._observe(obs, indices)
             self._start_info(info, indices)
         self._autoreset = terminated | truncated
-        return obs, reward, terminated, truncated, self._infos(info)
+        return obs, reward, terminated, truncated, info
 
     def close_extras(self, **kwargs: Any) -> None:
         self.template.close()
 
     # ----- helpers -------------------------------------------------------------
+    def _restart(self, indices: np.ndarray, seeds: list[int | None], options: dict[str, Any]) -> None:
+        """`reset` of vehicles `indices` (`seeds`: one per vehicle, all N) up to its observation and info, which `_observe` and
+        `_start_info` give for the vehicles asked (bauv_gym.sb3 asks for the reset ones only)."""
+        self._reset_envs(indices, [seeds[i] for i in indices], options)
+        self._autoreset[indices] = False
+        self._needs_reset = False
+
     def _reset_envs(self, indices: np.ndarray, seeds: list[int | None], options: dict[str, Any]) -> None:
         """Draw new episodes for `indices`, each from its own generator, in one batched call (the single env's reset draw,
         BAUVEnv._draw_episodes, on a realism.Generators of the vehicles' generators)."""

@@ -15,11 +15,14 @@ Measures (all with a fixed action, episodes reset when they end, as a training l
     room for), for model="linear" the plant update alone (stepping.vector_hold_update: the ceiling of the exact-LTI
     mode), and SyncVectorEnv of Pendulum-v1 at N = 64;
   * stable-baselines3 PPO frames/s on BAUVDive-v0 and Pendulum-v1 with identical settings;
+  * PPO training throughput on BAUVDiveRL-v0 (issue 10): the native SB3 VecEnv (bauv_gym.sb3) at N = 64
+    against SubprocVecEnv of 4 envs (agents.train's pipeline), same PPO settings, per batch size
+    (agents.throughput.measure: frames/s of `learn` and CPU time per frame, workers included);
   * step cost against the number of RK4 sub-steps (single env and vector env).
 Single-env and PPO rates are the best of `--repeats` interleaved rounds, and vector rates the best
 burst of about BURST_S seconds within --vector-seconds, so that load from other processes on a
 shared machine hits both sides of a ratio alike. Prints the ratios against the targets
-of issues 5, 8 and 13 and writes everything as JSON (atomically: a temporary file, then os.replace).
+of issues 5, 8, 10 and 13 and writes everything as JSON (atomically: a temporary file, then os.replace).
 """
 
 from __future__ import annotations
@@ -53,7 +56,14 @@ TARGETS = {
     "single_realistic_vs_pendulum": 0.7,  # BAUVDive-v0 realism="realistic" steps/s / Pendulum-v1 (issue 8)
     "vector_realistic_vs_default_n4096": 0.7,  # realistic / default vector env-steps/s, dive (issues 8, 13)
     "vector_yaw_realistic_vs_default_n4096": 0.7,
+    "ppo_native64_vs_subproc4": 10.0,  # PPO frames/s, native SB3 VecEnv N = 64 / SubprocVecEnv of 4, THROUGHPUT_BATCHES[0] (issue 10)
 }
+
+# PPO throughput row (issue 10): settings shared by both pipelines; the target is read at the first batch size, and
+# the second is agents.train's. n_steps is per env, so the native buffer holds 16x the samples of SubprocVecEnv's and
+# both take the same gradient steps per frame (n_epochs / batch_size), i.e. the update costs the same per frame.
+THROUGHPUT_SETTINGS = {"n_steps": 1024, "n_epochs": 10, "iterations": 1, "native_envs": 64, "baseline_envs": 4}
+THROUGHPUT_BATCHES = (2048, 256)
 
 
 @dataclass(frozen=True)
@@ -84,6 +94,13 @@ class Args:
         if args.quick:
             args = dataclasses.replace(args, repeats=1, single_steps=300, vector_seconds=0.02, ppo_timesteps=256)
         return args
+
+    @property
+    def throughput(self) -> tuple[dict[str, int], tuple[int, ...]]:
+        """(PPO settings, batch sizes) of the throughput row; --quick: 8 steps per env, batches of 32 and 16."""
+        if self.quick:
+            return dict(THROUGHPUT_SETTINGS, n_steps=8), (32, 16)
+        return THROUGHPUT_SETTINGS, THROUGHPUT_BATCHES
 
 
 ARG_TYPES = {  # every numeric argument with its valid range, checked before any measurement
@@ -311,6 +328,33 @@ def ppo_rates(args: Args) -> dict[str, Any]:
     return {"frames_per_s": best, "timesteps": args.ppo_timesteps, "settings": settings, "torch_threads": 1}
 
 
+def ppo_throughput(args: Args) -> dict[str, Any]:
+    """PPO frames/s on BAUVDiveRL-v0, native SB3 VecEnv at N = 64 against SubprocVecEnv of 4 (agents.throughput.measure),
+    the same PPO settings per batch size, native then SubprocVecEnv for each (interleaved: load hits both alike). Fresh
+    models; the two VecEnvs are made once (the workers build their kernels outside the timing). One torch thread."""
+    import torch
+
+    from agents import throughput
+
+    settings, batches = args.throughput
+    base = throughput.Args(env_id="BAUVDiveRL-v0", seed=args.seed, **settings)
+    threads_before = torch.get_num_threads()
+    venvs = {}
+    try:
+        for pipeline in ("native", "subproc"):
+            venvs[pipeline] = throughput.make_venv(pipeline, base)
+        by_batch = {}
+        for batch in batches:
+            run = dataclasses.replace(base, batch_size=batch)
+            rows = [throughput.measure(pipeline, run, venv=venv) for pipeline, venv in venvs.items()]
+            by_batch[str(batch)] = {"rows": rows, **throughput.ratios(rows)}
+    finally:
+        for venv in venvs.values():
+            venv.close()
+        torch.set_num_threads(threads_before)
+    return {"env_id": base.env_id, "settings": settings, "batches": list(batches), "by_batch": by_batch, "torch_threads": 1}
+
+
 # ----- report -------------------------------------------------------------------------------
 def _git_commit() -> str:
     try:
@@ -336,6 +380,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     vector = timed("vector_env", vector_rates)
     substeps = timed("substeps", substep_costs)
     ppo = timed("ppo", ppo_rates)
+    throughput = timed("ppo_throughput", ppo_throughput)
+    first_batch = throughput["by_batch"][str(throughput["batches"][0])]
     rates = single["steps_per_s"]
     big = "4096" if not args.quick else "64"
     ratios = {
@@ -360,6 +406,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         / vector["BAUVDive-v0"][big]["env_steps_per_s"],
         "vector_yaw_realistic_vs_default_n4096": vector["extra"][f"BAUVYaw-v0 realistic N={big}"]["env_steps_per_s"]
         / vector["extra"][f"BAUVYaw-v0 N={big}"]["env_steps_per_s"],
+        "ppo_native64_vs_subproc4": first_batch["native_vs_subproc"],
+        "ppo_native64_vs_subproc4_cpu": first_batch["native_vs_subproc_cpu"],  # SubprocVecEnv's CPU s per frame / native's
     }
     payload = {
         "command": "python -m benchmarks.speed " + " ".join(sys.argv[1:] if argv is None else argv),
@@ -375,6 +423,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "vector_env": vector,
         "substeps": substeps,
         "ppo": ppo,
+        "ppo_throughput": throughput,
         "ratios": ratios,
         "targets": {name: {"target": target, "measured": ratios[name], "met": ratios[name] >= target} for name, target in TARGETS.items()},
         "section_s": sections,
@@ -441,12 +490,34 @@ def docs_table(p: dict[str, Any], big: str) -> str:
         ("`SyncVectorEnv` of `Pendulum-v1`, N = 64", f"{vector['Pendulum-v1 SyncVectorEnv N=64']['env_steps_per_s']:,.0f} env-steps/s", ""),
         (f"SB3 PPO, {p['ppo']['timesteps']} steps, identical settings, 1 torch thread",
          f"{ratios['ppo_dive_vs_pendulum']:.2f}x `Pendulum-v1`'s frames/s", target("ppo_dive_vs_pendulum")),
+        _throughput_row(p["ppo_throughput"], target("ppo_native64_vs_subproc4")),
     ]
     head = (f"Commit `{p['git_commit'][:7]}`, {p['date']}, `{p['command']}`: wall {p['wall_s']:.0f} s, "
             f"{p['machine']['cpus']} cpus, load average {load[0]:.1f} -> {load[1]:.1f}, numba {p['machine']['numba_jit']}"
             + (" (--quick: a tiny budget; these figures only show that the script runs)" if p["args"]["quick"] else "") + ".\n\n")
     lines = ["| what | measured | target |", "|---|---|---|"] + [f"| {a} | {b} | {c} |" for a, b, c in rows]
     return head + "\n".join(lines) + "\n"
+
+
+def _throughput_cells(t: dict[str, Any]) -> list[tuple[int, dict[str, Any], dict[str, Any], dict[str, Any]]]:
+    """(batch size, native row, SubprocVecEnv row, ratios) of the PPO throughput measurement, in its order."""
+    out = []
+    for batch in t["batches"]:
+        entry = t["by_batch"][str(batch)]
+        native, subproc = (next(r for r in entry["rows"] if r["pipeline"] == name) for name in ("native", "subproc"))
+        out.append((batch, native, subproc, entry))
+    return out
+
+
+def _throughput_row(t: dict[str, Any], target: str) -> tuple[str, str, str]:
+    s = t["settings"]
+    cells = _throughput_cells(t)
+    what = (f"SB3 PPO `{t['env_id']}`, native VecEnv N = {s['native_envs']} vs `SubprocVecEnv` of {s['baseline_envs']}, same PPO "
+            f"settings (n_steps {s['n_steps']}, n_epochs {s['n_epochs']}, batch " + " / ".join(str(b) for b, *_ in cells)
+            + f"; {s['iterations']} rollout/update cycle, fresh models), {t['torch_threads']} torch thread")
+    measured = "; ".join(f"batch {b}: {n['frames_per_s']:,.0f} vs {sp['frames_per_s']:,.0f} frames/s = {r['native_vs_subproc']:.1f}x "
+                         f"(CPU s per frame, workers included: {r['native_vs_subproc_cpu']:.1f}x)" for b, n, sp, r in cells)
+    return what, measured, f"batch {cells[0][0]}: {target}"
 
 
 def _print_report(p: dict[str, Any], big: str) -> None:
@@ -481,6 +552,12 @@ def _print_report(p: dict[str, Any], big: str) -> None:
         print(f"  substeps={s:<3} single {r['us_per_step']:7.1f} us/step   {vec_key} {p['substeps'][vec_key][s]['us_per_env_step']:6.3f} us/env-step")
     print(f"PPO frames/s ({p['ppo']['timesteps']} steps, identical settings, 1 torch thread): "
           + ", ".join(f"{k} {v:,.0f}" for k, v in p["ppo"]["frames_per_s"].items()))
+    t = p["ppo_throughput"]
+    print(f"PPO throughput on {t['env_id']} ({', '.join(f'{k} {v}' for k, v in t['settings'].items())}, 1 torch thread):")
+    for batch, native, subproc, r in _throughput_cells(t):
+        print(f"  batch {batch:<5} native {native['frames_per_s']:>9,.0f} frames/s ({native['cpu_us_per_frame']:,.0f} us CPU/frame), "
+              f"SubprocVecEnv {subproc['frames_per_s']:>7,.0f} ({subproc['cpu_us_per_frame']:,.0f}): "
+              f"{r['native_vs_subproc']:.1f}x frames/s, {r['native_vs_subproc_cpu']:.1f}x CPU per frame")
     print("ratios and targets:")
     for name, value in p["ratios"].items():
         if value is None:

@@ -21,18 +21,26 @@ def _pair(env_id, n, seed, **kwargs):
     return native, dummy
 
 
-def _compare(native, dummy, actions):
+def _compare(native, dummy, actions, exact=False):
+    """Step both with `actions`; equal to 1e-6, or with `exact` bit for bit, the ended envs' info dicts included.
+    Returns (dones, truncations, episodes that ended before the repeat's last control step) seen."""
     obs_n, obs_d = native.reset(), dummy.reset()
-    np.testing.assert_allclose(obs_n, obs_d, rtol=0, atol=1e-6)
+    close = np.testing.assert_array_equal if exact else (lambda a, b: np.testing.assert_allclose(a, b, rtol=0, atol=1e-6))
+    close(obs_n, obs_d)
+    assert not any(native.reset_infos)
     dones_seen = truncs_seen = mid_repeat = 0
     for a in actions:
         on, rn, dn, infos_n = native.step(a)
         od, rd, dd, infos_d = dummy.step(a)
         np.testing.assert_array_equal(dn, dd)
-        np.testing.assert_allclose(rn, rd, rtol=0, atol=1e-6)
-        np.testing.assert_allclose(on, od, rtol=0, atol=1e-6)
+        close(rn, rd)
+        close(on, od)
         assert rn.dtype == rd.dtype and on.dtype == od.dtype
+        assert not any(infos_n[i] for i in np.flatnonzero(~dn))  # only an ended env's info is filled
         for i in np.flatnonzero(dd):
+            if exact:
+                for key, value in infos_d[i].items():
+                    np.testing.assert_array_equal(infos_n[i][key], value, err_msg=key)
             np.testing.assert_allclose(infos_n[i]["terminal_observation"], infos_d[i]["terminal_observation"], rtol=0, atol=1e-6)
             assert infos_n[i]["TimeLimit.truncated"] == infos_d[i]["TimeLimit.truncated"]
             assert infos_n[i]["env_steps"] == infos_d[i]["env_steps"]
@@ -57,6 +65,24 @@ def test_matches_dummy_vec_env(env_id, repeat, duration, steps):
     actions[:, 0] *= 0.05  # vehicle 0 stays in: its episodes truncate
     dones, truncs, mid_repeat = _compare(native, dummy, actions)
     assert dones >= 4 and truncs >= 1 and mid_repeat >= 1, (dones, truncs, mid_repeat)
+
+
+@pytest.mark.parametrize("env_id, repeat, kwargs", [
+    ("BAUVDiveRL-v0", 8, {"bias_limit": 1.0}),
+    ("BAUVYawRealisticRL-v0", 5, {"bias_limit": 1.0}),
+    ("BAUVDiveResidualRL-v0", 3, {"correction_limit": 1.0, "base_design": {"k": 0, "r": 100.0}}),  # a slow base: pushed out
+])
+def test_bit_identical_to_dummy_vec_env(env_id, repeat, kwargs):
+    """Observations, rewards, dones and the ended envs' infos (terminal_observation, env_reward, the raw env's info) equal
+    DummyVecEnv's bit for bit, whatever ends when (steps where none ends, terminations mid-repeat, truncations): the SB3
+    VecEnv adds no arithmetic of its own to the single env's functions, so a speed-up that changes a bit fails here."""
+    n = 8
+    native, dummy = _pair(env_id, n, seed=21, repeat=repeat, episode_duration=1.5, **kwargs)
+    actions = np.random.default_rng(4).uniform(-1, 1, size=(120, n, 1)).astype(np.float32)
+    actions[:, :3] *= 0.05  # vehicles 0-2 stay in: their episodes truncate
+    actions[:, 5:] = np.sign(actions[:1, 5:])  # vehicles 5-7 push one way: they leave the envelope
+    dones, truncs, mid_repeat = _compare(native, dummy, actions, exact=True)
+    assert dones - truncs >= 4 and truncs >= 5 and mid_repeat >= 2, (dones, truncs, mid_repeat)
 
 
 def test_seeded_reset_and_spaces():

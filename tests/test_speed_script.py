@@ -19,7 +19,14 @@ def _table_rows(text: str) -> list[str]:
 
     section = text.split(DOCS_BEGIN, 1)[1].split(DOCS_END, 1)[0]
     rows = [line.split("|")[1].strip() for line in section.splitlines() if line.startswith("| ") and "---" not in line]
-    return [re.sub(r"#( / #)+", "#", re.sub(r"[\d,]+", "#", row)) for row in rows]  # a quick run lists fewer sizes
+    return [_digits_dropped(row) for row in rows]
+
+
+def _digits_dropped(row: str) -> str:
+    return re.sub(r"#( / #)+", "#", re.sub(r"[\d,]+", "#", row))  # a quick run lists fewer sizes
+
+
+THROUGHPUT_ROW = _digits_dropped("SB3 PPO `BAUVDiveRL-v0`, native VecEnv N = 64 vs `SubprocVecEnv` of 4")  # the PPO throughput row (issue 10)
 
 
 def test_speed_quick_writes_json(tmp_path):
@@ -45,15 +52,35 @@ def test_speed_quick_writes_json(tmp_path):
     assert set(payload["vector_env"]["BAUVDive-v0"]) == {"1", "64"}
     assert payload["vector_env"]["Pendulum-v1 SyncVectorEnv N=64"]["env_steps_per_s"] > 0
     assert all(v > 0 for v in payload["ppo"]["frames_per_s"].values())
+    throughput = payload["ppo_throughput"]  # the --quick settings: native N = 64, SubprocVecEnv of 4, 8 steps each, batches 32, 16
+    assert throughput["batches"] == [32, 16] and throughput["settings"]["n_steps"] == 8 and throughput["env_id"] == "BAUVDiveRL-v0"
+    for batch in ("32", "16"):
+        entry = throughput["by_batch"][batch]
+        native, subproc = entry["rows"]
+        assert (native["pipeline"], native["n_envs"], subproc["pipeline"], subproc["n_envs"]) == ("native", 64, "subproc", 4)
+        assert native["learner_steps"] == 8 * 64 and subproc["learner_steps"] == 8 * 4
+        for row in (native, subproc):
+            assert row["settings"]["batch_size"] == int(batch) and row["settings"]["n_epochs"] == 10
+            assert row["frames_per_s"] == row["learner_steps"] / row["wall_s"] and 0 < row["rollout_s"] + row["update_s"] <= row["wall_s"]
+            assert math.isfinite(row["cpu_us_per_frame"]) and row["cpu_us_per_frame"] > 0
+        assert entry["native_vs_subproc"] == native["frames_per_s"] / subproc["frames_per_s"]
+        assert entry["native_vs_subproc_cpu"] == subproc["cpu_us_per_frame"] / native["cpu_us_per_frame"]
     ratios = payload["ratios"]
+    assert ratios["ppo_native64_vs_subproc4"] == throughput["by_batch"]["32"]["native_vs_subproc"]
+    assert payload["targets"]["ppo_native64_vs_subproc4"]["target"] == 10.0
     assert ratios["single_nonlinear_vs_pendulum"] == single["BAUVDive-v0"] / single["Pendulum-v1"]
     for name, target in payload["targets"].items():
         assert target["met"] == (target["measured"] >= target["target"])
     # --write-docs: the same table structure as the committed docs, stamped with this run
+    # (the throughput row, last, is new: committed tables written before it lack it until the next --write-docs)
     for name in ("README.md", "docs/speed.md"):
         written, committed = (docs_root / name).read_text(), (ROOT / name).read_text()
-        assert _table_rows(written) == _table_rows(committed)
+        rows = _table_rows(written)
+        assert rows[-1].startswith(THROUGHPUT_ROW), rows[-1]
+        assert rows == [row for row in _table_rows(committed) if not row.startswith(THROUGHPUT_ROW)] + rows[-1:]
         assert "--quick: a tiny budget" in written and payload["git_commit"][:7] in written
+        line = next(line for line in written.splitlines() if line.startswith("| SB3 PPO `BAUVDiveRL-v0`"))
+        assert "batch 32: " in line and "; batch 16: " in line and "CPU s per frame" in line and "batch 32: >= 10.0: " in line
 
 
 def test_linear_bounds_prints_the_parts_of_a_linear_step(capsys):
