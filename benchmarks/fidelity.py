@@ -177,6 +177,8 @@ def loads_section(episode_s: float = EPISODE_S) -> str:
         case = by_id[run_id]
         thesis_force, thesis_moment, thesis_beta, _ = THESIS_LOADS[run_id.split("/")[0]]
         result, traj, base = run_case(case, episode_s)
+        if traj is None:  # the loads table shows every run, or nothing is printed (nor written to the docs)
+            raise SystemExit(f"benchmarks.fidelity: {run_id} could not run ({result.status}); nothing written")
         s = load_split(traj, base)
         assert s.reconstruction_error < 1e-6 * max(1.0, s.net_force), s  # f_p = -2 phi.(f_a + beta f_b)
         fins = base.nominal_plant.fins

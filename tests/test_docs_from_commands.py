@@ -279,3 +279,51 @@ def test_the_controllers_page_quotes_the_ch3_orbit():
                    f"against {calm.beta_min_deg:.0f} ... {calm.beta_max_deg:+.0f} deg at K = 4",
                    f"(r {fast.r_ripple_deg_s:.2f} deg/s, beta {fast.beta_min_deg:.0f} ... {fast.beta_max_deg:+.0f} deg"):
         assert quoted in row, quoted
+
+
+# ----- benchmarks.fidelity --write-docs itself ---------------------------------------------------------------------
+@pytest.mark.parametrize("flags, named", [(["--quick"], "--quick"), (["--sections", "loads"], "--sections 'loads'"),
+                                          (["--quick", "--sections", "zeros"], "--quick or --sections 'zeros'")])
+def test_fidelity_write_docs_refuses_a_partial_run(flags, named, capsys):
+    with pytest.raises(SystemExit):
+        fidelity.parse_args(["--write-docs", *flags])
+    assert f"not with {named}" in capsys.readouterr().err
+
+
+def _fidelity_docs_copy(tmp_path, monkeypatch) -> tuple[str, str]:
+    """A copy of docs/reproduce.md for --write-docs, and 1 s episodes for the loads table."""
+    committed = _read("docs/reproduce.md")
+    path = tmp_path / "reproduce.md"
+    path.write_text(committed)
+    monkeypatch.setattr(fidelity, "DOCS_PATH", str(path))
+    monkeypatch.setattr(fidelity, "EPISODE_S", 1.0)
+    return str(path), committed
+
+
+def _outside_fidelity(text: str) -> tuple[str, str]:
+    before, rest = text.split(fidelity.DOCS_BEGIN, 1)
+    return before, rest.split(fidelity.DOCS_END, 1)[1]
+
+
+def test_fidelity_write_docs_replaces_only_its_section_with_the_stamped_output(tmp_path, monkeypatch, numpy_kernels):
+    path, committed = _fidelity_docs_copy(tmp_path, monkeypatch)
+    printed = fidelity.main(["--write-docs"])
+    page = open(path, encoding="utf-8").read()
+    assert _outside_fidelity(page) == _outside_fidelity(committed)  # the prose and the reproduce section are kept
+    section = _fidelity_section(page)
+    assert section.strip() == printed.strip()
+    assert section.strip().startswith("`python -m benchmarks.fidelity --write-docs`, commit ")
+    assert " UTC: sections chatter, loads, zeros in " in section and "load average" in section
+    assert len([line for line in section.splitlines() if line.startswith("### ")]) == 3
+    assert not [f for f in os.listdir(tmp_path) if ".tmp" in f]  # written atomically
+
+
+def test_fidelity_write_docs_leaves_the_docs_when_a_run_cannot_run(tmp_path, monkeypatch, numpy_kernels):
+    path, committed = _fidelity_docs_copy(tmp_path, monkeypatch)
+
+    from benchmarks import reproduce as module
+
+    monkeypatch.setattr(module, "controller_names", lambda: ("servo", "adaptive-yaw"))  # 6.I/ours cannot run
+    with pytest.raises(SystemExit, match=r"6\.I/ours could not run \(not available: controller 'adaptive-dive'"):
+        fidelity.main(["--write-docs"])
+    assert open(path, encoding="utf-8").read() == committed
