@@ -9,7 +9,8 @@ validation seeds `eval_seed, eval_seed + 1, ...` (500-519 by default: disjoint f
 benchmark track, benchmarks/tracks.py). It writes into `folder`:
 
 - `model.zip` (the SB3 model) and `trial.json` (the spec, wall time, steps, git-free: no absolute
-  paths), which `agents.evaluate model.zip` reads for the env id;
+  paths), which `agents.evaluate model.zip` reads for the env id; with `normalize_reward`,
+  `vecnormalize.pkl` (the reward statistics; observations are not normalised);
 - `curve.json` / `curve.png`: mean learner return of the training episodes ended in each window;
 - `evaluation.json`: per-episode metrics (`bauv_gym.evaluation.episode_metrics`) and their summary.
 """
@@ -47,6 +48,10 @@ class TrialSpec:
     # a model zip to continue (fine-tune) instead of a fresh one, relative to the repository; "{seed}" is this trial's seed
     init_model: str | None = None
     fin_frequencies: tuple[float, ...] = ()  # training vehicles split equally over these (agents.realistic); (): the env's
+    # SB3's VecNormalize on rewards only (gamma: the model's), as agents.train; the statistics are saved beside the
+    # model (vecnormalize.pkl). Observations are not normalised, so evaluation (SB3Policy, RLViewPolicy) needs no statistics.
+    # A continued trial (init_model) starts fresh statistics, as agents.train --init-model does: a stage may change the reward.
+    normalize_reward: bool = False
 
 
 def check_spec(spec: TrialSpec) -> None:
@@ -71,6 +76,8 @@ def check_spec(spec: TrialSpec) -> None:
             raise ValueError(f"{name}={getattr(spec, name)!r} is not valid; it must be an integer >= 1")
     if int(spec.seed) != spec.seed or spec.seed < 0 or int(spec.eval_seed) != spec.eval_seed or spec.eval_seed < 0:
         raise ValueError(f"seed={spec.seed!r}, eval_seed={spec.eval_seed!r}: both must be integers >= 0")
+    if not isinstance(spec.normalize_reward, bool):
+        raise ValueError(f"normalize_reward={spec.normalize_reward!r} is not valid; it must be True or False")
     from .realistic import check_mix
 
     check_mix(spec.env_id, spec.env_kwargs, spec.nominal_share, spec.n_envs, spec.n_stack, tuple(spec.fin_frequencies))
@@ -165,6 +172,10 @@ def run_trial(spec: TrialSpec, folder: str) -> dict[str, Any]:
         model = algorithm_class(spec.algo)(policy_name(spec.algo), venv, seed=spec.seed, device="cpu", verbose=0, **spec.hyperparams)
     else:  # its weights and settings, spec.hyperparams on top; SB3 resets the step count and reseeds
         model = algorithm_class(spec.algo).load(init_model_path(spec), env=venv, device="cpu", seed=spec.seed, **spec.hyperparams)
+    if spec.normalize_reward:
+        from stable_baselines3.common.vec_env import VecNormalize
+
+        model.set_env(VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=model.gamma))
     curve = _curve_callback(max(spec.total_timesteps // spec.curve_points, 1))
     start = time.perf_counter()
     model.learn(total_timesteps=spec.total_timesteps, callback=curve)
@@ -173,6 +184,9 @@ def run_trial(spec: TrialSpec, folder: str) -> dict[str, Any]:
     model_path = os.path.join(folder, "model.zip")
     with atomic.atomic_path(model_path) as tmp:
         model.save(tmp)
+    if spec.normalize_reward:
+        with atomic.atomic_path(os.path.join(folder, "vecnormalize.pkl")) as tmp:
+            model.get_vec_normalize_env().save(tmp)
     record = {"env_id": spec.env_id, "algo": spec.algo, "env_kwargs": dict(spec.env_kwargs), "n_stack": spec.n_stack,
               "spec": dataclasses.asdict(spec),
               "timesteps": int(model.num_timesteps), "wall_time_s": wall}

@@ -73,7 +73,8 @@ def trial_specs(args: argparse.Namespace) -> list[TrialSpec]:
     return [TrialSpec(env_id=args.env_id, algo=algo, seed=seed, total_timesteps=args.total_timesteps, n_envs=args.n_envs,
                       hyperparams={**fixed, **combo}, env_kwargs=dict(args.env_kwargs), eval_episodes=args.eval_episodes,
                       eval_seed=args.eval_seed, eval_fin_uncertainty=args.eval_fin_uncertainty, n_stack=args.n_stack,
-                      nominal_share=args.nominal_share, init_model=args.init_model, fin_frequencies=tuple(args.fin_frequencies))
+                      nominal_share=args.nominal_share, init_model=args.init_model, fin_frequencies=tuple(args.fin_frequencies),
+                      normalize_reward=args.normalize_reward)
             for algo in args.algo for combo in combos for seed in args.seeds]
 
 
@@ -113,6 +114,8 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.Namespace, list[
     parser.add_argument("--init-model", default=None, metavar="ZIP",
                         help="continue this model instead of a fresh one (relative to the repository; {seed}: the trial's seed), "
                              "e.g. agents/models/dive-rl/seeds/seed{seed}/model.zip")
+    parser.add_argument("--normalize-reward", type=cli.boolean, default=False, metavar="{true,false}",
+                        help="SB3's VecNormalize on the rewards only (as agents.train), saved as vecnormalize.pkl beside the model")
     parser.add_argument("--eval-episodes", type=cli.number(1, integer=True), default=20)
     parser.add_argument("--eval-seed", type=cli.number(0, 2**31 - 1, integer=True), default=500)
     parser.add_argument("--eval-fin-uncertainty", type=cli.number(0, 1, high_open=True), default=0.0,
