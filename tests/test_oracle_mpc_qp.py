@@ -1,8 +1,8 @@
 """The MPC's condensed QP (baselines/_mpc_qp.py): warm starts, spawned copies, envelope rows and angle rows (mutation run 7).
 
 Scalar and two-state periodic plants, each QP a few OSQP solves (milliseconds). The warm-start checks use what OSQP
-documents: a solve warm-started at its own solution stops at one of the first termination checks (`check_termination`,
-every 10 iterations), where a cold one needs several; the optimum itself is checked against an exact active-set search
+documents: a solve warm-started at its own solution stops at the first termination check (`check_termination`, every 10
+iterations), where a cold one needs several (each on a spawned copy, whose fresh solvers keep no iterate of their own); the optimum itself is checked against an exact active-set search
 (tests/test_mutation_kills.py's `_brute_force_qp`).
 """
 
@@ -46,13 +46,15 @@ def test_a_solve_warm_started_at_its_own_answer_stops_at_the_first_check(prestab
     # what the bounds-only stage keeps: (v, slack 0) and its move rows' duals, the envelope and slack rows' cold ones
     assert qp.last_v.shape == (4,) and qp.last_v[3] == 0.0
     np.testing.assert_array_equal(qp.last_y[3:], qp.cold_dual()[3:])
-    again, ok = qp.solve(0, np.array([1.0]), X_ORBIT, U_ORBIT, (qp.last_v.copy(), qp.last_y.copy()))
-    assert ok and qp.last_info == ("solved", FIRST_CHECK)
+    # a spawned copy has fresh solvers (no iterate of their own): only the warm start given can help it
+    child = qp.spawn()
+    again, ok = child.solve(0, np.array([1.0]), X_ORBIT, U_ORBIT, (qp.last_v.copy(), qp.last_y.copy()))
+    assert ok and child.last_info == ("solved", FIRST_CHECK)  # here 60 / 70 cold; warm from y alone: 60
     np.testing.assert_allclose(again, du, atol=1e-6)
 
 
 @pytest.mark.parametrize("prestabilised", [True, False])
-def test_the_full_qp_warm_started_at_its_own_answer_stops_within_two_checks(prestabilised, monkeypatch):
+def test_the_full_qp_warm_started_at_its_own_answer_stops_at_the_first_check(prestabilised, monkeypatch):
     # the envelope 0.25 binds; envelope=True goes to the full QP at once (budget raised so the cold solve converges)
     monkeypatch.setattr(_mpc_qp, "ITERATION_BUDGET", 5000)
     qp = _qp(prestabilised, envelope=0.25)
@@ -61,9 +63,10 @@ def test_the_full_qp_warm_started_at_its_own_answer_stops_within_two_checks(pres
     v, y = qp.last_v.copy(), qp.last_y.copy()
     assert v.shape == (4,) and y.shape == (qp.n_rows,)
     assert y[-1] == pytest.approx(-SLACK_LINEAR, rel=1e-3)  # s = 0 at the optimum: its row's dual balances the price
-    again, ok = qp.solve(0, np.array([1.0]), X_ORBIT, U_ORBIT, (v, y), envelope=True)
-    # here 160 (prestabilised) / 90 (plain) cold, 20 / 10 warm; warm from v alone or y alone: 90 to 200
-    assert ok and qp.last_info[0] == "solved" and qp.last_info[1] <= 2 * FIRST_CHECK
+    child = qp.spawn()  # fresh solvers: only the warm start given can help
+    again, ok = child.solve(0, np.array([1.0]), X_ORBIT, U_ORBIT, (v, y), envelope=True)
+    # here 160 (prestabilised) / 90 (plain) cold; warm from y alone: 90 / 60, from v alone: cold
+    assert ok and child.last_info == ("solved", FIRST_CHECK)
     np.testing.assert_allclose(again, du, atol=1e-6)
 
 
@@ -124,3 +127,20 @@ def test_the_angle_rows_bound_the_last_state_of_a_three_state_model(monkeypatch)
     np.testing.assert_allclose(du, expected, atol=1e-6)
     angles = _states_along(model, p0, dx0, du)[1:, 2] + 0.05
     assert np.max(np.abs(angles)) == pytest.approx(angle, abs=1e-6)  # the angle limit binds
+
+
+@pytest.mark.parametrize("angle", [None, 0.3])
+def test_the_shifted_warm_start_of_a_longer_horizon_by_hand(angle):
+    # N = 4, envelope rows at 2 and 4 (one state): rows = N moves [+ N angle rows], 2 x 2 envelope rows, the slack's
+    qp = _qp(horizon=4, every=2, model=rate_augmented(_scalar_model()) if angle else None)
+    if angle:
+        qp = CondensedQP(qp.model, qp.riccati, qp.gains, qp.Q, qp.r, 4, 0.4, angle, np.array([5.0]), 2, 1e-6)
+    n_move = 8 if angle else 4
+    assert qp.n_move_rows == n_move and qp.n_rows == n_move + 4 + 1
+    qp.last_v = np.array([1.0, 2.0, 3.0, 4.0, 7.0])
+    qp.last_y = np.arange(qp.n_rows, dtype=float) + 10.0
+    x, y = qp.shifted_warm_start()
+    np.testing.assert_array_equal(x, [2.0, 3.0, 4.0, 0.0, 7.0])  # the moves one step on, a new last move 0, the slack kept
+    # each block of N move rows shifts one step on (its last row keeps its own dual); the others keep theirs
+    blocks = [[11.0, 12.0, 13.0, 13.0]] + ([[15.0, 16.0, 17.0, 17.0]] if angle else [])
+    np.testing.assert_array_equal(y, np.concatenate(blocks + [np.arange(n_move, qp.n_rows) + 10.0]))
