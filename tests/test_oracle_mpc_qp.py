@@ -144,3 +144,13 @@ def test_the_shifted_warm_start_of_a_longer_horizon_by_hand(angle):
     # each block of N move rows shifts one step on (its last row keeps its own dual); the others keep theirs
     blocks = [[11.0, 12.0, 13.0, 13.0]] + ([[15.0, 16.0, 17.0, 17.0]] if angle else [])
     np.testing.assert_array_equal(y, np.concatenate(blocks + [np.arange(n_move, qp.n_rows) + 10.0]))
+
+
+@pytest.mark.parametrize("envelope", [5.0, 0.25])
+def test_no_warm_start_is_the_cold_point(envelope):
+    # warm=None: v = 0, s = 0 and no constraint active (cold_dual), exactly as if given; the same iterations and moves
+    a, b = _qp(envelope=envelope), _qp(envelope=envelope)
+    du_a, ok_a = a.solve(0, np.array([1.0]), X_ORBIT, U_ORBIT, None, envelope=envelope < 1.0)
+    du_b, ok_b = b.solve(0, np.array([1.0]), X_ORBIT, U_ORBIT, (np.zeros(4), b.cold_dual()), envelope=envelope < 1.0)
+    assert a.last_info == b.last_info and ok_a == ok_b
+    np.testing.assert_array_equal(du_a, du_b)
