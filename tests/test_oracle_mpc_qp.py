@@ -154,3 +154,40 @@ def test_no_warm_start_is_the_cold_point(envelope):
     du_b, ok_b = b.solve(0, np.array([1.0]), X_ORBIT, U_ORBIT, (np.zeros(4), b.cold_dual()), envelope=envelope < 1.0)
     assert a.last_info == b.last_info and ok_a == ok_b
     np.testing.assert_array_equal(du_a, du_b)
+
+
+@pytest.mark.parametrize("p0", [1, 2])
+def test_plain_moves_with_no_constraint_active_are_the_periodic_lqr_moves(p0, monkeypatch):
+    # three phases (b = 1, 0.5, 0.8), N = 2: with the cost-to-go P[(p0 + N) mod 3] at the horizon's end, the unconstrained
+    # optimum of the plain QP is the periodic LQR loop, du_k = -K[p_k] x_k (also the exact search with no bound active)
+    monkeypatch.setattr(_mpc_qp, "ITERATION_BUDGET", 5000)
+    model = _scalar_model(steps=3, a=1.05, b=(1.0, 0.5, 0.8), d=(0.0, 0.0, 0.0))
+    Q, r, N = np.eye(1), 0.5, 2
+    P = periodic_riccati(model, Q, r)
+    K = periodic_gains(model, P, r)
+    qp = CondensedQP(model, P, K, Q, r, N, 10.0, None, np.array([50.0]), N, 1e-10, prestabilised=False)
+    du, ok = qp.solve(p0, np.array([1.0]), np.zeros((N + 1, 1)), np.zeros(N), None)
+    x, loop = 1.0, []
+    for k in range(N):
+        p = (p0 + k) % 3
+        loop.append(-K[p, 0] * x)
+        x = 1.05 * x + model.B[p, 0] * loop[-1]
+    assert ok
+    np.testing.assert_allclose(du, loop, atol=1e-7)
+    rows = [(e, 0.0, -10.0, 10.0) for e in np.eye(N)]
+    np.testing.assert_allclose(du, _brute_force_qp(model, Q, r, P[(p0 + N) % 3], p0, [1.0], rows), atol=1e-7)
+
+
+def test_an_envelope_out_of_reach_above_is_met_with_positive_slack(monkeypatch):
+    """test_mpc.py's out-of-reach case mirrored (every sign flipped): the upper envelope rows relax with the slack too.
+    From dx0 = 1.5 at phase 1 the most negative moves u = -0.4 reach x_3 = 1.2984375 > 1.2: s = 1.2984375 / 1.2 - 1."""
+    monkeypatch.setattr(_mpc_qp, "ITERATION_BUDGET", 20000)
+    for prestabilised in (True, False):
+        qp = _qp(prestabilised, envelope=1.2, eps=1e-9)
+        x_orbit = np.zeros((4, 1))
+        x_orbit[3, 0] = 0.3
+        u_orbit = np.array([0.0, -0.05, -0.1])
+        du, ok = qp.solve(1, np.array([1.5]), x_orbit, u_orbit, None)
+        assert qp.last_info[0] != "primal infeasible"
+        np.testing.assert_allclose(du, [-0.4, -0.35, -0.3], atol=1e-5)
+        assert qp.last_v[-1] == pytest.approx(1.2984375 / 1.2 - 1.0, abs=1e-5)
