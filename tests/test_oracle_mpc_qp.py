@@ -191,3 +191,11 @@ def test_an_envelope_out_of_reach_above_is_met_with_positive_slack(monkeypatch):
         assert qp.last_info[0] != "primal infeasible"
         np.testing.assert_allclose(du, [-0.4, -0.35, -0.3], atol=1e-5)
         assert qp.last_v[-1] == pytest.approx(1.2984375 / 1.2 - 1.0, abs=1e-5)
+
+
+def test_the_default_moves_are_prestabilised():
+    model = _scalar_model(a=1.05, b=(1.0, 0.5))
+    P = periodic_riccati(model, np.eye(1), 0.5)
+    qp = CondensedQP(model, P, periodic_gains(model, P, 0.5), np.eye(1), 0.5, 3, 0.4, None, np.array([5.0]), 3, 1e-6)
+    assert qp.prestabilised
+    np.testing.assert_array_equal(qp.free_warm_start(np.array([0.1, 0.2, 0.3]))[0], np.zeros(4))  # v = 0 is the free optimum
