@@ -3,7 +3,7 @@ preset's reasoning: the linearised plants' eigenvalues, transfer functions and z
 2.3), the fin ripple at beta = 0 and the fin load's gain in beta (eq. 2.7, sec. 2.2), the depth
 ripple the ripple causes, and the G_c reference's largest rate (sec. 4.6); and the plant figures
 docs/controllers.md's design checks quote (ch. 3's C B and n_c zeros, ch. 6's d* and Sylvester
-condition on the nominal sampled model).
+condition on the nominal sampled model; ch. 4's f_b harmonics and servoregulator design radii).
 
     python -m benchmarks.model_facts
 """
@@ -105,8 +105,41 @@ def design_facts() -> list[str]:
             f"ch. 6 (nominal sampled model, 8 Hz, sec. 6.4 fins): d* = {arx.d_star:.2g}; cond(S) with the default F* = {stabilizer.condition:.2g}"]
 
 
+def fin_gain_harmonics() -> str:
+    """Amplitudes of the dive fin's f_b (per fin, per rad of beta) by harmonic: why the input gain changes sign (trap 1)."""
+    f_b = np.asarray(DivePlant().fins.f_b)
+    amplitudes = np.hypot(f_b[1::2], f_b[2::2])
+    return (f"dive fins (sec. 3.3): f_b mean {f_b[0]:.1f} N/rad; harmonic amplitudes (1f, 2f, ...) "
+            f"{', '.join(f'{a:.1f}' for a in amplitudes)} N/rad")
+
+
+def servo_facts() -> list[str]:
+    """Dive servoregulator design checks (ch. 4, digital at the env's rate): the k = 0 thesis design's fastest pole, the
+    continuous k = 2 LQR's fastest pole, and the k = 2 weights docs/controllers.md's trap 2 rejects."""
+    from baselines.servo import THESIS_DESIGN, design_servo, periodic_loop_radius
+
+    thesis, lines = THESIS_DESIGN["dive"], []
+    for freq in (6.0, 8.0):
+        base = gym.make("BAUVDive-v0", fin_frequency=freq).unwrapped
+        plant, period = base.nominal_plant, base.control_period
+        k0, k2 = (design_servo(plant, period, k, thesis["r"], thesis["q_plant"], thesis["q_internal"], thesis["b"]) for k in (0, 2))
+        continuous = control.lqr(k2.A_aug, k2.B_aug.reshape(-1, 1), k2.Q, k2.r)[2]
+        at_125 = plant.with_fins(plant.fins.scaled(1.25))
+        unstable = [periodic_loop_radius(at_125, period, design_servo(plant, period, 2, thesis["r"], 1.0, q, 0.5))
+                    for q in (5e3, 1e4)]
+        slow = design_servo(plant, period, 2, 0.1, 1.0, 3e3, 0.5)
+        radius = max(periodic_loop_radius(plant.with_fins(plant.fins.scaled(c)), period, slow) for c in (0.75, 1.0, 1.25))
+        lines.append(f"servo dive {freq:g} Hz: k=0 thesis weights: fastest digital pole |z| = {np.abs(k0.closed_loop_poles).min():.2g}; "
+                     f"k=2 thesis weights, continuous LQR: fastest pole "
+                     f"{continuous.real.min():.0f} rad/s; k=2 r=1e-4 at fin scale 1.25: Floquet radius {unstable[0]:.3g} "
+                     f"(q_internal 5e3), {unstable[1]:.3g} (1e4); k=2 r=0.1 q_internal=3e3: slowest Floquet time constant "
+                     f"{-1.0 / (freq * math.log(radius)):.0f} s (fin scales 0.75-1.25)")
+    return lines
+
+
 def main() -> None:
-    for line in (*linear_facts(), *fin_facts(), depth_ripple(), reference_rate(), *design_facts()):
+    for line in (*linear_facts(), *fin_facts(), depth_ripple(), reference_rate(), *design_facts(), fin_gain_harmonics(),
+                 *servo_facts()):
         print(line)
 
 
