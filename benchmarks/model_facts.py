@@ -114,8 +114,9 @@ def fin_gain_harmonics() -> str:
 
 
 def servo_facts() -> list[str]:
-    """Dive servoregulator design checks (ch. 4, digital at the env's rate): the k = 0 thesis design's fastest pole, the
-    continuous k = 2 LQR's fastest pole, and the k = 2 weights docs/controllers.md's trap 2 rejects."""
+    """Dive servoregulator design checks (ch. 4, digital at the env's rate): the k = 0 thesis design's fastest pole and
+    the continuous k = 0 gain emulated at that rate, the continuous k = 2 LQR's fastest pole, and the k = 2 weights
+    docs/controllers.md's trap 2 rejects."""
     from baselines.servo import THESIS_DESIGN, design_servo, periodic_loop_radius
 
     thesis, lines = THESIS_DESIGN["dive"], []
@@ -124,12 +125,15 @@ def servo_facts() -> list[str]:
         plant, period = base.nominal_plant, base.control_period
         k0, k2 = (design_servo(plant, period, k, thesis["r"], thesis["q_plant"], thesis["q_internal"], thesis["b"]) for k in (0, 2))
         continuous = control.lqr(k2.A_aug, k2.B_aug.reshape(-1, 1), k2.Q, k2.r)[2]
+        emulated = np.asarray(control.lqr(k0.A_aug, k0.B_aug.reshape(-1, 1), k0.Q, k0.r)[0]).ravel()  # continuous k = 0 gain
+        emulated_radius = np.abs(np.linalg.eigvals(k0.Phi_aug - np.outer(k0.Gamma_aug, emulated))).max()
         at_125 = plant.with_fins(plant.fins.scaled(1.25))
         unstable = [periodic_loop_radius(at_125, period, design_servo(plant, period, 2, thesis["r"], 1.0, q, 0.5))
                     for q in (5e3, 1e4)]
         slow = design_servo(plant, period, 2, 0.1, 1.0, 3e3, 0.5)
         radius = max(periodic_loop_radius(plant.with_fins(plant.fins.scaled(c)), period, slow) for c in (0.75, 1.0, 1.25))
-        lines.append(f"servo dive {freq:g} Hz: k=0 thesis weights: fastest digital pole |z| = {np.abs(k0.closed_loop_poles).min():.2g}; "
+        lines.append(f"servo dive {freq:g} Hz: k=0 thesis weights: fastest digital pole |z| = {np.abs(k0.closed_loop_poles).min():.2g}, "
+                     f"the continuous gain on the ZOH design model: max |z| = {emulated_radius:.3g}; "
                      f"k=2 thesis weights, continuous LQR: fastest pole "
                      f"{continuous.real.min():.0f} rad/s; k=2 r=1e-4 at fin scale 1.25: Floquet radius {unstable[0]:.3g} "
                      f"(q_internal 5e3), {unstable[1]:.3g} (1e4); k=2 r=0.1 q_internal=3e3: slowest Floquet time constant "
