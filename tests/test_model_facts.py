@@ -73,3 +73,22 @@ def test_the_controller_design_checks_quote_the_command():
     assert f"are {zeros[0]:.2f} and {zeros[1]:.2f} (= -lambda)" in page
     assert f"cond {_number(dive, 'cond(S) with the default F* ='):.1e}".replace("e+07", "e7") in page
     assert abs(_number(dive, "d* =")) < 1e-15 and "d* = 0 to rounding" in page
+
+
+def test_the_servo_traps_quote_the_command():
+    """docs/controllers.md's traps 1-2 and 'why not emulate': the figures `benchmarks.model_facts` prints for them."""
+    with open(os.path.join(ROOT, "docs", "controllers.md"), encoding="utf-8") as handle:
+        page = handle.read()
+    amplitudes = model_facts.fin_gain_harmonics().split("(1f, 2f, ...) ")[1].split(" N/rad")[0].split(", ")
+    mean = _number(model_facts.fin_gain_harmonics(), "f_b mean")
+    assert f"= {amplitudes[1]} N/rad) exceeds its mean ({mean:.1f}) minus the 1st harmonic ({amplitudes[0]})" in page
+    six, eight = model_facts.servo_facts()
+    assert f"max |z| = {_number(eight, 'ZOH design model: max |z| ='):.0f}, dive k = 0,\n  8 Hz" in page
+    assert f"than deadbeat (|z| = {_number(eight, 'fastest digital pole |z| ='):.1g})" in page
+    assert f"-{-_number(eight, 'fastest pole'):.0f} rad/s (k = 2: the same)" in page
+    assert _number(six, "fastest pole") == _number(eight, "fastest pole")
+    radii = [(_number(line, "Floquet radius"), _number(line, "(q_internal 5e3),")) for line in (six, eight)]
+    assert (f"(Floquet\n   radius {radii[0][0]:.2f} at 6 Hz, {radii[1][0]:.2f} at 8 Hz; 1e4: "
+            f"{radii[0][1]:.0f} / {radii[1][1]:.0f})") in page
+    slow = [_number(line, "slowest Floquet time constant") for line in (six, eight)]
+    assert f"({slow[0]:.0f}-{slow[1]:.0f} s)" in page
