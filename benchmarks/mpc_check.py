@@ -29,8 +29,8 @@ from __future__ import annotations
 import os
 
 # one BLAS thread: on a loaded 2-core machine OpenBLAS's worker threads spin and multiply the CPU
-# time of the small dense solves (the oracle's per-episode design: 6 ms single-threaded, 190 ms at
-# load average 6); set before numpy is imported, and an explicit setting wins
+# time of the small dense solves (the oracle's per-episode design among them, many times its
+# single-threaded cost); set before numpy is imported, and an explicit setting wins
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
