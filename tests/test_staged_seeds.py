@@ -204,6 +204,18 @@ def test_tune_stages_recipe_on_a_tiny_budget(capsys, monkeypatch):
                 for part in ("trial.json", "evaluation.json", "curve.json"):
                     assert os.path.isfile(os.path.join(model, "stages", f"stage{k}", f"seed{seed}", part))
         assert sorted(os.listdir(os.path.join(model, "stages", "stage1"))) == ["seed0", "seed1", "summary.json", "summary.md"]
+        # benchmarks.compare's multi-seed machinery reads the folder: every seed's model, the shipped seed, the RL view replay
+        import gymnasium as gym
+
+        from agents.seeds import RLViewPolicy, seed_models, shipped_seed
+        from bauv_gym.evaluation import run_episode
+
+        assert sorted(seed_models(model)) == [0, 1] and shipped_seed(model) == row["median_seed"]
+        env = gym.make("BAUVDive-v0", observation="state", fin_frequency=8.0, episode_duration=2.0).unwrapped
+        policy = RLViewPolicy(env, model_path=seed_models(model)[0])
+        assert policy.config.repeat == 4 and policy.config.bias_limit == 0.1 and policy.config.applied_scale is None
+        traj = run_episode(env, policy, seed=500)
+        assert len(traj.t) > 10 and np.all(np.abs(traj.fin_angle) <= 0.1 + 1e-6)
         with open(os.path.join(run_dir, "recipe_run.json")) as fh:
             record = json.load(fh)
         assert [r["stage"] for r in record["runs"]] == [1, 2]
