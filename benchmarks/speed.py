@@ -62,7 +62,9 @@ TARGETS = {
 # PPO throughput row (issue 10): settings shared by both pipelines; the target is read at the first batch size, and
 # the second is agents.train's. n_steps is per env, so the native buffer holds 16x the samples of SubprocVecEnv's and
 # both take the same gradient steps per frame (n_epochs / batch_size), i.e. the update costs the same per frame.
-THROUGHPUT_SETTINGS = {"n_steps": 1024, "n_epochs": 10, "iterations": 1, "native_envs": 64, "baseline_envs": 4}
+# n_steps 512 (agents.train: 1024; the per-frame costs do not depend on it) halves the timed runs; most of the row's
+# time is SubprocVecEnv's workers starting, outside the timing (each imports torch and builds its kernels).
+THROUGHPUT_SETTINGS = {"n_steps": 512, "n_epochs": 10, "iterations": 1, "native_envs": 64, "baseline_envs": 4}
 THROUGHPUT_BATCHES = (2048, 256)
 
 
