@@ -1,0 +1,151 @@
+"""baselines/mpc.py's `_step` by hand (mutation run 7, the mpc.py `_step` follow-up).
+
+Each test feeds `_step` observations built here (float64, so no float32 rounding) and checks what it must do against an
+expectation computed in the test from the design's model matrices: the delay prediction (the state propagated through the
+queued angles), the disturbance observer on a known constant load (both modes), the orbit it keeps (a periodic orbit of
+its model with the estimated load), which episodes of a batch need OSQP (the checks before OSQP) and its bookkeeping.
+"""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("osqp")
+
+import bauv_gym  # noqa: E402, F401  (registration)
+from baselines import make_controller  # noqa: E402
+from baselines._mpc_batch import _Episodes  # noqa: E402
+
+
+def observations(xs, phases, references, obs_dim):
+    """Observations (N, obs_dim) with the state x, the fin phase p of 16 (obs[3:5] = sin, cos) and the reference (obs[1])."""
+    xs = np.atleast_2d(np.asarray(xs, dtype=float))
+    obs = np.zeros((len(xs), obs_dim))
+    angle = 2.0 * math.pi * np.asarray(phases, dtype=float) / 16.0
+    obs[:, 1], obs[:, 3], obs[:, 4] = references, np.sin(angle), np.cos(angle)
+    obs[:, 5 : 5 + xs.shape[1]] = xs
+    return obs
+
+
+def controller(**env_kwargs):
+    design = env_kwargs.pop("design", {})
+    env = gym.make("BAUVDive-v0", observation="state", **env_kwargs)
+    mpc = make_controller("mpc", env, **design)
+    env.reset(seed=0)
+    mpc.reset()
+    return mpc, env.observation_space.shape[0]
+
+
+def test_with_a_delay_the_move_is_the_delay_free_move_at_the_state_propagated_through_the_queued_angles():
+    """Delay 2 and a 0.1 s lag: the move equals the delay-free controller's at the state, phase and lag output reached
+    after the two commands in flight, propagated here with the model matrices and the lag's exact sampled formulas."""
+    tau, d = 0.1, 2
+    delayed, obs_dim = controller(actuator_delay_steps=d, actuator_time_constant=tau)
+    plain, _ = controller(actuator_time_constant=tau)
+    T = delayed.control_period
+    phi = math.exp(-T / tau)  # lag output after a step of a held command: u + (a - u) phi
+    gamma = tau / T * (1.0 - phi)  # its mean over the step: u + (a - u) gamma
+    assert delayed.lag == pytest.approx((phi, gamma), rel=1e-12)
+    A, B, D = delayed.model.A, delayed.model.B, delayed.model.D
+    x0, p, reference, applied = np.array([0.02, -0.01, 0.3, 0.015]), 5, 0.25, -0.04
+    queue = np.array([0.07, -0.05, 0.09])  # [0]: leaves the delay line now, [1], [2]: still in flight, [2] the last
+    x, a = x0.copy(), applied
+    for j in (1, 2):
+        seen = queue[j] + (a - queue[j]) * gamma
+        x = A[(p + j - 1) % 16] @ x + B[(p + j - 1) % 16] * seen + D[(p + j - 1) % 16]
+        a = queue[j] + (a - queue[j]) * phi
+    ep = delayed._episodes
+    ep.commands[0], ep.applied[0] = queue, applied
+    beta_delayed = delayed._step(ep, observations(x0, p, reference, obs_dim))
+    ref = plain._episodes
+    ref.commands[0, -1], ref.applied[0] = queue[-1], a
+    beta_plain = plain._step(ref, observations(x, (p + d) % 16, reference, obs_dim))
+    assert abs(beta_plain[0]) > 1e-3  # not a trivial move
+    np.testing.assert_allclose(beta_delayed, beta_plain, rtol=1e-9, atol=1e-12)
+    # the delay line shifts by one: the next command to leave is queue[1], the last the new move
+    np.testing.assert_array_equal(ep.commands[0], [queue[1], queue[2], beta_delayed[0]])
+
+
+@pytest.mark.parametrize("mode", ["constant", "periodic"])
+def test_the_observer_estimates_a_known_constant_load_on_its_own_model(mode):
+    """x' = A[p] x + B[p] beta + D[p] + w with a constant w: each update moves the estimate by L (w - d), so after k
+    updates "constant" holds (1 - (1 - L)^k) w in every phase, "periodic" L w in each phase seen once and 0 elsewhere;
+    and the orbit it keeps is a periodic orbit of the model with the estimate added to D."""
+    mpc, obs_dim = controller(design={"disturbance": mode})
+    A, B, D, L = mpc.model.A, mpc.model.B, mpc.model.D, mpc.observer_gain
+    assert mpc.disturbance == mode and not mpc.rate_augmented and mpc.lag is None
+    w = np.array([0.003, -0.002, 0.001, 0.0005])
+    ep, x, k = mpc._episodes, np.zeros(4), 4
+    for step in range(k + 1):
+        beta = mpc._step(ep, observations(x, step, 0.0, obs_dim))[0]
+        x = A[step] @ x + B[step] * beta + D[step] + w
+    if mode == "constant":
+        expected = np.tile((1.0 - (1.0 - L) ** k) * w, (16, 1))
+    else:
+        expected = np.zeros((16, 4))
+        expected[:k] = L * w
+    np.testing.assert_allclose(ep.d[0], expected, rtol=1e-9, atol=1e-15)
+    x_orbit, u_orbit = ep.base_x[0] + ep.orbit_x[0], ep.base_u[0] + ep.orbit_u[0]
+    for q in range(16):
+        np.testing.assert_allclose(x_orbit[(q + 1) % 16], A[q] @ x_orbit[q] + B[q] * u_orbit[q] + D[q] + ep.d[0, q],
+                                   rtol=1e-9, atol=1e-12)
+    assert np.abs(ep.orbit_x).max() > 1e-3  # the load moved the orbit
+
+
+def test_only_the_episodes_whose_free_moves_break_a_limit_go_to_osqp():
+    """Four episodes in one batch step: on the orbit at the reference (the LQR loop's moves are the orbit's, inside
+    every limit: no QP, the move is the orbit's input by hand); 2 m off the reference either way (the free moves
+    exceed the 1.2 rad fin limit: OSQP, bounds only); at a reference past the soft envelope (no move is needed for the inputs, the
+    envelope rows are broken: OSQP). Then one step on the orbit for all three: none needs a QP and the warm starts go;
+the solve-time records name the step and hold plausible durations."""
+    mpc, obs_dim = controller()
+    design = mpc.nominal_design
+    ep = _Episodes([design] * 4, mpc.delay_steps)
+    base_x, base_u = design.orbit.base_x, design.orbit.base_u
+    z_env = mpc.envelope[2]
+    xs = [base_x[0], base_x[0] + [0.0, 0.0, 2.0, 0.0], base_x[0] + [0.0, 0.0, 1.05 * z_env, 0.0],
+          base_x[0] - [0.0, 0.0, 2.0, 0.0]]
+    beta = mpc._step(ep, observations(xs, 0, [0.0, 0.0, 1.05 * z_env, 0.0], obs_dim))
+    assert [len(t) for t in ep.osqp_times] == [0, 1, 1, 1]
+    assert [t[0][0] for t in ep.osqp_times[1:]] == [0, 0, 0]  # the step number
+    assert ep.warm[0] is None and all(w is not None for w in ep.warm[1:])
+    np.testing.assert_allclose(beta[0], base_u[0], rtol=1e-9, atol=1e-12)
+    # 2 m off the target either way: OSQP's moves (1.2238 and -1.2652 rad) clipped to the fin limit
+    np.testing.assert_array_equal(beta[[1, 3]], [mpc.max_bias_angle, -mpc.max_bias_angle])
+    assert np.all(np.isfinite(beta)) and np.all(np.abs(beta) <= mpc.max_bias_angle)
+    assert ep.failures[1] == 0  # the bounds-only QP converges here (the envelope one is cut short)
+    ep.previous = None  # no observer update (episodes 1 and 2 jump back to the orbit): this step checks the warm starts
+    beta = mpc._step(ep, observations([base_x[1]] * 4, 1, 0.0, obs_dim))
+    np.testing.assert_allclose(beta, base_u[1], rtol=1e-9, atol=1e-12)
+    assert [len(t) for t in ep.osqp_times] == [0, 1, 1, 1]
+    assert ep.warm == [None] * 4
+    for i in range(4):
+        stats = ep.solve_time_stats(i)
+        assert stats["steps"] == 2 and stats["osqp_calls"] == (i > 0)
+        assert 0.0 <= stats["median"] < 10.0 and 0.0 <= stats["cpu_median"] < 10.0
+        if i:
+            assert 0.0 <= stats["osqp_cpu_median"] < 10.0
+        assert [s[0] >= 0.0 and s[1] >= 0.0 and s[0] < 10.0 and s[1] < 10.0 for s in ep.shared_times] == [True, True]
+        assert all(0.0 <= c[1] < 10.0 and 0.0 <= c[2] < 10.0 for c in ep.osqp_times[i])
+
+
+def test_a_rate_limited_move_is_the_last_angle_plus_at_most_one_rate_step():
+    """With a 2 rad/s rate limit the input is the change of angle (|dbeta| <= R T): on the orbit (its angle state as
+    the last command) the move is the orbit's next angle, by the orbit's own dynamics; 2 m off the target either way
+    OSQP's change (about 0.0163 rad) is clipped to exactly one rate step, R T = 2 / 128 rad, from the last angle."""
+    mpc, obs_dim = controller(actuator_rate_limit=2.0)
+    design = mpc.nominal_design
+    assert mpc.rate_augmented and mpc.lag is None
+    base_x, step = design.orbit.base_x, 2.0 * mpc.control_period
+    ep = _Episodes([design] * 3, mpc.delay_steps)
+    ep.commands[:, -1] = [base_x[0, -1], 0.0, 0.0]
+    xs = [base_x[0, :4], base_x[0, :4] + [0.0, 0.0, 2.0, 0.0], base_x[0, :4] - [0.0, 0.0, 2.0, 0.0]]
+    beta = mpc._step(ep, observations(xs, 0, 0.0, obs_dim))
+    assert [len(t) for t in ep.osqp_times] == [0, 1, 1]
+    np.testing.assert_allclose(beta[0], base_x[1, -1], rtol=1e-9, atol=1e-12)
+    np.testing.assert_array_equal(np.abs(beta[1:]), [step, step])
+    assert beta[1] == -beta[2]
