@@ -42,7 +42,8 @@ def controller(**env_kwargs):
 
 def test_with_a_delay_the_move_is_the_delay_free_move_at_the_state_propagated_through_the_queued_angles():
     """Delay 2 and a 0.1 s lag: the move equals the delay-free controller's at the state, phase and lag output reached
-    after the two commands in flight, propagated here with the model matrices and the lag's exact sampled formulas."""
+    after the two commands in flight, propagated here with the model matrices, the disturbance estimate and the lag's
+    exact sampled formulas."""
     tau, d = 0.1, 2
     delayed, obs_dim = controller(actuator_delay_steps=d, actuator_time_constant=tau)
     plain, _ = controller(actuator_time_constant=tau)
@@ -53,16 +54,18 @@ def test_with_a_delay_the_move_is_the_delay_free_move_at_the_state_propagated_th
     A, B, D = delayed.model.A, delayed.model.B, delayed.model.D
     x0, p, reference, applied = np.array([0.02, -0.01, 0.3, 0.015]), 5, 0.25, -0.04
     queue = np.array([0.07, -0.05, 0.09])  # [0]: leaves the delay line now, [1], [2]: still in flight, [2] the last
+    estimate = np.outer(np.arange(16) - 7.5, [1e-4, -2e-4, 3e-4, 1e-4])  # a disturbance estimate d[p], per phase
     x, a = x0.copy(), applied
     for j in (1, 2):
+        q = (p + j - 1) % 16
         seen = queue[j] + (a - queue[j]) * gamma
-        x = A[(p + j - 1) % 16] @ x + B[(p + j - 1) % 16] * seen + D[(p + j - 1) % 16]
+        x = A[q] @ x + B[q] * seen + D[q] + estimate[q]
         a = queue[j] + (a - queue[j]) * phi
     ep = delayed._episodes
-    ep.commands[0], ep.applied[0] = queue, applied
+    ep.commands[0], ep.applied[0], ep.d[0] = queue, applied, estimate
     beta_delayed = delayed._step(ep, observations(x0, p, reference, obs_dim))
-    ref = plain._episodes
-    ref.commands[0, -1], ref.applied[0] = queue[-1], a
+    ref = plain._episodes  # the same estimate (the orbit's response to it left at 0 in both)
+    ref.commands[0, -1], ref.applied[0], ref.d[0] = queue[-1], a, estimate
     beta_plain = plain._step(ref, observations(x, (p + d) % 16, reference, obs_dim))
     assert abs(beta_plain[0]) > 1e-3  # not a trivial move
     np.testing.assert_allclose(beta_delayed, beta_plain, rtol=1e-9, atol=1e-12)
@@ -74,7 +77,7 @@ def test_with_a_delay_the_move_is_the_delay_free_move_at_the_state_propagated_th
 def test_the_observer_estimates_a_known_constant_load_on_its_own_model(mode):
     """x' = A[p] x + B[p] beta + D[p] + w with a constant w: each update moves the estimate by L (w - d), so after k
     updates "constant" holds (1 - (1 - L)^k) w in every phase, "periodic" L w in each phase seen once and 0 elsewhere;
-    and the orbit it keeps is a periodic orbit of the model with the estimate added to D."""
+    and the orbit it keeps is a periodic orbit of the model with the estimate added to D, whose input is the move on it."""
     mpc, obs_dim = controller(design={"disturbance": mode})
     A, B, D, L = mpc.model.A, mpc.model.B, mpc.model.D, mpc.observer_gain
     assert mpc.disturbance == mode and not mpc.rate_augmented and mpc.lag is None
@@ -94,43 +97,52 @@ def test_the_observer_estimates_a_known_constant_load_on_its_own_model(mode):
         np.testing.assert_allclose(x_orbit[(q + 1) % 16], A[q] @ x_orbit[q] + B[q] * u_orbit[q] + D[q] + ep.d[0, q],
                                    rtol=1e-9, atol=1e-12)
     assert np.abs(ep.orbit_x).max() > 1e-3  # the load moved the orbit
+    # on that orbit (no observer update: previous cleared) the LQR loop adds nothing: the move is the orbit's input
+    ep.previous = None
+    beta = mpc._step(ep, observations(x_orbit[k + 1], k + 1, 0.0, obs_dim))
+    np.testing.assert_allclose(beta, u_orbit[k + 1], rtol=1e-9, atol=1e-12)
 
 
 def test_only_the_episodes_whose_free_moves_break_a_limit_go_to_osqp():
-    """Four episodes in one batch step: on the orbit at the reference (the LQR loop's moves are the orbit's, inside
+    """Six episodes in one batch step: on the orbit at the reference (the LQR loop's moves are the orbit's, inside
     every limit: no QP, the move is the orbit's input by hand); 2 m off the reference either way (the free moves
     exceed the 1.2 rad fin limit: OSQP, bounds only); at a reference past the soft envelope (no move is needed for the inputs, the
     envelope rows are broken: OSQP). Then one step on the orbit for all three: none needs a QP and the warm starts go;
 the solve-time records name the step and hold plausible durations."""
     mpc, obs_dim = controller()
     design = mpc.nominal_design
-    ep = _Episodes([design] * 4, mpc.delay_steps)
+    ep = _Episodes([design] * 6, mpc.delay_steps)
     base_x, base_u = design.orbit.base_x, design.orbit.base_u
     z_env = mpc.envelope[2]
+    small, over = [0.0, 0.0, 0.05, 0.0], [0.0, 0.0, 0.1, 0.0]
     xs = [base_x[0], base_x[0] + [0.0, 0.0, 2.0, 0.0], base_x[0] + [0.0, 0.0, 1.05 * z_env, 0.0],
-          base_x[0] - [0.0, 0.0, 2.0, 0.0]]
-    beta = mpc._step(ep, observations(xs, 0, [0.0, 0.0, 1.05 * z_env, 0.0], obs_dim))
-    assert [len(t) for t in ep.osqp_times] == [0, 1, 1, 1]
-    assert [t[0][0] for t in ep.osqp_times[1:]] == [0, 0, 0]  # the step number
-    assert ep.warm[0] is None and all(w is not None for w in ep.warm[1:])
+          base_x[0] - [0.0, 0.0, 2.0, 0.0], base_x[0] + small, base_x[0] + over]
+    beta = mpc._step(ep, observations(xs, 0, [0.0, 0.0, 1.05 * z_env, 0.0, 0.0, 0.0], obs_dim))
+    assert [len(t) for t in ep.osqp_times] == [0, 1, 1, 1, 0, 1]
+    assert [t[0][0] for t in ep.osqp_times[1:4] + ep.osqp_times[5:]] == [0, 0, 0, 0]  # the step number
+    assert [w is None for w in ep.warm] == [True, False, False, False, True, False]
     np.testing.assert_allclose(beta[0], base_u[0], rtol=1e-9, atol=1e-12)
+    # 5 cm off: the LQR loop's first move -K[0] dx (0.70 rad) and its later ones inside the limits: no QP; 10 cm: its
+    # first move is 1.39 rad, past the limit, so OSQP runs though the envelope rows hold
+    np.testing.assert_allclose(beta[4], base_u[0] - mpc.gains[0] @ small, rtol=1e-9, atol=1e-12)
+    assert abs(mpc.gains[0] @ over) > mpc.max_bias_angle > abs(mpc.gains[0] @ small)
     # 2 m off the target either way: OSQP's moves (1.2238 and -1.2652 rad) clipped to the fin limit
     np.testing.assert_array_equal(beta[[1, 3]], [mpc.max_bias_angle, -mpc.max_bias_angle])
     assert np.all(np.isfinite(beta)) and np.all(np.abs(beta) <= mpc.max_bias_angle)
-    assert ep.failures[1] == 0  # the bounds-only QP converges here (the envelope one is cut short)
+    assert ep.failures[1] == 0 and ep.failures[5] == 0  # the bounds-only QPs converge here
+    assert np.all(ep.failures >= 0) and ep.failures.sum() <= 3
     ep.previous = None  # no observer update (episodes 1 and 2 jump back to the orbit): this step checks the warm starts
-    beta = mpc._step(ep, observations([base_x[1]] * 4, 1, 0.0, obs_dim))
+    beta = mpc._step(ep, observations([base_x[1]] * 6, 1, 0.0, obs_dim))
     np.testing.assert_allclose(beta, base_u[1], rtol=1e-9, atol=1e-12)
-    assert [len(t) for t in ep.osqp_times] == [0, 1, 1, 1]
-    assert ep.warm == [None] * 4
-    for i in range(4):
+    assert [len(t) for t in ep.osqp_times] == [0, 1, 1, 1, 0, 1]
+    assert ep.warm == [None] * 6
+    # CPU times of a few ms (the bounds leave room for a loaded machine; the process has used > 1 s of CPU by now)
+    assert all(0.0 <= wall < 10.0 and 0.0 <= cpu < 0.5 for wall, cpu in ep.shared_times)
+    for i in range(6):
         stats = ep.solve_time_stats(i)
-        assert stats["steps"] == 2 and stats["osqp_calls"] == (i > 0)
-        assert 0.0 <= stats["median"] < 10.0 and 0.0 <= stats["cpu_median"] < 10.0
-        if i:
-            assert 0.0 <= stats["osqp_cpu_median"] < 10.0
-        assert [s[0] >= 0.0 and s[1] >= 0.0 and s[0] < 10.0 and s[1] < 10.0 for s in ep.shared_times] == [True, True]
-        assert all(0.0 <= c[1] < 10.0 and 0.0 <= c[2] < 10.0 for c in ep.osqp_times[i])
+        assert stats["steps"] == 2 and stats["osqp_calls"] == (i not in (0, 4))
+        assert 0.0 <= stats["median"] < 10.0 and 0.0 <= stats["cpu_median"] < 0.5
+        assert all(0.0 <= wall < 10.0 and 0.0 <= cpu < 0.5 for _, wall, cpu in ep.osqp_times[i])
 
 
 def test_a_rate_limited_move_is_the_last_angle_plus_at_most_one_rate_step():
@@ -141,11 +153,17 @@ def test_a_rate_limited_move_is_the_last_angle_plus_at_most_one_rate_step():
     design = mpc.nominal_design
     assert mpc.rate_augmented and mpc.lag is None
     base_x, step = design.orbit.base_x, 2.0 * mpc.control_period
-    ep = _Episodes([design] * 3, mpc.delay_steps)
-    ep.commands[:, -1] = [base_x[0, -1], 0.0, 0.0]
-    xs = [base_x[0, :4], base_x[0, :4] + [0.0, 0.0, 2.0, 0.0], base_x[0, :4] - [0.0, 0.0, 2.0, 0.0]]
+    ep = _Episodes([design] * 4, mpc.delay_steps)
+    ep.commands[:, -1] = [base_x[0, -1], 0.0, 0.0, base_x[0, -1]]
+    xs = [base_x[0, :4], base_x[0, :4] + [0.0, 0.0, 2.0, 0.0], base_x[0, :4] - [0.0, 0.0, 2.0, 0.0],
+          base_x[0, :4] + [0.0, 0.0, 0.1, 0.0]]
     beta = mpc._step(ep, observations(xs, 0, 0.0, obs_dim))
-    assert [len(t) for t in ep.osqp_times] == [0, 1, 1]
+    # 10 cm off (on the orbit's angle): the LQR loop's first change, 0.029 rad, is past one rate step, its angles
+    # inside the limit: OSQP runs for the rate alone
+    dx = np.array([0.0, 0.0, 0.1, 0.0, 0.0])
+    assert abs(mpc.gains[0] @ dx) > step
+    assert [len(t) for t in ep.osqp_times] == [0, 1, 1, 1]
+    assert abs(beta[3] - base_x[0, -1]) <= step
     np.testing.assert_allclose(beta[0], base_x[1, -1], rtol=1e-9, atol=1e-12)
-    np.testing.assert_array_equal(np.abs(beta[1:]), [step, step])
+    np.testing.assert_array_equal(np.abs(beta[1:3]), [step, step])
     assert beta[1] == -beta[2]
