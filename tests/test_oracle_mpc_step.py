@@ -167,3 +167,29 @@ def test_a_rate_limited_move_is_the_last_angle_plus_at_most_one_rate_step():
     np.testing.assert_allclose(beta[0], base_x[1, -1], rtol=1e-9, atol=1e-12)
     np.testing.assert_array_equal(np.abs(beta[1:3]), [step, step])
     assert beta[1] == -beta[2]
+
+
+@pytest.mark.parametrize("delay", [0, 2])
+def test_a_ramp_reference_is_a_constant_load_on_the_error(delay):
+    """Relative to a reference moving at v (the output does not feed back: A C' = C'), e = x - r C' follows
+    e' = A e + B beta + D - v T C': so the "ramp" MPC's move at (x, r), one step after the reference moved by v T, is the
+    move of a "hold" MPC designed with the known load -v T C' at e and reference 0 (the same commands queued)."""
+    v = 0.1
+    ramp, obs_dim = controller(actuator_delay_steps=delay, design={"reference_model": "ramp"})
+    hold, _ = controller(actuator_delay_steps=delay, design={"reference_model": "hold"})
+    A, B, D, C, T = ramp.model.A, ramp.model.B, ramp.model.D, ramp.model.C, ramp.control_period
+    assert np.array_equal(A[3] @ C, C)
+    x0, r0, p = np.array([0.01, -0.02, 0.31, 0.01]), 0.3, 3
+    ep = ramp._episodes
+    beta0 = ramp._step(ep, observations(x0, p, r0, obs_dim))[0]
+    applied = beta0 if delay == 0 else 0.0  # the command that left the delay line over the step
+    x1, r1 = A[p] @ x0 + B[p] * applied + D[p], r0 + v * T
+    queue = ep.commands.copy()
+    beta_ramp = ramp._step(ep, observations(x1, p + 1, r1, obs_dim))
+    assert np.abs(ep.d).max() < 1e-12  # the observer saw the model exactly
+    design = hold._design_for(hold.nominal_plant, np.tile(-v * T * C, (16, 1)))
+    reference = _Episodes([design], delay)
+    reference.commands[:] = queue
+    beta_hold = hold._step(reference, observations(x1 - r1 * C, p + 1, 0.0, obs_dim))
+    assert abs(beta_hold[0]) > 1e-3 and [len(t) for t in ep.osqp_times + reference.osqp_times] == [0, 0]  # no QP
+    np.testing.assert_allclose(beta_ramp, beta_hold, rtol=1e-8, atol=1e-11)
