@@ -1850,18 +1850,24 @@ def test_condensed_qp_with_an_angle_limit_is_the_constrained_optimum():
     K = periodic_gains(model, P, r)
     rate, angle = 0.5, 0.35
     qp = CondensedQP(model, P, K, Q, r, N, rate, angle, np.array([50.0]), N, 1e-10)
-    p0, dx0, u_orbit = 1, np.array([1.0, 0.1]), np.zeros(N)
     x_orbit = np.zeros((N + 1, 2))
     x_orbit[1:, 1] = 0.05  # the orbit's own angle along the horizon
+    _check_the_angle_limit_binds(qp, model, Q, r, P, np.array([1.0, 0.1]), x_orbit, rate, angle)
+
+
+def _check_the_angle_limit_binds(qp, model, Q, r, P, dx0, x_orbit, rate, angle):
+    """qp.solve from phase 1 equals the brute-force optimum with |dbeta| <= rate and |beta| <= angle on
+    the angle rows (the last state, offset by the orbit's angle x_orbit[1, -1]), and the angle limit binds."""
+    N, p0, index, offset = len(x_orbit) - 1, 1, x_orbit.shape[1] - 1, x_orbit[1, -1]
     rows = [(e, 0.0, -rate, rate) for e in np.eye(N)]
     for k in range(1, N + 1):
-        a, c = _linear_rows_of_state(model, p0, dx0, N, k, 1)
-        rows.append((a, c + 0.05, -angle, angle))
-    expected = _brute_force_qp(model, Q, r, P[(p0 + N) % 2], p0, dx0, rows)
-    du, ok = qp.solve(p0, dx0, x_orbit, u_orbit, None)
+        a, c = _linear_rows_of_state(model, p0, dx0, N, k, index)
+        rows.append((a, c + offset, -angle, angle))
+    expected = _brute_force_qp(model, Q, r, P[(p0 + N) % len(P)], p0, dx0, rows)
+    du, ok = qp.solve(p0, dx0, x_orbit, np.zeros(N), None)
     assert ok
     np.testing.assert_allclose(du, expected, atol=1e-6)
-    angles = _states_along(model, p0, dx0, du)[1:, 1] + 0.05
+    angles = _states_along(model, p0, dx0, du)[1:, index] + offset
     assert np.max(np.abs(angles)) == pytest.approx(angle, abs=1e-6)  # the angle limit binds
 
 

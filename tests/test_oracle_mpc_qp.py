@@ -13,7 +13,7 @@ import pytest
 
 pytest.importorskip("osqp")
 
-from test_mutation_kills import _brute_force_qp, _linear_rows_of_state, _scalar_model, _states_along  # noqa: E402
+from test_mutation_kills import _brute_force_qp, _check_the_angle_limit_binds, _scalar_model  # noqa: E402
 
 from baselines import _mpc_qp  # noqa: E402
 from baselines._mpc_qp import OSQP_SETTINGS, SLACK_LINEAR, CondensedQP  # noqa: E402
@@ -113,20 +113,10 @@ def test_the_angle_rows_bound_the_last_state_of_a_three_state_model(monkeypatch)
     K = periodic_gains(model, P, r)
     rate, angle = 0.5, 0.15
     qp = CondensedQP(model, P, K, Q, r, N, rate, angle, np.array([50.0, 50.0]), N, 1e-10)
-    p0, dx0, u_orbit = 1, np.array([1.0, -0.5, 0.1]), np.zeros(N)
     x_orbit = np.zeros((N + 1, 3))
     x_orbit[1:, 1] = 0.7  # the orbit's velocity: an angle bound read from it instead would be met with other moves
     x_orbit[1:, 2] = 0.05  # the orbit's own angle
-    rows = [(e, 0.0, -rate, rate) for e in np.eye(N)]
-    for k in range(1, N + 1):
-        a, c = _linear_rows_of_state(model, p0, dx0, N, k, 2)
-        rows.append((a, c + 0.05, -angle, angle))
-    expected = _brute_force_qp(model, Q, r, P[(p0 + N) % 2], p0, dx0, rows)
-    du, ok = qp.solve(p0, dx0, x_orbit, u_orbit, None)
-    assert ok
-    np.testing.assert_allclose(du, expected, atol=1e-6)
-    angles = _states_along(model, p0, dx0, du)[1:, 2] + 0.05
-    assert np.max(np.abs(angles)) == pytest.approx(angle, abs=1e-6)  # the angle limit binds
+    _check_the_angle_limit_binds(qp, model, Q, r, P, np.array([1.0, -0.5, 0.1]), x_orbit, rate, angle)
 
 
 @pytest.mark.parametrize("angle", [None, 0.3])

@@ -13,6 +13,17 @@ def _actions(n_envs: int, steps: int) -> np.ndarray:
     return np.random.default_rng(1).uniform(-1, 1, (steps, n_envs, 1)).astype(np.float32)
 
 
+
+def _predicted_angles(model, venv, bias_limit: float) -> list[float]:
+    """The bias angles model.predict commands over one episode of the (stacked) training VecEnv."""
+    obs, betas = venv.reset(), []
+    while True:
+        action = model.predict(obs, deterministic=True)[0]
+        betas.append(float(np.clip(action[0, 0], -1, 1)) * bias_limit)
+        obs, _, done, _ = venv.step(action)
+        if done[0]:
+            return betas
+
 def test_mixed_vec_env_is_its_parts_side_by_side_seeded_as_one():
     """Vehicle i of the mix (seed s) = vehicle i of its part seeded s + (its offset), step for step,
     through the autoresets: the first round(share n) vehicles nominal, the rest realistic."""
@@ -115,14 +126,7 @@ def test_a_mixed_stacked_trial_evaluates_as_it_trained(tmp_path):
     model = PPO.load(path, device="cpu")
     raw, config = make_eval_env(trained)
     policy = SB3Policy(raw, model_path=path, config=config, n_stack=3)
-    venv = training_env(REAL, 1, 7, kwargs, 0.0, 3)
-    obs, betas = venv.reset(), []
-    while True:
-        action = model.predict(obs, deterministic=True)[0]
-        betas.append(float(np.clip(action[0, 0], -1, 1)) * config.bias_limit)
-        obs, _, done, _ = venv.step(action)
-        if done[0]:
-            break
+    betas = _predicted_angles(model, training_env(REAL, 1, 7, kwargs, 0.0, 3), config.bias_limit)
     traj = run_episode(raw, policy, seed=7)
     np.testing.assert_allclose(traj.beta[1::config.repeat][:len(betas)], betas, atol=1e-6)  # one decision every repeat steps
     assert len(betas) == -(-(len(traj.t) - 1) // config.repeat)
@@ -214,14 +218,7 @@ def test_a_sac_trial_on_the_stacked_mix_over_fin_frequencies_trains_and_replays(
     # vector steps at 8, 16, ..., 64 samples; those past learning_starts=16 (6 of them) train twice each
     assert model._n_updates == 2 * (64 // 8 - 16 // 8)
     raw, config = make_eval_env(trained)
-    venv = training_env(real, 1, 7, kwargs, 0.0, 4)
-    obs, betas = venv.reset(), []
-    while True:
-        action = model.predict(obs, deterministic=True)[0]
-        betas.append(float(np.clip(action[0, 0], -1, 1)) * config.bias_limit)
-        obs, _, done, _ = venv.step(action)
-        if done[0]:
-            break
+    betas = _predicted_angles(model, training_env(real, 1, 7, kwargs, 0.0, 4), config.bias_limit)
     traj = run_episode(raw, RLViewPolicy(raw, model_path=path), seed=7)
     np.testing.assert_allclose(traj.beta[1::config.repeat][:len(betas)], betas, atol=1e-6)
     nominal = gym.make("BAUVYaw-v0", observation="state", **SHORT)
