@@ -193,3 +193,51 @@ def test_a_ramp_reference_is_a_constant_load_on_the_error(delay):
     beta_hold = hold._step(reference, observations(x1 - r1 * C, p + 1, 0.0, obs_dim))
     assert abs(beta_hold[0]) > 1e-3 and [len(t) for t in ep.osqp_times + reference.osqp_times] == [0, 0]  # no QP
     np.testing.assert_allclose(beta_ramp, beta_hold, rtol=1e-8, atol=1e-11)
+
+
+def test_osqp_is_handed_the_warm_start_the_envelope_flag_and_its_failures_are_counted():
+    """Two steps of two episodes that need OSQP each time (20 cm off the target: the fin limit alone; a reference past
+    the soft envelope):
+    what `_step` hands each episode's QP, recorded: the first solve starts from the LQR loop's moves
+    (`free_warm_start` of -K-loop moves computed here from the design's free response), the second from the first's
+    shifted solution; the set-up and the solve get the envelope flag of the episode (False, True); and the failure count
+    is the number of solves that returned not ok."""
+    mpc, obs_dim = controller()
+    design = mpc.nominal_design
+    A, B, D = mpc.model.A, mpc.model.B, mpc.model.D
+    base_x, z_env, H = design.orbit.base_x, mpc.envelope[2], design.qp.horizon
+    ep = _Episodes([design] * 2, mpc.delay_steps)
+    records = [{"warm": [], "ok": [], "flags": [], "shifted": []} for _ in range(2)]
+    for qp, rec in zip(ep.qps, records):
+        solve, set_up, shifted = qp.solve, qp.set_up, qp.shifted_warm_start
+
+        def spy_solve(p0, dx0, x_along, u_along, warm, envelope, solve=solve, rec=rec):
+            rec["warm"].append(warm)
+            rec["flags"].append(("solve", envelope))
+            du, ok = solve(p0, dx0, x_along, u_along, warm, envelope)
+            rec["ok"].append(ok)
+            return du, ok
+
+        def spy_set_up(p0, envelope, set_up=set_up, rec=rec):
+            rec["flags"].append(("set_up", envelope))
+            return set_up(p0, envelope)
+
+        def spy_shifted(shifted=shifted, rec=rec):
+            rec["shifted"].append(shifted())
+            return rec["shifted"][-1]
+
+        qp.solve, qp.set_up, qp.shifted_warm_start = spy_solve, spy_set_up, spy_shifted
+    xs = np.array([base_x[0] + [0.0, 0.0, 0.2, 0.0], base_x[0] + [0.0, 0.0, 1.05 * z_env, 0.0]])
+    references = np.array([0.0, 1.05 * z_env])
+    dx0 = xs - references[:, None] * mpc.model.C - base_x[0]
+    beta = mpc._step(ep, observations(xs, 0, references, obs_dim))
+    xs = np.array([A[0] @ x + B[0] * b + D[0] for x, b in zip(xs, beta)])
+    mpc._step(ep, observations(xs, 1, references, obs_dim))
+    for i, rec in enumerate(records):
+        assert len(rec["warm"]) == 2  # OSQP on both steps
+        first = design.qp.spawn().free_warm_start((design.free[0] @ dx0[i])[:H])
+        for got, want in zip(rec["warm"][0], first):
+            np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-15)
+        assert rec["warm"][1] is rec["shifted"][0]
+        assert rec["flags"] == [("set_up", bool(i)), ("solve", bool(i))] * 2
+        assert ep.failures[i] == sum(not ok for ok in rec["ok"])
