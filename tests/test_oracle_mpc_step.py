@@ -241,3 +241,28 @@ def test_osqp_is_handed_the_warm_start_the_envelope_flag_and_its_failures_are_co
         assert rec["warm"][1] is rec["shifted"][0]
         assert rec["flags"] == [("set_up", bool(i)), ("solve", bool(i))] * 2
         assert ep.failures[i] == sum(not ok for ok in rec["ok"])
+
+
+def test_at_the_margins_of_the_limits_the_checks_add_the_free_moves_to_the_orbit():
+    """Two episodes whose LQR-loop moves keep every limit only because the checks add them to the orbit's values (a
+    sign error would break one): above the target by 99.9 % of the largest offset whose moves u_k + f_k stay inside the
+    fin limit (computed here from the design's free response; u_k - f_k would not); and 5 cm above (nearer the surface
+    than) a reference 0.03 % inside the soft envelope, whose predicted return to the reference stays inside it (the orbit
+    minus that return would leave it). Neither needs OSQP; the moves are the LQR loop's first ones."""
+    mpc, obs_dim = controller()
+    design = mpc.nominal_design
+    qp, H, M, z_env = design.qp, design.qp.horizon, mpc.max_bias_angle, mpc.envelope[2]
+    base_x, base_u = design.orbit.base_x, design.orbit.base_u
+    e = np.array([0.0, 0.0, 1.0, 0.0])
+    f = (design.free[0] @ e)[:H]  # the free moves per m of z offset
+    u = base_u[np.arange(H) % 16]
+    # the offsets dz < 0 with |u + f dz| <= M for every k
+    largest = max((-M - u[k]) / f[k] if f[k] > 0 else (M - u[k]) / f[k] for k in range(H))
+    dz = 0.999 * largest
+    assert dz < 0 and np.all(np.abs(u + f * dz) <= M) and np.any(np.abs(u - f * dz) > M)
+    reference = (1.0 - 3e-4) * z_env - base_x[0, 2]
+    xs = [base_x[0] + dz * e, base_x[0] + (reference - 0.05) * e]
+    ep = _Episodes([design] * 2, mpc.delay_steps)
+    beta = mpc._step(ep, observations(xs, 0, [0.0, reference], obs_dim))
+    assert [len(t) for t in ep.osqp_times] == [0, 0]
+    np.testing.assert_allclose(beta, [u[0] + f[0] * dz, u[0] - 0.05 * f[0]], rtol=1e-9, atol=1e-12)
