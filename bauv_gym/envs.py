@@ -103,11 +103,6 @@ def _choice(name: str, value: str, valid: tuple[str, ...]) -> str:
     return value
 
 
-def _plain(value: Any) -> Any:
-    """A numpy real scalar as the Python number it holds (its message then reads 1.5, not np.float64(1.5)); others as given."""
-    return value.item() if isinstance(value, (np.floating, np.integer)) else value
-
-
 def _target_range(value: Any, default: tuple[float, float], limit: float, output: str) -> tuple[float, float]:
     """(low, high) of the set-point draw: finite, low <= high, inside the safe envelope |output| <= limit."""
     if value is None:
@@ -601,7 +596,7 @@ class BAUVEnv(gym.Env):
             raise ValueError(f"unknown reset option(s) {sorted(unknown)}; valid keys are {RESET_OPTIONS}")
         plane, n = self.spec_plane, len(rngs)
         drawn_target, drawn_scale = draw_episode(rngs, self.target_range, self.fin_uncertainty, self.randomization)
-        target = np.full(n, checked_number("target", _plain(options["target"]))) if "target" in options else drawn_target
+        target = np.full(n, checked_number("target", options["target"])) if "target" in options else drawn_target
         check_in_envelope("target", target[:1], (plane.state_names[plane.output_index],), self._envelope[plane.output_index : plane.output_index + 1])
         self._warn_if_reference_too_fast(float(target[np.argmax(np.abs(target))]))  # (drawn targets lie in the checked target_range)
         if "fin_scale" in options:

@@ -252,11 +252,11 @@ def bootstrap_ci(values, statistic: Callable[[np.ndarray], float] = np.mean, con
                               rng=np.random.default_rng(seed))
         low, high = np.percentile(res.bootstrap_distribution, [(100 - 100 * confidence) / 2, (100 + 100 * confidence) / 2])
         return Interval(float(low), float(high))
-    for method in ("BCa", "percentile"):
+    for kind in ("BCa", "percentile"):  # BCa, falling back to percentile where BCa is undefined
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore")  # BCa on a near-degenerate sample warns, then we fall back
             res = stats.bootstrap((x,), statistic, vectorized=vectorized, confidence_level=confidence,
-                                  n_resamples=n_resamples, method=method, rng=np.random.default_rng(seed))
+                                  n_resamples=n_resamples, method=kind, rng=np.random.default_rng(seed))
         low, high = float(res.confidence_interval.low), float(res.confidence_interval.high)
         if math.isfinite(low) and math.isfinite(high):
             return Interval(low, high)

@@ -71,10 +71,10 @@ class ResidualConfig(RLConfig):
 
 def _positive_angle(name: str, value: Any, high: float = math.inf) -> float:
     """`value` as a float in (0, `high`] rad (`high` = inf: finite), by :func:`~bauv_gym.validation.checked_number`
-    (a NumPy bool refused as a bool); the ValueError names the value and the open-below range."""
+    (bools, NumPy's too, refused); the ValueError names the value and the open-below range."""
     text = f"{name}={value!r} is not valid; it must lie in (0, {'inf)' if high == math.inf else f'{high}]'} rad"
     try:
-        number = checked_number(name, bool(value) if isinstance(value, np.bool_) else value, 0.0, high)
+        number = checked_number(name, value, 0.0, high)
     except ValueError:
         raise ValueError(text) from None
     if number == 0:
