@@ -2,9 +2,18 @@
 
 from __future__ import annotations
 
+import os
 import re
+import time
 
 from benchmarks import atomic
+
+
+def wall_and_load(started: float, load_start: float) -> str:
+    """"<wall> s wall, load average <start> at the start and <now> at the end (<n> cores)": a doc stamp's run
+    conditions, from the run's `time.time()` and 1-minute load average at its start."""
+    return (f"{time.time() - started:.0f} s wall, load average {load_start:.1f} at the start and "
+            f"{os.getloadavg()[0]:.1f} at the end ({os.cpu_count()} cores)")
 
 
 def write_section(path: str, begin: str, end: str, section: str, anchor: str | None = None) -> None:

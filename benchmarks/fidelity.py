@@ -259,8 +259,7 @@ def main(argv: list[str] | None = None) -> str:
     started, load_start = time.time(), os.getloadavg()[0]
     run = {"loads": lambda: loads_section(QUICK_EPISODE_S if args.quick else EPISODE_S)}
     body = "\n".join(run.get(s, SECTIONS[s])() for s in args.chosen)
-    stamp = (f"`{command}`, {run_stamp()}: sections {', '.join(args.chosen)} in {time.time() - started:.0f} s wall, "
-             f"load average {load_start:.1f} at the start and {os.getloadavg()[0]:.1f} at the end ({os.cpu_count()} cores).")
+    stamp = f"`{command}`, {run_stamp()}: sections {', '.join(args.chosen)} in {docs_section.wall_and_load(started, load_start)}."
     text = f"{stamp}\n\n{body}"
     print(text)
     if args.write_docs:

@@ -561,8 +561,7 @@ def write_reports(out: str, results: list[Result], cases: list[Case], episode_s:
     evidence = "" if quick else "\n" + trap_evidence()
     floquet = "".join(f"* {r.case_id}: {', '.join(f'{k} = {v:.5g}' for k, v in r.extra.items())}\n" for r in results if r.extra)
     stamp = (f"{command}, {run_stamp()}: {len(results)} runs{' and the design checks' if evidence else ''} in "
-             f"{time.time() - started:.0f} s wall, load average {load_start:.1f} at the start and "
-             f"{os.getloadavg()[0]:.1f} at the end ({os.cpu_count()} cores)")
+             f"{docs_section.wall_and_load(started, load_start)}")
     header = (f"{stamp}.\n\n"
               f"Episode {episode_s:g} s; e_ss = max |e| over the last {STEADY_S:g} s "
               f"(m for dive, deg for yaw), which includes the lag behind a reference still moving at the end; "
