@@ -1,6 +1,6 @@
 """Training curve of a staged PPO run: every stage's evaluation returns on one axis.
 
-    python -m agents.curves agents/models/dive
+    python -m agents.curves agents/records/dive-1seed
 
 Reads `<dir>/stages/stage*.json` (each a copy of one stage's train.json, in order) and writes
 `<dir>/curve.png`. Stages may use different learner rewards (`reward_kind`), so each stage is drawn
@@ -68,5 +68,5 @@ def plot_stages(folder: str) -> str:
 
 
 if __name__ == "__main__":
-    for folder in sys.argv[1:] or ["agents/models/dive", "agents/models/yaw"]:
+    for folder in sys.argv[1:] or ["agents/records/dive-1seed", "agents/records/yaw-1seed"]:
         print(plot_stages(folder))

@@ -3,9 +3,9 @@
 agents/README.md's per-seed tables of the shipped multi-seed models are each seed's `trial.json` and
 `evaluation.json` (agents.tune) with the IQM row of the folder's `summary.md` (agents.aggregate, via
 agents.recipe); docs/rl.md's multi-seed table is the same `summary.md`; the stage table is the
-`stages/stage<k>.json` records of agents.train. Nothing is recomputed: the committed files are read
-and formatted at the precision the docs give, so a model folder re-shipped without its table (or a
-table edited by hand) fails here.
+one-seed models' `agents/records/<model>-1seed/stages/stage<k>.json` records of agents.train.
+Nothing is recomputed: the committed files are read and formatted at the precision the docs give,
+so a model folder re-shipped without its table (or a table edited by hand) fails here.
 """
 
 from __future__ import annotations
@@ -119,13 +119,13 @@ def test_the_stage_table_copies_the_stage_records():
     assert table[0] == ["model", "stage", "command", "wall time", "steps (cumulative)"]
     expected, model = [], None
     for row in table[2:]:
-        model = row[0].strip("`").split("/")[-1] if row[0] else model
-        record = _json("agents", "models", model, "stages", f"stage{row[1]}.json")
+        model = row[0].strip("`") if row[0] else model
+        record = _json("agents", *model.split("/"), "stages", f"stage{row[1]}.json")
         expected.append([row[0], row[1], f"`{record['command']}`", f"{record['wall_time_s'] / 60:.1f} min",
                          f"{record['timesteps']:,}"])
     assert table[2:] == expected
-    assert [(r[0], r[1]) for r in table[2:]] == [("`models/dive`", "1"), ("", "2"), ("", "3"),
-                                                 ("`models/yaw`", "1"), ("", "2"), ("", "3")]
+    assert [(r[0], r[1]) for r in table[2:]] == [("`records/dive-1seed`", "1"), ("", "2"), ("", "3"),
+                                                 ("`records/yaw-1seed`", "1"), ("", "2"), ("", "3")]
 
 
 # docs/rl.md's realistic-training table condenses agents/README.md's screening table: row -> (plane, variant prefix)

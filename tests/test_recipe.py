@@ -45,7 +45,10 @@ def test_recipe_stages_are_the_recorded_runs(name, tmp_path):
         assert bool(as_run["args"].get("init_model")) == (k > 1)  # each stage continues the previous one
         assert as_run["timesteps"] > previous_steps and stage["recorded_timesteps"] == as_run["timesteps"]
         previous_steps = as_run["timesteps"]
-        stand_in = os.path.join(ROOT, recipe["model"], "model.zip") if k > 1 else None  # --init-model must exist
+        stand_in = None
+        if k > 1:  # --init-model must name a file (the one-seed models themselves are no longer shipped)
+            stand_in = str(tmp_path / f"stage{k - 1}.zip")
+            open(stand_in, "w").close()
         args = parse_args(train_argv(stage["args"], str(tmp_path / f"stage{k}"), stand_in))
         parsed = {key: list(v) if isinstance(v, tuple) else v for key, v in dataclasses.asdict(args).items()}
         assert {key: parsed[key] for key in stage["args"]} == stage["args"]
