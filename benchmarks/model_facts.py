@@ -3,7 +3,8 @@ preset's reasoning: the linearised plants' eigenvalues, transfer functions and z
 2.3), the fin ripple at beta = 0 and the fin load's gain in beta (eq. 2.7, sec. 2.2), the depth
 ripple the ripple causes, and the G_c reference's largest rate (sec. 4.6); and the plant figures
 docs/controllers.md's design checks quote (ch. 3's C B and n_c zeros, ch. 6's d* and Sylvester
-condition on the nominal sampled model; ch. 4's f_b harmonics and servoregulator design radii).
+condition on the nominal sampled model; ch. 4's f_b harmonics and servoregulator design radii and time constants;
+the disturbance of the realistic dive episode its MPC section names).
 
     python -m benchmarks.model_facts
 """
@@ -130,20 +131,36 @@ def servo_facts() -> list[str]:
         at_125 = plant.with_fins(plant.fins.scaled(1.25))
         unstable = [periodic_loop_radius(at_125, period, design_servo(plant, period, 2, thesis["r"], 1.0, q, 0.5))
                     for q in (5e3, 1e4)]
-        slow = design_servo(plant, period, 2, 0.1, 1.0, 3e3, 0.5)
-        radius = max(periodic_loop_radius(plant.with_fins(plant.fins.scaled(c)), period, slow) for c in (0.75, 1.0, 1.25))
+        slowest = [-1.0 / (freq * math.log(max(periodic_loop_radius(plant.with_fins(plant.fins.scaled(c)), period,
+                                                                      design_servo(plant, period, 2, r, 1.0, 3e3, 0.5))
+                                               for c in (0.75, 1.0, 1.25)))) for r in (0.1, 1.0)]
+        k0_slowest = -period / math.log(np.abs(k0.closed_loop_poles).max())  # |z| = exp(-T / tau)
         lines.append(f"servo dive {freq:g} Hz: k=0 thesis weights: fastest digital pole |z| = {np.abs(k0.closed_loop_poles).min():.2g}, "
+                     f"slowest time constant {k0_slowest:.2f} s, "
                      f"the continuous gain on the ZOH design model: max |z| = {emulated_radius:.3g}; "
                      f"k=2 thesis weights, continuous LQR: fastest pole "
                      f"{continuous.real.min():.0f} rad/s; k=2 r=1e-4 at fin scale 1.25: Floquet radius {unstable[0]:.3g} "
                      f"(q_internal 5e3), {unstable[1]:.3g} (1e4); k=2 r=0.1 q_internal=3e3: slowest Floquet time constant "
-                     f"{-1.0 / (freq * math.log(radius)):.0f} s (fin scales 0.75-1.25)")
+                     f"{slowest[0]:.0f} s, r=1 q_internal=3e3: {slowest[1]:.0f} s (fin scales 0.75-1.25)")
     return lines
+
+
+def realistic_draw() -> str:
+    """The disturbance benchmarks.tracks' first realistic dive episode draws (seed REALISTIC_SEED, the first realistic fin
+    frequency, as benchmarks.mpc_check builds it): the episode docs/controllers.md's MPC section names as still lost."""
+    from benchmarks.tracks import REALISTIC_FIN_FREQUENCIES, REALISTIC_SEED
+
+    f = REALISTIC_FIN_FREQUENCIES[0]
+    env = gym.make("BAUVDive-v0", observation="state", fin_frequency=f, episode_duration=60.0, realism="realistic").unwrapped
+    env.reset(seed=REALISTIC_SEED)
+    d = env.true_disturbance
+    return (f"realistic dive, seed {REALISTIC_SEED}, {f:g} Hz: heave load F_0 {d.force:+.2f} N, wave amplitude A_F {d.wave_force:.2f} N, "
+            f"pitch moment M_0 {d.moment:+.3f} N m, wave moment A_M {d.wave_moment:.3f} N m")
 
 
 def main() -> None:
     for line in (*linear_facts(), *fin_facts(), depth_ripple(), reference_rate(), *design_facts(), fin_gain_harmonics(),
-                 *servo_facts()):
+                 *servo_facts(), realistic_draw()):
         print(line)
 
 

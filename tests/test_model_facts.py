@@ -92,3 +92,17 @@ def test_the_servo_traps_quote_the_command():
             f"{radii[0][1]:.0f} / {radii[1][1]:.0f})") in page
     slow = [_number(line, "slowest Floquet time constant") for line in (six, eight)]
     assert f"({slow[0]:.0f}-{slow[1]:.0f} s)" in page
+    slower = [_number(line, "r=1 q_internal=3e3:") for line in (six, eight)]
+    assert min(slower) > max(slow) and f"r = 1 / q_internal = 3e3 slower ({slower[0]:.0f}-{slower[1]:.0f} s)" in page
+    k0 = {f"{_number(line, 'slowest time constant'):.2f}" for line in (six, eight)}
+    assert len(k0) == 1 and f"(slowest\n   closed-loop time constant {k0.pop()} s at 6 and 8 Hz)" in page
+
+
+def test_the_lost_realistic_episode_is_the_drawn_one():
+    """docs/controllers.md's MPC section: the lost realistic dive episode's heave load and wave, as the command draws them."""
+    with open(os.path.join(ROOT, "docs", "controllers.md"), encoding="utf-8") as handle:
+        page = handle.read()
+    line = model_facts.realistic_draw()
+    assert line.startswith("realistic dive, seed 920000, 6 Hz:"), line
+    force, wave = _number(line, "heave load F_0"), _number(line, "wave amplitude A_F")
+    assert f"seed\n920000, 6 Hz, a {force:+.2f} N heave load with an {wave:.2f} N wave" in page
