@@ -220,3 +220,27 @@ def test_the_oracle_designs_its_episode_on_the_true_plant_and_load_and_copies_st
     assert twin._episodes.commands.shape == (1, delay + 1) and not twin._episodes.commands.any()
     oracle.act(obs)
     assert oracle.solve_time_stats()["steps"] == 2
+
+
+def test_the_generic_batch_resets_each_oracle_copy_on_its_vehicles_true_plant_and_load():
+    """`_reset_member` (reached through baselines.base.BatchPolicy, not MPCBatch): copy i of the oracle is designed on
+    vehicle i's true plant with its drawn load, and its episode state has the env's delay line."""
+    from baselines._periodic_lq import known_load_forcing, periodic_model
+    from baselines.base import BatchPolicy
+
+    kwargs = dict(observation="state", episode_duration=1.0, realism="realistic")
+    oracle = make_controller("mpc-oracle", gym.make("BAUVDive-v0", **kwargs), horizon_periods=1)
+    vector_env = gym.make_vec("BAUVDive-v0", num_envs=2, **kwargs)
+    vector_env.reset(seed=[21, 22])
+    batch = BatchPolicy(oracle, 2)
+    batch.reset(vector_env)
+    base, T = vector_env.unwrapped, oracle.control_period
+    for i, member in enumerate(batch._members):
+        plant = base.true_plants[i]
+        truth, load = periodic_model(plant, T), known_load_forcing(plant, T, base.true_disturbances[i])
+        assert np.abs(load).max() > 1e-5
+        np.testing.assert_allclose(member.model.B, truth.B, rtol=1e-12)
+        np.testing.assert_allclose(member.model.D, truth.D + load, rtol=1e-12, atol=1e-18)
+        assert member._episodes.designs[0].model is member.model and member.qp is member._episodes.designs[0].qp
+        assert member._episodes.commands.shape == (1, oracle.delay_steps + 1) and oracle.delay_steps > 0
+    assert batch._members[0].model.B.tobytes() != batch._members[1].model.B.tobytes()
