@@ -21,6 +21,7 @@ import ctypes.util
 import inspect
 import os
 import types
+import warnings
 from typing import Any, Callable, NamedTuple
 
 import numpy as np
@@ -227,14 +228,33 @@ def _threaded(func, lib: dict[str, Any], *bound) -> Callable:
     numba's threads, and a caller that takes the second from PARALLEL_MIN_VEHICLES vehicles on with more than one thread.
     nrt=False: no reference counting (each array or settings tuple handed to an inlined function cost atomic increments
     and decrements, about 150 ns a vehicle for the observation alone); the kernels allocate nothing."""
-    serial = _compiled(func, nrt=False, **lib)
-    parallel = _compiled(func, parallel=True, nrt=False, prange=numba.prange, **lib)
+    serial = _bound(_compiled(func, nrt=False, **lib), func, bound)
+    parallel = _bound(_compiled(func, parallel=True, nrt=False, prange=numba.prange, **lib), func, bound)
 
     def step(x, *args):
         kernel = parallel if x.shape[1] >= PARALLEL_MIN_VEHICLES and numba.get_num_threads() > 1 else serial
-        return kernel(*bound, x, *args)
+        if not kernel.signatures:  # the first call compiles: numba's note on the bound function, see _bound
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", numba.core.errors.NumbaExperimentalFeatureWarning)
+                return kernel(x, *args)
+        return kernel(x, *args)
 
     return step
+
+
+def _bound(kernel, func, bound: tuple) -> Callable:
+    """`kernel` (compiled `func`) with its first len(bound) arguments fixed to `bound` (compiled functions) inside compiled code:
+    a dispatcher handed over from Python is typed anew every call (about 7 us, against ~1 us for all the arrays). The
+    wrapper hands it on as the same dispatcher type, so `kernel` compiles for the signature a Python caller gives it; numba
+    notes ("first-class function type is experimental") that compiled code names a function other than to call it."""
+    if not bound:
+        return kernel
+    params = list(inspect.signature(func).parameters)[len(bound):]
+    names = [f"bound_{i}" for i in range(len(bound))]
+    namespace: dict[str, Any] = {"kernel": kernel, **dict(zip(names, bound))}
+    source = f"def step({', '.join(params)}):\n    return kernel({', '.join(names + params)})\n"
+    exec(source, namespace)  # noqa: S102 - fixed template
+    return numba.njit(namespace["step"], _nrt=False)
 
 
 def vector_step_kernel(derivatives, jit: bool | None = None) -> Callable:

@@ -24,7 +24,9 @@ Semantics, as SB3's own VecEnvs:
   per-step cost does not grow with the info. ``last_infos`` holds the raw vector env's info (dict of
   arrays) of the last control step for every vehicle. Wrap in ``VecMonitor`` for episode statistics.
 - Cost: the vector env's info dict is built only for a control step that ends an episode, and the
-  last; ended vehicles restart in one batched call that observes only them.
+  last; a plain id's action is checked once a repeat; a vehicle whose episode ends within the repeat
+  is held (the vector env's `hold`: not drawn again) until the agent step ends, and ended vehicles
+  restart, each episode drawn once, in one batched call that observes only them.
 - Seeding: ``seed(s)`` then ``reset()`` seeds vehicle i with ``s + i``, as ``DummyVecEnv``.
 
 Residual ids (``BAUVDiveResidualRL-v0`` ..., :mod:`bauv_gym.residual`) work the same way; their base
@@ -157,12 +159,12 @@ class BAUVVecEnv(VecEnv):
         active, all_active = np.ones(n, dtype=bool), True
         raw_obs = self._raw_obs
         ended_infos: dict[int, dict[str, Any]] = {}
-        restarted: dict[int, Any] = {}  # vehicle -> its generator's state before the vector env restarted it
+        held = None if base is not None else venv._checked(command)  # plain ids: the repeat's one angle, checked once
         for j in range(repeat):
-            if not all_active:
-                restarted.update({int(i): _generator_state(venv, i) for i in np.flatnonzero(~active) if int(i) not in restarted})
-            # the info as rows: its dict (vector env `_infos`) is built only for a control step that ends an episode, and the last
-            obs, reward, term, trunc, rows = venv._step_rows(self._control_angle(command))
+            # the info as rows: its dict (vector env `_infos`) is built only for a control step that ends an episode, and the
+            # last; vehicles whose episode ended earlier in this repeat are held (not drawn again: restarted below, once)
+            commands = held if held is not None else venv._checked(self._control_angle(command))
+            obs, reward, term, trunc, rows = venv._step_commands(commands, None if all_active else ~active)
             info = None
             if all_active:
                 env_reward += reward
@@ -199,7 +201,7 @@ class BAUVVecEnv(VecEnv):
             features = self._features(raw_obs, self._error_integral)
         else:
             ended = np.flatnonzero(dones)
-            first_obs = self._restart(ended, restarted)
+            first_obs = self._restart(ended)
             if base is None:  # the ended vehicles' last and first features in one call
                 both = self._features(np.concatenate([raw_obs, first_obs[ended]]),
                                       np.concatenate([self._error_integral, np.zeros(len(ended), dtype=np.float32)]))
@@ -221,11 +223,9 @@ class BAUVVecEnv(VecEnv):
         self._raw_obs = raw_obs
         return features, rewards, dones, infos
 
-    def _restart(self, ended: np.ndarray, restarted: dict[int, Any]) -> np.ndarray:
+    def _restart(self, ended: np.ndarray) -> np.ndarray:
         """New episodes for vehicles `ended` (indices): (N, d) raw observations whose rows `ended` are their first ones."""
         venv = self.vector_env
-        for i, state in restarted.items():  # the vector env already drew their next episode: draw the same one again, now
-            _set_generator_state(venv, i, state)
         venv._restart(ended, [None] * self.num_envs, {})
         first_obs = np.empty((self.num_envs,) + venv.single_observation_space.shape, dtype=np.float32)
         venv._observe(first_obs, ended)
@@ -254,18 +254,6 @@ class BAUVVecEnv(VecEnv):
 
     def get_images(self) -> Sequence[np.ndarray | None]:
         return [None for _ in range(self.num_envs)]
-
-
-def _generator_state(venv: BAUVVectorEnv, i: int) -> Any:
-    """The state of vehicle i's generator. The native vector env restarts a vehicle on the control
-    step after its episode ends; within an action repeat that draw comes early, so it is undone
-    (this state restored) and made again when the agent step ends. Needs the vector env's per-vehicle
-    generators (`_rngs`); tests/test_sb3_vecenv.py checks the result against single envs."""
-    return venv._rngs[i].bit_generator.state
-
-
-def _set_generator_state(venv: BAUVVectorEnv, i: int, state: Any) -> None:
-    venv._rngs[i].bit_generator.state = state
 
 
 def make_vec_env(env_id: str = "BAUVDiveRL-v0", n_envs: int = 64, seed: int | None = None, monitor: bool = True, **kwargs: Any) -> VecEnv:

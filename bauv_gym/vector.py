@@ -188,16 +188,29 @@ class BAUVVectorEnv(VectorEnv):
         obs, reward, terminated, truncated, info = self._step_rows(actions)
         return obs, reward, terminated, truncated, self._infos(info)
 
-    def _step_rows(self, actions):
+    def _step_rows(self, actions, hold: np.ndarray | None = None):
         """`step` with the info as its rows (stepping.INFO_ROWS, (rows, N)) instead of the dict: `_infos(rows)` right after
         gives the dict `step` returns. bauv_gym.sb3 builds it only for the control steps it reads (the dict is about a sixth
-        of a 64-vehicle step's time)."""
+        of a 64-vehicle step's time). `hold` ((N,) bool): vehicles the caller restarts itself (bauv_gym.sb3: an episode that
+        ended within an action repeat); they are stepped as an autoresetting vehicle is, action ignored, but not drawn
+        again (their generators are untouched), and their outputs mean nothing."""
+        self._require_reset()
+        return self._step_commands(self._checked(actions), hold)
+
+    def _require_reset(self) -> None:
         if self._needs_reset:
             raise RuntimeError("call reset() before step()")
+
+    def _checked(self, actions) -> np.ndarray:
+        """The actions as `_step_commands` takes them: (N,) float bias angles, checked (envs.checked_actions)."""
+        return checked_actions(actions, self.num_envs, self.template.max_bias_angle)[:, 0]
+
+    def _step_commands(self, commands: np.ndarray, hold: np.ndarray | None = None):
+        """`_step_rows` from commands already checked (`_checked`): bauv_gym.sb3 checks an action repeat's once."""
+        self._require_reset()
         t = self.template
         n = self.num_envs
-        resetting = self._autoreset
-        commands = checked_actions(actions, n, t.max_bias_angle)[:, 0]
+        resetting = self._autoreset if hold is None else self._autoreset | hold
         k = self._step_index
         loads, column = self._stage_loads(k)
         B_table, D_table = self._linear_tables(k)
@@ -218,8 +231,9 @@ class BAUVVectorEnv(VectorEnv):
             if refill.size:
                 self._refill_noise(refill)
                 self._observe(obs, refill)
-        if resetting.any():
-            indices = np.flatnonzero(resetting)
+        drawn = resetting if hold is None else resetting & ~hold
+        if drawn.any():
+            indices = np.flatnonzero(drawn)
             self._reset_envs(indices, [None] * len(indices), {})
             reward[indices] = 0.0
             flags[:, indices] = False

@@ -1,0 +1,82 @@
+"""The per-step savings of the SB3 VecEnv (issue 10): a held vehicle is not drawn again, an ended episode is drawn once,
+the compiled kernels get their rates bound inside compiled code. The numbers themselves: tests/test_sb3_vecenv.py
+(bit for bit against DummyVecEnv) and tests/test_vector.py (compiled = numpy path)."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+import bauv_gym  # noqa: F401
+from bauv_gym import accel
+from bauv_gym.vector import BAUVDiveVectorEnv
+
+
+def _generator_states(venv):
+    return [rng.bit_generator.state["state"]["state"] for rng in venv._rngs]
+
+
+def test_a_held_vehicle_is_stepped_but_not_drawn_again():
+    venv = BAUVDiveVectorEnv(num_envs=3, episode_duration=1.0)
+    venv.reset(seed=3)
+    venv._autoreset[:] = [True, True, False]  # vehicles 0 and 1 ended on the last step; the caller restarts 1 itself
+    hold = np.array([False, True, False])
+    before, target = _generator_states(venv), venv.target
+    steps = venv._step_index.copy()
+    venv._step_commands(venv._checked(np.full((3, 1), 0.1)), hold)
+    after = _generator_states(venv)
+    assert after[0] != before[0] and after[1:] == before[1:]  # vehicle 0 autoreset (a draw); 1 held; 2 stepped
+    assert venv.target[1] == target[1] and venv._step_index[1] == steps[1] + 1 and venv._step_index[0] == 0
+    np.testing.assert_array_equal(venv._clipped_actions, 0)
+    assert not venv._autoreset[0]
+
+
+def test_step_rows_is_checked_commands_stepped():
+    one, two = BAUVDiveVectorEnv(num_envs=2), BAUVDiveVectorEnv(num_envs=2)
+    one.reset(seed=1)
+    two.reset(seed=1)
+    actions = np.array([[0.2], [-5.0]])  # the second is clipped (counted)
+    for a, b in zip(one._step_rows(actions), two._step_commands(two._checked(actions))):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(one._clipped_actions, [0, 1])
+    with pytest.raises(ValueError, match="not finite"):
+        two._checked(np.array([[np.nan], [0.0]]))
+    with pytest.raises(RuntimeError, match="reset"):
+        BAUVDiveVectorEnv(num_envs=2)._step_commands(np.zeros(2))
+
+
+def test_an_episode_that_ends_within_the_repeat_is_drawn_once(monkeypatch):
+    pytest.importorskip("stable_baselines3")
+    from bauv_gym.sb3 import BAUVVecEnv
+
+    venv = BAUVVecEnv("BAUVDiveRL-v0", num_envs=4, seed=2, repeat=8, bias_limit=1.0)
+    venv.reset()
+    draws = []
+    reset_envs = venv.vector_env._reset_envs
+    monkeypatch.setattr(venv.vector_env, "_reset_envs", lambda indices, *a: (draws.extend(int(i) for i in indices), reset_envs(indices, *a)))
+    mid_repeat = 0
+    for _ in range(40):
+        _, _, dones, infos = venv.step(np.ones((4, 1), dtype=np.float32))  # full fin: out of the envelope within seconds
+        ended = [i for i in range(4) if dones[i]]
+        mid_repeat += sum(infos[i]["env_steps"] < 8 for i in ended)
+        assert sorted(draws) == ended  # one draw per ended episode, made when the agent step ends
+        draws.clear()
+    assert mid_repeat >= 2, mid_repeat
+
+
+def _scale_all(f, x, out):
+    for i in range(x.shape[1]):
+        out[i] = f(x[0, i])
+
+
+@pytest.mark.skipif(not accel.JIT_ENABLED, reason="numba not installed or disabled")
+def test_bound_kernel_calls_the_bound_function_quietly():
+    import numba
+
+    double = numba.njit(lambda v: 2.0 * v)
+    step = accel._threaded(_scale_all, {}, double)
+    out = np.zeros(3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the first call compiles: numba's first-class-function note stays inside
+        step(np.array([[1.0, 2.0, 3.5]]), out)
+    np.testing.assert_array_equal(out, [2.0, 4.0, 7.0])
