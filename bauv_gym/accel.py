@@ -231,13 +231,17 @@ def _threaded(func, lib: dict[str, Any], *bound) -> Callable:
     serial = _bound(_compiled(func, nrt=False, **lib), func, bound)
     parallel = _bound(_compiled(func, parallel=True, nrt=False, prange=numba.prange, **lib), func, bound)
 
+    called: set[int] = set()  # ids of the kernels called before (a dispatcher's `signatures` costs ~20 us, more than a step of 64)
+
     def step(x, *args):
         kernel = parallel if x.shape[1] >= PARALLEL_MIN_VEHICLES and numba.get_num_threads() > 1 else serial
-        if not kernel.signatures:  # the first call compiles: numba's note on the bound function, see _bound
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", numba.core.errors.NumbaExperimentalFeatureWarning)
-                return kernel(x, *args)
-        return kernel(x, *args)
+        if id(kernel) in called:
+            return kernel(x, *args)
+        with warnings.catch_warnings():  # the first call compiles: numba's note on the bound function, see _bound
+            warnings.simplefilter("ignore", numba.core.errors.NumbaExperimentalFeatureWarning)
+            result = kernel(x, *args)
+        called.add(id(kernel))
+        return result
 
     return step
 
