@@ -244,3 +244,14 @@ def test_the_generic_batch_resets_each_oracle_copy_on_its_vehicles_true_plant_an
         assert member._episodes.designs[0].model is member.model and member.qp is member._episodes.designs[0].qp
         assert member._episodes.commands.shape == (1, oracle.delay_steps + 1) and oracle.delay_steps > 0
     assert batch._members[0].model.B.tobytes() != batch._members[1].model.B.tobytes()
+
+
+def test_an_oracle_with_no_drawn_disturbance_at_the_nominal_fins_reuses_the_nominal_design():
+    """No disturbance drawn (thesis env) and fin scale 1: the episode's design is the nominal one from the cache, not a
+    second design with a zero load."""
+    env = dive(episode_duration=1.0)
+    oracle = make_controller("mpc-oracle", env, horizon_periods=1)
+    env.reset(seed=0, options={"fin_scale": 1.0})
+    assert env.unwrapped.true_disturbance is None
+    oracle.reset()
+    assert oracle._episodes.designs[0] is oracle.nominal_design and len(oracle._designs) == 1
