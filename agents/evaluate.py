@@ -1,6 +1,7 @@
 """Evaluate a saved SB3 model on the env it was trained on, with the benchmark's evaluator.
 
-    python -m agents.evaluate agents/models/dive/model.zip --episodes 10 --fin-frequency 8
+    python -m agents.evaluate agents/models/dive/model.zip --episodes 20 --seed 500 --fin-uncertainty 0   # its trial's validation
+    python -m agents.evaluate runs/dive/model.zip --episodes 10 --fin-frequency 8   # an agents.train run (its train.json)
     python -m agents.evaluate logs/sac/BAUVDiveRL-v0_1/BAUVDiveRL-v0.zip          # an RL Zoo run
     python -m agents.evaluate model.zip --env-id BAUVYawRL-v0 --algo sac          # any SB3 zip
 

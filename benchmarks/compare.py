@@ -11,9 +11,10 @@ realistic (`realism="realistic"`). Every policy runs the same cases, seeds and d
 track; >= 100 episodes per (policy, plane, track) by default. Per metric: mean and median with 95 %
 bootstrap CIs; failure rate with a Wilson 95 % interval; CVaR of the worst 10 % steady RMS errors;
 a ranking per track by return and by steady RMS that says where CIs overlap. A multi-seed agent
-(`ppo-rl`: agents/models/{dive,yaw}-rl, stock PPO over 5 training seeds) runs every case with every
-seed's model: its per-episode row is the shipped (median) seed's episodes, and a table per track gives
-the interquartile mean over seeds with rliable's 95 % stratified-bootstrap CI (agents.aggregate).
+(`ppo`: agents/models/{dive,yaw}, agents.train's staged PPO over 5 training seeds; `ppo-rl`:
+agents/models/{dive,yaw}-rl, stock PPO over 5 training seeds) runs every case with every seed's model:
+its per-episode row is the shipped (median) seed's episodes, and a table per track gives the
+interquartile mean over seeds with rliable's 95 % stratified-bootstrap CI (agents.aggregate).
 
 Writes compare.md, compare.csv (one row per episode), compare.json (settings, git commit, seeds,
 aggregates, episodes) and figures (precision_effort.png, rms_steady.png, trajectories*.png).
@@ -52,18 +53,22 @@ from .compare_report import (DOCS_PATH, FIGURES_DIR, README_PATH, aggregate, mar
                              seed_aggregate, write_readme_section)
 from .tracks import ENV_IDS, TRACKS  # noqa: E402
 
-MODEL_DIRS = {"BAUVDive-v0": "dive", "BAUVYaw-v0": "yaw"}  # under --models
+# agents.train's staged PPO (agents/recipes/{dive,yaw}.json) over 5 training seeds on the RL ids with its agent view
+# (agents/recipes/{dive,yaw}-seeds.json) under --models
+MODEL_DIRS = {"BAUVDive-v0": "dive", "BAUVYaw-v0": "yaw"}
 # multi-seed agents (agents/recipes/{dive,yaw}-rl.json, stock PPO on the RL ids over 5 training seeds) under --models
 SEED_MODEL_DIRS = {"BAUVDive-v0": "dive-rl", "BAUVYaw-v0": "yaw-rl"}
 # PPO trained for the realistic track (agents/recipes/yaw-rl-realistic.json: nominal and realistic vehicles, 6 / 8 Hz,
 # frame stack; 5 seeds; yaw only); each multi-seed agent's controller -> its folders under --models
-SEED_AGENTS = {"ppo-rl": SEED_MODEL_DIRS, "ppo-rl-realistic": {"BAUVYaw-v0": "yaw-rl-realistic"}}
+SEED_AGENTS = {"ppo": MODEL_DIRS, "ppo-rl": SEED_MODEL_DIRS, "ppo-rl-realistic": {"BAUVYaw-v0": "yaw-rl-realistic"}}
+SEED_AGENT_TRAINING = {"ppo": "agents.train's staged PPO on the RL id's agent view", "ppo-rl": "stock PPO on the RL id",
+                       "ppo-rl-realistic": "PPO on the realistic RL id's mix"}  # the observes column
 
 
 @dataclass(frozen=True)
 class PolicySpec:
     label: str
-    controller: str  # baselines name, or "ppo"
+    controller: str  # baselines name, or a multi-seed agent (SEED_AGENTS)
     design: tuple[tuple[str, object], ...] = ()
     env_ids: tuple[str, ...] = ENV_IDS
     default: bool = True  # in the run unless --policies names others
@@ -72,7 +77,7 @@ class PolicySpec:
     reference: bool = False  # thesis (or default) settings of a controller that has a tuned row: shown, ranked through its tuned row
     # (track, k): on that track only the first k cases of each env configuration (a documented subset, for cost)
     subset: tuple[tuple[str, int], ...] = ()
-    # a multi-seed agent (SEED_MODEL_DIRS): every training seed runs every case; the tables show the shipped
+    # a multi-seed agent (SEED_AGENTS): every training seed runs every case; the tables show the shipped
     # (median) seed's episodes and the IQM over seeds (compare_report.seed_aggregate). train_seed: one seed's job
     seeds: bool = False
     train_seed: int | None = None
@@ -92,7 +97,7 @@ POLICIES = (
     PolicySpec("adaptive-yaw tuned", "adaptive-yaw", env_ids=("BAUVYaw-v0",), tuned_row="adaptive-yaw"),
     PolicySpec("servo k=0 tuned", "servo", tuned_row="servo k=0"),
     PolicySpec("servo k=2 tuned", "servo", tuned_row="servo k=2"),
-    PolicySpec("ppo", "ppo"),
+    PolicySpec("ppo", "ppo", seeds=True),
     PolicySpec("ppo-rl", "ppo-rl", seeds=True),
     PolicySpec("ppo-rl realistic", "ppo-rl-realistic", env_ids=("BAUVYaw-v0",), seeds=True),
     # realistic track: OSQP runs on most steps (the rate limit binds under sensor noise), 2-4 s of controller
@@ -124,12 +129,7 @@ def make_policy(spec: PolicySpec, env, case: tracks.Case, models_dir: str):
     """The policy designed for `env` (cached per process and env configuration); ValueError when not available."""
     key = (spec, case.env_id, case.fin_frequency, case.env_kwargs, TUNED_FOR[case.track] if spec.tuned_row else None)
     if key not in _POLICY_CACHE:
-        if spec.controller == "ppo":
-            from agents.policy import PPOPolicy
-
-            path = os.path.join(models_dir, MODEL_DIRS[case.env_id], "model.zip")
-            _POLICY_CACHE[key] = PPOPolicy(env, model_path=path)
-        elif spec.controller in SEED_AGENTS:
+        if spec.controller in SEED_AGENTS:
             from agents.seeds import RLViewPolicy, seed_models
 
             models = seed_models(os.path.join(models_dir, SEED_AGENTS[spec.controller][case.env_id]))
@@ -144,7 +144,7 @@ def make_policy(spec: PolicySpec, env, case: tracks.Case, models_dir: str):
 
 
 def observation_mode(spec: PolicySpec) -> str:
-    if spec.controller in ("ppo", *SEED_AGENTS):
+    if spec.controller in SEED_AGENTS:
         return "state"
     from baselines import controller_class
 
@@ -225,9 +225,8 @@ def run_job(job: tuple[PolicySpec, list[tracks.Case], str, str]) -> list[dict]:
         observes = policy.observes + (f"; design tuned on the validation split of the {TUNED_FOR[case.track]} track "
                                       "(baselines/tuned.py)" if spec.tuned_row else "")
         if spec.seeds:
-            observes += (("; stock PPO on the RL id" if spec.controller == "ppo-rl" else "; PPO on the realistic RL id's mix")
-                         + ", one model per training seed: the tables show the shipped (median) "
-                         "seed's episodes, the IQM over seeds its own table")
+            observes += (f"; {SEED_AGENT_TRAINING[spec.controller]}, one model per training seed: the tables show the "
+                         "shipped (median) seed's episodes, the IQM over seeds its own table")
         row.update(target=traj.target, fin_scale=float(np.mean(traj.fin_scale)), observes=observes)
         row.update(episode_metrics(traj, base.spec_plane.name, base.control_period, base.episode_duration))
         row.update(effort_metrics(traj, base.control_period, base.fin_frequency, base.episode_duration))
@@ -296,7 +295,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                              "(default); single: one gym.make env, episode after episode (the same numbers, slower)")
     parser.add_argument("--policies", type=_policy_name, nargs="+", default=None,
                         help="policy labels or controller names (default: all)")
-    parser.add_argument("--models", default="agents/models", help="folder with dive/ and yaw/ PPO models (and the multi-seed dive-rl/, yaw-rl/)")
+    parser.add_argument("--models", default="agents/models", help="folder of the multi-seed agents (dive/, yaw/, dive-rl/, yaw-rl/, yaw-rl-realistic/)")
     parser.add_argument("--episode-duration", type=cli.number(0, low_open=True), default=None,
                         help="seconds, > 0 (default: the env's 60 s)")
     parser.add_argument("--write-docs", action="store_true",

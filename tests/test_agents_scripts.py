@@ -132,12 +132,17 @@ def test_evaluate_command(trained, capsys, monkeypatch):
     assert math.isfinite(steady) and "rms_error_steady: mean nan" not in out
 
 
-def test_compare_writes_table_csv_json_and_plots(trained, tmp_path):
-    from benchmarks.compare import main
+def test_compare_writes_table_csv_json_and_plots(tmp_path):
+    from test_compare_seeds import write_seed_folder
 
+    from benchmarks.compare import MODEL_DIRS, main
+
+    models = tmp_path / "models"
+    for env_id, sub in MODEL_DIRS.items():  # the `ppo` row is a multi-seed agent (agents/recipes/*-seeds.json): one seed here
+        write_seed_folder(str(models / sub), seeds=(0,), shipped=0, env_id=env_id.replace("-v0", "RL-v0"))
     out = tmp_path / "compare"
     assert main(["--out", str(out), "--track", "nominal", "--draws", "1", "--fin-frequencies", "8", "--policies", "zero", "ppo",
-                 "--models", str(trained), "--episode-duration", "21", "--workers", "1"]) == 0
+                 "--models", str(models), "--episode-duration", "21", "--workers", "1"]) == 0
     data = json.loads((out / "compare.json").read_text())
     episodes = data["episodes"]
     assert len(episodes) == 2 * 4 * 2  # 2 envs x (3 fixed + 1 draw) x 2 policies

@@ -20,15 +20,31 @@ OPTIONS = {
     "BAUVDive-v0": [None, {"target": -1.5}, {"fin_scale": np.full((9, 4), 0.8)}, {"initial_state": (0.0, 0.0, 0.5, 0.0)}],
     "BAUVYaw-v0": [None, {"target": math.radians(-10.0)}, {"fin_scale": 1.2}, {"initial_state": (0.0, 0.1, 0.0, 0.0, 0.0)}],
 }
+# the shipped (median) seed of benchmarks.compare's `ppo` row (agents/recipes/{dive,yaw}-seeds.json), run as it runs them
 MODELS = {"BAUVDive-v0": "agents/models/dive/model.zip", "BAUVYaw-v0": "agents/models/yaw/model.zip"}
 
 
 def _policy(name: str, env, design: dict):
     if name == "ppo":
-        from agents.policy import PPOPolicy
+        from agents.seeds import RLViewPolicy
 
-        return PPOPolicy(env, model_path=MODELS[env.unwrapped.spec.id])
+        return RLViewPolicy(env, model_path=MODELS[env.unwrapped.spec.id])
     return make_controller(name, env, **design)
+
+
+def _agents_train_model(folder) -> str:
+    """An untrained PPO of agents.train's agent view with the train.json fields agents.policy.PPOPolicy reads."""
+    import json
+
+    from stable_baselines3 import PPO
+
+    from agents.train import Args, make_agent_env
+
+    args = Args(episode_duration=2.0)
+    path = str(folder / "model.zip")
+    PPO("MlpPolicy", make_agent_env("BAUVDive-v0", args, 8.0), n_steps=32, batch_size=32, device="cpu").save(path)
+    (folder / "train.json").write_text(json.dumps({"args": {"repeat": args.repeat, "bias_limit": args.bias_limit}}))
+    return path
 
 
 def _metrics(traj, base) -> dict:
@@ -85,7 +101,7 @@ def test_batch_with_early_ends_keeps_each_episode_apart():
     assert [t.episode_return for t in batched] == pytest.approx([t.episode_return for t in singles], rel=1e-12)
 
 
-def test_batch_policy_checks_its_input():
+def test_batch_policy_checks_its_input(tmp_path):
     env = gym.make("BAUVDive-v0", observation="state")
     batch = make_controller("servo", env, k=0).batch(3)
     with pytest.raises(ValueError, match=r"shape \(3, 9\)"):
@@ -95,14 +111,14 @@ def test_batch_policy_checks_its_input():
     from agents.policy import PPOPolicy
 
     with pytest.raises(ValueError, match="n=0"):
-        PPOPolicy(env, model_path=MODELS["BAUVDive-v0"]).batch(0)  # its own batch class, the same check
+        PPOPolicy(env, model_path=_agents_train_model(tmp_path)).batch(0)  # its own batch class, the same check
     with pytest.raises(ValueError, match="3 seeds and 3 options for a vector env of num_envs=2"):
         run_episodes(gym.make_vec("BAUVDive-v0", num_envs=2, observation="state"), make_controller("servo", env, k=0),
                      [1, 2, 3], [None] * 3)
 
 
 def test_numpy_actor_matches_sb3_predict():
-    """The float64 network of PPOPolicy gives SB3's deterministic action to float32 precision."""
+    """The float64 network of PPOPolicy and RLViewPolicy gives SB3's deterministic action to float32 precision."""
     from stable_baselines3 import PPO
 
     from agents.policy import NumpyActor

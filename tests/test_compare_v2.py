@@ -137,10 +137,11 @@ def test_a_tiny_run_of_each_track(track, tmp_path):
     assert {e["track"] for e in episodes} == {track}
     policies = {e["policy"] for e in episodes}
     assert policies == {"zero", "servo k=0 (ch4/5)", "servo k=2 (ch4/5)", "servo k=0 tuned", "servo k=2 tuned", "ppo"}
-    # every policy on the same cases, seeds and draws
-    cases = {p: sorted((e["env_id"], e["case"], e["seed"], e["target"], e["fin_scale"]) for e in episodes if e["policy"] == p)
-             for p in policies}
-    assert len({json.dumps(v) for v in cases.values()}) == 1
+    # every policy (every training seed of the multi-seed `ppo`) on the same cases, seeds and draws
+    cases = {}
+    for e in episodes:
+        cases.setdefault((e["policy"], e.get("train_seed")), []).append((e["env_id"], e["case"], e["seed"], e["target"], e["fin_scale"]))
+    assert len({json.dumps(sorted(v)) for v in cases.values()}) == 1 and len({s for p, s in cases if p == "ppo"}) == 5
     agg = data["aggregates"][0]
     assert {"failure_ci", "cvar10_rms_error_steady", "metrics"} <= set(agg)
     assert {"mean_ci", "median_ci"} <= set(agg["metrics"]["rms_beta_rate"])

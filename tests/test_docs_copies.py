@@ -19,6 +19,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MODELS = os.path.join(ROOT, "agents", "models")
 # model folder -> (the text just above its per-seed table in agents/README.md, the steady RMS unit)
 PER_SEED = {
+    "dive": ("`models/dive` (steady RMS error in m):", "m"),
+    "yaw": ("`models/yaw` (steady RMS error in rad):", "rad"),
     "yaw-rl": ("`models/yaw-rl` (steady RMS error in rad):", "rad"),
     "dive-rl": ("`models/dive-rl` (steady RMS error in m):", "m"),
     "yaw-rl-realistic": ("20 realistic episodes at 8 Hz, seeds 500-519; the IQM row is", "rad"),
@@ -112,6 +114,18 @@ def test_the_rl_page_quotes_the_multi_seed_summaries():
         assert row[2] == summary["reached 5 %"]
         assert row[3] == "0 / 20 every seed" and per_seed["failed_per_seed"] == [0.0] * len(per_seed["seeds"])
         assert row[4].split(" (")[0] == f"{summary['steady RMS (median of episodes)']} {unit}"
+
+
+def test_the_rl_page_quotes_the_staged_seed_summaries():
+    """docs/rl.md's table of the `ppo` row's agents (agents.train's stages over five seeds): their summary.md rows."""
+    table = table_after(_read("docs", "rl.md"), "staged agents' `summary.md`, per-seed tables in agents/README.md):")
+    assert table[0] == ["model", "seeds", "return (raw env), IQM [95 % CI]", "reached 5 %, IQM [95 % CI]",
+                        "failed, IQM [95 % CI]", "median RMS(output - set point), last 20 s, IQM [95 % CI]", "median seed"]
+    assert [row[0] for row in table[2:]] == ["`models/dive`", "`models/yaw`"]
+    for row, (model, unit) in zip(table[2:], (("dive", "m"), ("yaw", "rad"))):
+        summary = summary_row(model)
+        assert row[1:] == [summary["seeds"], summary["return IQM [95 % CI]"], summary["reached 5 %"], summary["failed"],
+                           f"{summary['steady RMS (median of episodes)']} {unit}", summary["median seed"].split(" (")[0]]
 
 
 def test_the_stage_table_copies_the_stage_records():

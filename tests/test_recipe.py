@@ -10,20 +10,30 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-RECIPES = {"dive": "agents/recipes/dive.json", "yaw": "agents/recipes/yaw.json"}  # staged (agents.train) recipes
+# staged (agents.train) recipes of the one-seed models, no longer shipped (their records: agents/records/<name>-1seed/)
+RECIPES = {"dive": "agents/recipes/dive.json", "yaw": "agents/recipes/yaw.json"}
 TUNE_RECIPES = {"dive-rl": "agents/recipes/dive-rl.json", "yaw-rl": "agents/recipes/yaw-rl.json",
                 "yaw-rl-realistic": "agents/recipes/yaw-rl-realistic.json"}  # agents.tune, 5 seeds
+SEED_RECIPES = {"dive": "agents/recipes/dive-seeds.json", "yaw": "agents/recipes/yaw-seeds.json"}  # RECIPES over 5 seeds
 TINY = ["total_timesteps=256", "n_envs=1", "subproc=false", "n_steps=128", "batch_size=64", "n_epochs=1",
         "eval_freq=128", "n_eval_episodes=1", "checkpoint_freq=128", "episode_duration=2.0"]
 
 
 def test_every_shipped_model_has_a_recipe():
+    """Each folder under agents/models is the `model` of exactly one recipe (two recipes of one folder would replace
+    each other's model on --install); the one-seed recipes install elsewhere (agents/models/<name>-1seed)."""
     shipped = sorted(d for d in os.listdir(os.path.join(ROOT, "agents", "models"))
                      if os.path.isfile(os.path.join(ROOT, "agents", "models", d, "model.zip")))
-    assert shipped == sorted({**RECIPES, **TUNE_RECIPES})
-    for name, path in {**RECIPES, **TUNE_RECIPES}.items():
-        with open(os.path.join(ROOT, path)) as fh:
-            assert json.load(fh)["model"] == f"agents/models/{name}"
+    assert shipped == sorted({**SEED_RECIPES, **TUNE_RECIPES})
+    folders = {}
+    for name in sorted(os.listdir(os.path.join(ROOT, "agents", "recipes"))):
+        with open(os.path.join(ROOT, "agents", "recipes", name)) as fh:
+            folders.setdefault(json.load(fh)["model"], []).append(f"agents/recipes/{name}")
+    for name in shipped:
+        assert folders[f"agents/models/{name}"] == [{**SEED_RECIPES, **TUNE_RECIPES}[name]]
+    assert all(len(recipes) == 1 for recipes in folders.values()), folders
+    for name, path in RECIPES.items():
+        assert folders[f"agents/models/{name}-1seed"] == [path] and f"{name}-1seed" not in shipped
 
 
 @pytest.mark.parametrize("name", sorted(RECIPES))
