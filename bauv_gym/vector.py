@@ -188,14 +188,12 @@ class BAUVVectorEnv(VectorEnv):
         obs, reward, terminated, truncated, info = self._step_rows(actions)
         return obs, reward, terminated, truncated, self._infos(info)
 
-    def _step_rows(self, actions, hold: np.ndarray | None = None):
+    def _step_rows(self, actions):
         """`step` with the info as its rows (stepping.INFO_ROWS, (rows, N)) instead of the dict: `_infos(rows)` right after
         gives the dict `step` returns. bauv_gym.sb3 builds it only for the control steps it reads (the dict is about a sixth
-        of a 64-vehicle step's time). `hold` ((N,) bool): vehicles the caller restarts itself (bauv_gym.sb3: an episode that
-        ended within an action repeat); they are stepped as an autoresetting vehicle is, action ignored, but not drawn
-        again (their generators are untouched), and their outputs mean nothing."""
+        of a 64-vehicle step's time)."""
         self._require_reset()
-        return self._step_commands(self._checked(actions), hold)
+        return self._step_commands(self._checked(actions))
 
     def _require_reset(self) -> None:
         if self._needs_reset:
@@ -206,7 +204,10 @@ class BAUVVectorEnv(VectorEnv):
         return checked_actions(actions, self.num_envs, self.template.max_bias_angle)[:, 0]
 
     def _step_commands(self, commands: np.ndarray, hold: np.ndarray | None = None):
-        """`_step_rows` from commands already checked (`_checked`): bauv_gym.sb3 checks an action repeat's once."""
+        """`_step_rows` from commands already checked (`_checked`): bauv_gym.sb3 checks an action repeat's once. `hold`
+        ((N,) bool): vehicles the caller restarts itself (bauv_gym.sb3: an episode that ended within an action repeat);
+        they are stepped as an autoresetting vehicle is, action ignored, but not drawn again (their generators are
+        untouched), and their outputs mean nothing."""
         self._require_reset()
         t = self.template
         n = self.num_envs
