@@ -4,6 +4,10 @@ nominal episodes (fin scale 1) that reach the set point and stay within 5 % (flo
 
     python -m agents.acceptance --env-id BAUVDiveRL-v0 --total-timesteps 300000 --n-envs 4 --episodes 20
     python -m agents.acceptance --algo sac --env-id BAUVDiveRL-v0 --total-timesteps 200000 --n-envs 1 --episodes 20
+    python -m agents.acceptance --algo sac --env-id BAUVDiveRL-v0 --env-kwargs repeat=16 --total-timesteps 200000 --n-envs 1
+
+--env-kwargs are keyword arguments of the id (``gym.make(env_id, **kwargs)``, e.g. the RL view's
+``repeat``), used for training and for the evaluation's replay alike.
 
 The model is `algorithm_class(algo)("MlpPolicy", venv, seed=seed)`: nothing but SB3's defaults
 (for SAC, one gradient step per `venv.step`, so --n-envs 1 is SB3's stock setting).
@@ -27,15 +31,18 @@ import numpy as np
 
 from benchmarks import atomic, cli
 
-def evaluate(model_path: str, algo: str, env_id: str, episodes: int, seed: int, **env_kwargs) -> tuple[list[dict], int]:
+from .tune import _assignment
+
+def evaluate(model_path: str, algo: str, env_id: str, episodes: int, seed: int, trained_kwargs: dict | None = None,
+             **env_kwargs) -> tuple[list[dict], int]:
     """(the benchmark's metrics (bauv_gym.evaluation) of `episodes` episodes of the saved model on the
-    raw env under `env_id`, seeds seed, seed + 1, ...; the model's training steps); the RL view
-    replayed by agents.sb3_policy."""
+    raw env under `env_id` with the kwargs it was trained with (`trained_kwargs`) and `env_kwargs`,
+    seeds seed, seed + 1, ...; the model's training steps); the RL view replayed by agents.sb3_policy."""
     from bauv_gym.evaluation import episode_metrics, run_episode
 
     from .sb3_policy import SB3Policy, TrainedEnv, make_eval_env
 
-    env, config = make_eval_env(TrainedEnv(env_id), **env_kwargs)
+    env, config = make_eval_env(TrainedEnv(env_id, dict(trained_kwargs or {})), **env_kwargs)
     policy = SB3Policy(env, model_path=model_path, config=config, algo=algo)
     rows = []
     for i in range(episodes):
@@ -51,6 +58,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="stable-baselines3 algorithm, with its default hyperparameters")
     parser.add_argument("--env-id", default="BAUVDiveRL-v0")
     parser.add_argument("--total-timesteps", type=cli.number(1, integer=True), default=300_000)
+    parser.add_argument("--env-kwargs", nargs="+", type=_assignment, default=[], metavar="NAME=VALUE",
+                        help="keyword arguments of the id for training and evaluation (e.g. repeat=16)")
     parser.add_argument("--n-envs", type=cli.number(1, integer=True), default=4)
     parser.add_argument("--episodes", type=cli.number(1, integer=True), default=20)
     parser.add_argument("--seed", type=cli.number(0, 2**31 - 1, integer=True), default=0)
@@ -59,6 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default="", help="folder for model.zip and acceptance.json (optional)")
     parser.add_argument("--force", action="store_true", help="replace what a non-empty --out holds")
     args = parser.parse_args(argv)
+    env_kwargs = dict(args.env_kwargs)
 
     if args.out:
         cli.check_out_folder(parser, args.out, args.force, in_place=True)
@@ -73,13 +83,14 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as scratch:
         model_path, wall = args.load or os.path.join(scratch, "model.zip"), math.nan
         if not args.load:
-            venv = make_vec_env(args.env_id, n_envs=args.n_envs, seed=args.seed)
+            venv = make_vec_env(args.env_id, n_envs=args.n_envs, seed=args.seed, **env_kwargs)
             model = algorithm_class(args.algo)("MlpPolicy", venv, seed=args.seed, device="cpu", verbose=0)  # stock hyperparameters
             start = time.perf_counter()
             model.learn(total_timesteps=args.total_timesteps)
             wall = time.perf_counter() - start
             model.save(model_path)
-        rows, timesteps = evaluate(model_path, args.algo, args.env_id, args.episodes, args.eval_seed, fin_uncertainty=0.0)
+        rows, timesteps = evaluate(model_path, args.algo, args.env_id, args.episodes, args.eval_seed, env_kwargs,
+                                   fin_uncertainty=0.0)
         if args.out and not args.load:
             with atomic.atomic_path(os.path.join(args.out, "model.zip")) as tmp:
                 shutil.copyfile(model_path, tmp)
