@@ -2,6 +2,7 @@
 
     python -m benchmarks.realism_check --episodes 20 --out results/realism_check.json
     python -m benchmarks.realism_check --ablation --episodes 5 --out results/realism_ablation.json
+    python -m benchmarks.realism_check --write-docs            # also docs/model.md, between its markers
 
 The same seeds (and hence set points, fin scales and, on the realistic env, the same actuator,
 sensor, disturbance and start-state draws) for every policy; 60 s episodes at 8 Hz. Prints one
@@ -12,6 +13,9 @@ intervals and held-out conditions is `benchmarks.compare`.
 --ablation switches on one part of the preset at a time (the delay, the rate limit, the lag, the
 sensor noise, the sensor bias, the constant load, the wave, the current, the start offsets) and
 prints each policy's failure rate per part: which feature breaks which controller.
+
+--write-docs (every policy) writes the report, below the command and its run's commit, date, wall
+time and load, between docs/model.md's realism_check (or realism_check-ablation) markers.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import shlex
 import sys
 import time
 import warnings
@@ -29,7 +34,7 @@ import numpy as np
 
 import bauv_gym  # noqa: F401  (registration)
 from bauv_gym.evaluation import episode_metrics, run_episode
-from benchmarks import atomic, cli
+from benchmarks import atomic, cli, docs_section
 
 SEED_BASE = 880_000  # far from the training and validation seeds of agents/train.py
 POLICIES = {  # label: (controller name, design kwargs, planes)
@@ -42,6 +47,11 @@ POLICIES = {  # label: (controller name, design kwargs, planes)
 }
 ENV_IDS = {"dive": "BAUVDive-v0", "yaw": "BAUVYaw-v0"}
 REALISMS = ("thesis", "realistic")
+DOCS_PATH = "docs/model.md"
+MARKERS = {False: ("<!-- realism_check:begin (written by python -m benchmarks.realism_check --write-docs) -->",
+                   "<!-- realism_check:end -->"),
+           True: ("<!-- realism_check-ablation:begin (written by python -m benchmarks.realism_check --ablation --write-docs) -->",
+                  "<!-- realism_check-ablation:end -->")}  # --ablation: the key
 
 
 def ablation_parts(plane: str) -> dict[str, dict]:
@@ -136,25 +146,39 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default="results/realism_check.json")
     parser.add_argument("--force", action="store_true", help="replace an existing --out other than the default")
     parser.add_argument("--ablation", action="store_true", help="one part of the preset at a time: failure rate per part")
+    parser.add_argument("--write-docs", action="store_true",
+                        help=f"also write the report into {DOCS_PATH} between its markers (every policy: not with a --policies subset)")
     args = parser.parse_args(argv)
     labels = [p.strip() for p in args.policies.split(",") if p.strip()]
     unknown = [p for p in labels if p not in POLICIES]
     if unknown or not labels:
         parser.error(f"--policies {args.policies!r}: unknown {unknown}; valid names are {tuple(POLICIES)}")
+    if args.write_docs and sorted(set(labels)) != sorted(POLICIES):
+        parser.error(f"--write-docs replaces {DOCS_PATH}'s whole table: every policy must run, not --policies {args.policies!r}")
     cli.check_out_file(parser, args.out, args.force, default="results/realism_check.json")
     jobs = [(label, plane, realism, args.episodes, args.models_dir)
             for label in labels for plane in POLICIES[label][2]
             for realism in (ablation_parts(plane) if args.ablation else REALISMS)]
-    started = time.perf_counter()
-    with ProcessPoolExecutor(args.workers) as pool:
-        rows = [row for result in pool.map(run_job, jobs) for row in result["rows"]]
+    command = shlex.join(["python", "-m", "benchmarks.realism_check", *(sys.argv[1:] if argv is None else argv)])
+    started, clock, load_start = time.perf_counter(), time.time(), os.getloadavg()[0]
+    if args.workers == 1:  # in this process
+        rows = [row for job in jobs for row in run_job(job)["rows"]]
+    else:
+        with ProcessPoolExecutor(args.workers) as pool:
+            rows = [row for result in pool.map(run_job, jobs) for row in result["rows"]]
     table = _ablation_table if args.ablation else _table
     report = "\n\n".join(table(rows, plane) for plane in ("dive", "yaw"))
     wall = time.perf_counter() - started
-    atomic.write_json(args.out, {"command": "python -m benchmarks.realism_check " + " ".join(sys.argv[1:] if argv is None else argv),
-                                 "episodes": args.episodes, "seed_base": SEED_BASE, "wall_s": wall, "rows": rows, "report": report})
+    atomic.write_json(args.out, {"command": command, "episodes": args.episodes, "seed_base": SEED_BASE, "wall_s": wall,
+                                 "rows": rows, "report": report})
     print(report)
     print(f"\n{len(rows)} episodes in {wall:.0f} s; rows in {args.out}")
+    if args.write_docs:
+        from benchmarks.reproduce import run_stamp
+
+        stamp = f"`{command}`, {run_stamp()}: {len(rows)} episodes in {docs_section.wall_and_load(clock, load_start)}."
+        docs_section.write_section(DOCS_PATH, *MARKERS[args.ablation], f"{stamp}\n\n{report}")
+        print(f"wrote {DOCS_PATH} (between its {'realism_check-ablation' if args.ablation else 'realism_check'} markers)")
     return 0
 
 
