@@ -62,6 +62,27 @@ def section_problems(section: str, ablation: bool) -> list[str]:
     return problems
 
 
+@pytest.mark.parametrize("ablation", [False, True], ids=["preset", "ablation"])
+def test_the_docs_sections_are_full_runs_of_the_command(ablation):
+    from pathlib import Path
+
+    page = (Path(__file__).resolve().parents[1] / realism_check.DOCS_PATH).read_text(encoding="utf-8")
+    section = _section(page, ablation)
+    assert section_problems(section, ablation) == [] and "uncommitted" not in section.split("\n", 1)[0]
+
+
+def test_the_section_check_finds_each_kind_of_change():
+    from pathlib import Path
+
+    page = (Path(__file__).resolve().parents[1] / realism_check.DOCS_PATH).read_text(encoding="utf-8")
+    section = _section(page, False)
+    for changed in (section.replace("| mpc |", "| mpc2 |", 1), section.replace(" | failed |", " | lost |", 1),
+                    section.replace("--write-docs", "", 1), section.replace("| servo k=0 | ", "| servo k=0 | 1 | ", 1),
+                    section.rsplit("\n\n", 1)[0]):
+        assert changed != section and section_problems(changed, False)
+    assert section_problems(section, True)  # the preset's section is not the ablation's
+
+
 def _fake_job(job):
     """realism_check.run_job's rows without running an episode: policy i fails on env setting j iff (i + j) is odd."""
     label, plane, realism, episodes, _ = job
