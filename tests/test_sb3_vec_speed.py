@@ -23,12 +23,30 @@ def test_a_held_vehicle_is_stepped_but_not_drawn_again():
     hold = np.array([False, True, False])
     before, target = _generator_states(venv), venv.target
     steps = venv._step_index.copy()
-    venv._step_commands(venv._checked(np.full((3, 1), 0.1)), hold)
+    venv._step_commands(venv._checked(np.array([[5.0], [5.0], [0.1]])), hold)  # 5 rad: clipped, were it used
     after = _generator_states(venv)
     assert after[0] != before[0] and after[1:] == before[1:]  # vehicle 0 autoreset (a draw); 1 held; 2 stepped
     assert venv.target[1] == target[1] and venv._step_index[1] == steps[1] + 1 and venv._step_index[0] == 0
-    np.testing.assert_array_equal(venv._clipped_actions, 0)
+    np.testing.assert_array_equal(venv._clipped_actions, 0)  # the actions of 0 and 1 are ignored, not clipped and counted
     assert not venv._autoreset[0]
+
+
+def test_a_held_vehicle_draws_no_noise_block_at_a_block_boundary():
+    from bauv_gym.sensors import NOISE_BLOCK_STEPS
+
+    venv = BAUVDiveVectorEnv(num_envs=3, sensor_noise_std=0.005)
+    venv.reset(seed=4)
+    zero = venv._checked(np.zeros((3, 1)))
+    for _ in range(NOISE_BLOCK_STEPS - 2):
+        venv._step_commands(zero)
+    venv._autoreset[:] = [False, True, False]  # vehicle 1 ended on the last step; the caller restarts it after the repeat
+    hold = np.array([False, True, False])
+    before = _generator_states(venv)
+    for _ in range(2):  # the others reach the block's end (a new block drawn); vehicle 1 is held, not stepped on
+        venv._step_commands(zero, hold)
+    after = _generator_states(venv)
+    assert venv._step_index[0] == NOISE_BLOCK_STEPS and after[0] != before[0] and after[2] != before[2]
+    assert after[1] == before[1]
 
 
 def test_step_rows_is_checked_commands_stepped():
