@@ -3,9 +3,9 @@
 As in tests/test_oracle_mpc_step.py (whose `observations` and `controller` these tests use), `_step` gets observations
 built here and each expectation is computed in the test from the design's model matrices and gains: the move on a ramp
 reference's orbit (the input that keeps the error on it, by the model's dynamics), which ramp-following episodes need
-OSQP for the soft envelope (the orbit's path simulated with the model), which episodes of a rate-limited design held near
-the angle limit by a constant load need OSQP for the angle bound (the LQR loop simulated with the design's gains), and
-the angle clip after the rate clip where an episode's QP answer would take the angle past +-beta_max.
+OSQP for the soft envelope (the orbit's path simulated with the model), which episodes of a rate-limited design held
+near the angle limit by a constant load need OSQP for the angle bound (the LQR loop simulated with the design's gains),
+and the angle clip after the rate clip where an episode's QP answer would take the angle past +-beta_max.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ pytest.importorskip("osqp")
 from baselines._mpc_batch import _Episodes  # noqa: E402
 from test_oracle_mpc_step import controller, observations  # noqa: E402
 
-ROUNDING = 1e-11  # float64 rounding of the orbit (a KKT solve) and of moves from states up to 90 m, rad (>= 1e-13 seen)
+ROUNDING = 1e-11  # float64 rounding of the orbit (a KKT solve) and of moves from states up to 90 m, rad (1e-12 seen)
 
 
 def record_solves(ep: _Episodes) -> list[list[bool]]:
@@ -54,9 +54,10 @@ def orbit_input(mpc, x_orbit, p, forcing):
 
 def test_on_a_ramp_reference_the_move_keeps_the_error_on_its_orbit_and_the_envelope_rows_follow_the_ramp():
     """Three episodes on their ramp orbits (e = x - r C' on the design's orbit for the load -ramp C' a step, so the LQR
-    loop adds nothing), the reference having moved by +-5 mm a step (0.64 m/s) since the last step:
-    at 10 m going down, no QP, and the move is the input that keeps e on the orbit, e' = A e + B beta + D - ramp C'
-    (the ramp's part of it is 4.2e-9 rad here: its sign moves the move by 8.5e-9 rad, 850 x the rounding); 15 cm above the soft envelope's 90 m going down (the orbit's path, simulated here with the model from x under the orbit's inputs, crosses 90 m at
+    loop adds nothing), the reference having moved by +-5 mm a step (0.64 m/s) since the last step: at 10 m going down,
+    no QP, and the move is the input that keeps e on the orbit, e' = A e + B beta + D - ramp C' (the ramp's part of it
+    is 4.2e-9 rad here: its sign moves the move by 8.5e-9 rad, 850 x the rounding); 15 cm above the soft envelope's
+    90 m going down (the orbit's path, simulated here with the model from x under the orbit's inputs, crosses 90 m at
     row 32: OSQP with the envelope rows, though the present depth is inside); at the same depth going up (the path
     stays inside: no QP, the move by the dynamics again)."""
     mpc, obs_dim = controller(design={"reference_model": "ramp"})
