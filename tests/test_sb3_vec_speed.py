@@ -98,3 +98,20 @@ def test_bound_kernel_calls_the_bound_function_quietly():
         warnings.simplefilter("error")  # the first call compiles: numba's first-class-function note stays inside
         step(np.array([[1.0, 2.0, 3.5]]), out)
     np.testing.assert_array_equal(out, [2.0, 4.0, 7.0])
+
+
+def test_a_plain_ids_action_is_checked_once_a_repeat_and_stepping_needs_a_reset(monkeypatch):
+    pytest.importorskip("stable_baselines3")
+    from bauv_gym.sb3 import BAUVVecEnv
+
+    venv = BAUVVecEnv("BAUVDiveRL-v0", num_envs=2, seed=5, repeat=4)
+    with pytest.raises(RuntimeError, match=r"^call reset\(\) before step\(\)$"):
+        venv.step(np.zeros((2, 1), dtype=np.float32))
+    venv.reset()
+    checked = []
+    real = venv.vector_env._checked
+    monkeypatch.setattr(venv.vector_env, "_checked", lambda actions: (checked.append(np.array(actions)), real(actions))[1])
+    actions = np.array([[0.5], [-0.25]], dtype=np.float32)
+    venv.step(actions)
+    assert len(checked) == 1  # one check for the 4 control steps of the agent step
+    np.testing.assert_array_equal(checked[0], np.float32([[0.05], [-0.025]]))  # a * bias_limit (0.1 rad), in float32
