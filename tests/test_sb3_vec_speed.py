@@ -115,3 +115,23 @@ def test_a_plain_ids_action_is_checked_once_a_repeat_and_stepping_needs_a_reset(
     venv.step(actions)
     assert len(checked) == 1  # one check for the 4 control steps of the agent step
     np.testing.assert_array_equal(checked[0], np.float32([[0.05], [-0.025]]))  # a * bias_limit (0.1 rad), in float32
+
+
+def test_episodes_that_end_at_different_control_steps_of_one_agent_step_keep_their_flags():
+    """Within one agent step of 4 control steps: vehicle 0 reaches its time limit on the first, vehicle 1 on the third,
+    vehicle 2 leaves its envelope on its last step (terminated, so not truncated: the env never sets both), vehicle 3 goes
+    on. Each ended vehicle keeps the flag of its own end (a truncation is not overwritten by a later end), SB3's
+    TimeLimit.truncated is True for the time limits only, and the terminated one gets the terminal learner reward."""
+    pytest.importorskip("stable_baselines3")
+    from bauv_gym.sb3 import BAUVVecEnv
+
+    venv = BAUVVecEnv("BAUVDiveRL-v0", num_envs=4, seed=6, repeat=4, episode_duration=1.0)
+    venv.reset()
+    raw, last = venv.vector_env, venv.vector_env.template.max_episode_steps
+    raw._step_index[:] = [last - 1, last - 3, last - 1, 5]
+    raw._x[:, 2] = 3.0 * raw.template._envelope
+    _, rewards, dones, infos = venv.step(np.zeros((4, 1), dtype=np.float32))
+    assert dones.tolist() == [True, True, True, False]
+    assert [infos[i]["TimeLimit.truncated"] for i in range(3)] == [True, True, False]
+    assert [infos[i]["env_steps"] for i in range(3)] == [1, 3, 1]
+    assert rewards[2] == venv.reward_params.terminal_reward and min(rewards[[0, 1, 3]]) > 0.9
