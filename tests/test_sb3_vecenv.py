@@ -113,3 +113,13 @@ def test_ppo_learns_on_it():
     assert model.num_timesteps >= 512
     mean, _ = evaluate_policy(model, venv, n_eval_episodes=2)
     assert np.isfinite(mean)
+
+
+def test_get_attr_base_is_the_rl_views_own():
+    """`base` (the residual ids' servo, None for the plain ids) is the VecEnv's own attribute, not the template env's."""
+    from bauv_gym.sb3 import BAUVVecEnv
+
+    plain = BAUVVecEnv("BAUVDiveRL-v0", num_envs=2, seed=0)
+    residual = BAUVVecEnv("BAUVDiveResidualRL-v0", num_envs=2, seed=0)
+    assert plain.get_attr("base") == [None, None] and not hasattr(plain.vector_env.template, "base")
+    assert residual.base is not None and residual.get_attr("base", indices=[1]) == [residual.base]
