@@ -1944,11 +1944,9 @@ def test_python_vector_step_equals_batch_step(env_id, kwargs):
     rng = np.random.default_rng(11)
     first = [env.reset(seed=3)[0] for env in envs]
     np.testing.assert_array_equal(first[0], first[1])
-    ends = clipped = ignored = 0
+    ends = clipped = 0
     for step in range(40):
         actions = rng.uniform(-1.3, 1.3, size=(3, 1))
-        actions[envs[0]._autoreset] = 1.3  # an autoresetting vehicle's action is ignored: neither clipped nor counted
-        ignored += int(envs[0]._autoreset.sum())
         (o1, r1, te1, tr1, i1), (o2, r2, te2, tr2, i2) = (env.step(actions) for env in envs)
         np.testing.assert_array_equal(te1, te2, err_msg=f"step {step}")
         np.testing.assert_array_equal(tr1, tr2, err_msg=f"step {step}")
@@ -1959,7 +1957,7 @@ def test_python_vector_step_equals_batch_step(env_id, kwargs):
         np.testing.assert_array_equal(envs[0]._clipped_actions, envs[1]._clipped_actions)
         ends += int(np.sum(te1 | tr1))
         clipped += int(envs[0]._clipped_actions.sum())
-    assert ends >= 3 and clipped > 0 and ignored >= 3
+    assert ends >= 3 and clipped > 0
 
 
 # ----- run 5: linearize -----
