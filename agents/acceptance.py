@@ -33,6 +33,7 @@ from benchmarks import atomic, cli
 
 from .tune import _assignment
 
+
 def evaluate(model_path: str, algo: str, env_id: str, episodes: int, seed: int, trained_kwargs: dict | None = None,
              **env_kwargs) -> tuple[list[dict], int]:
     """(the benchmark's metrics (bauv_gym.evaluation) of `episodes` episodes of the saved model on the
