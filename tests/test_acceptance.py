@@ -41,15 +41,15 @@ def test_env_kwargs_reach_training_and_the_evaluation_replay(tmp_path, monkeypat
     made = []
     real = bauv_gym.sb3.make_vec_env
     monkeypatch.setattr(bauv_gym.sb3, "make_vec_env", lambda *a, **k: made.append(k) or real(*a, **k))
-    out = tmp_path / "ppo"
-    assert acceptance.main(["--algo", "ppo", "--env-id", "BAUVDiveRL-v0", "--env-kwargs", "repeat=16",
+    out = tmp_path / "sac"
+    assert acceptance.main(["--algo", "sac", "--env-id", "BAUVDiveRL-v0", "--env-kwargs", "repeat=16", "episode_duration=4.0",
                             "--total-timesteps", "64", "--n-envs", "1", "--episodes", "1", "--out", str(out)]) == 0
-    assert made and made[0]["repeat"] == 16
+    assert made and made[0]["repeat"] == 16 and made[0]["episode_duration"] == 4.0
     record = json.loads((out / "acceptance.json").read_text())
-    assert record["args"]["env_kwargs"] == [["repeat", 16]]
+    assert record["args"]["env_kwargs"] == [["repeat", 16], ["episode_duration", 4.0]]
     model = str(out / "model.zip")
-    (as_trained, _), (as_default, _) = (acceptance.evaluate(model, "ppo", "BAUVDiveRL-v0", 1, 500, kwargs, fin_uncertainty=0.0)
-                                        for kwargs in ({"repeat": 16}, {}))
+    (as_trained, _), (as_default, _) = (acceptance.evaluate(model, "sac", "BAUVDiveRL-v0", 1, 500, kwargs, fin_uncertainty=0.0)
+                                        for kwargs in ({"repeat": 16, "episode_duration": 4.0}, {"episode_duration": 4.0}))
     assert as_trained[0]["return"] == pytest.approx(record["episodes"][0]["return"], rel=1e-12)
     assert as_trained[0]["return"] != as_default[0]["return"]  # the replay holds each action for 16 steps, not 8
 
