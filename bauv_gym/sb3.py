@@ -124,9 +124,6 @@ class BAUVVecEnv(VecEnv):
             return bias_angle(actions, self.config.bias_limit)
         return np.asarray(actions, dtype=np.float64)
 
-    def _control_angle(self, command: np.ndarray) -> np.ndarray:
-        return command if self.base is None else self.base.angle(command)
-
     def reset(self) -> np.ndarray:
         seeds = self._seeds
         seed = None if all(s is None for s in seeds) else list(seeds)
@@ -163,7 +160,7 @@ class BAUVVecEnv(VecEnv):
         for j in range(repeat):
             # the info as rows: its dict (vector env `_infos`) is built only for a control step that ends an episode, and the
             # last; vehicles whose episode ended earlier in this repeat are held (not drawn again: restarted below, once)
-            commands = held if held is not None else venv._checked(self._control_angle(command))
+            commands = held if held is not None else venv._checked(base.angle(command))  # residual ids: the base's angle now
             obs, reward, term, trunc, rows = venv._step_commands(commands, None if all_active else ~active)
             info = None
             if all_active:
