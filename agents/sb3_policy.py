@@ -157,14 +157,14 @@ class SB3Policy(Controller):
         super().__init__(env, model_path=model_path, config=config, algo=algo, vecnormalize=vecnormalize, n_stack=n_stack)
 
     def _design(self, model_path: str, config, algo: str | None, vecnormalize: str | None, n_stack: int = 1) -> None:
-        from bauv_gym.wrappers import FEATURE_SPECS
+        from bauv_gym.wrappers import feature_spec
 
         if not os.path.isfile(model_path):
             raise ValueError(f"model_path={model_path!r} does not exist")
         self.algo = algo or algorithm_of(model_path)
         self.model = algorithm_class(self.algo).load(model_path, device="cpu")
         self.config = config
-        self.spec = FEATURE_SPECS[self.plane]
+        self.spec = feature_spec(self.plane, config)
         self.obs_rms = None
         self.n_stack = int(n_stack)
         self._replay = self._new_replay()  # _reset makes each episode's; this one sizes the features

@@ -68,14 +68,14 @@ class RLViewPolicy(Controller):
         super().__init__(env, model_path=model_path)
 
     def _design(self, model_path: str) -> None:
-        from bauv_gym.wrappers import FEATURE_SPECS, feature_size
+        from bauv_gym.wrappers import feature_size, feature_spec
 
         if model_path not in _LOADED:
             _LOADED[model_path] = _load(model_path)
         self.actor, self.config, trained_plane, self.n_stack = _LOADED[model_path]
         if trained_plane != self.plane:
             raise ValueError(f"model_path={model_path!r} was trained on the {trained_plane} plane; this env is {self.plane}")
-        self.spec = FEATURE_SPECS[self.plane]
+        self.spec = feature_spec(self.plane, self.config)
         if self.config.applied_scale is not None and self.layout.applied_bias_angle is None:
             raise ValueError(f"{model_path!r} observes the actuator's applied angle (a realistic RL id); this env has an "
                              "ideal actuator and does not observe it")

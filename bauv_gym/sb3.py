@@ -47,9 +47,9 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices,
 from .residual import BaseController, base_controller, make_residual_env, residual_features, residual_observation_space, split_residual_kwargs
 from .vector import RESET_MASK, BAUVDiveVectorEnv, BAUVVectorEnv, BAUVYawVectorEnv
 from .wrappers import (
-    FEATURE_SPECS,
     RLConfig,
     bias_angle,
+    feature_spec,
     integrate_error,
     learner_reward,
     make_rl_env,
@@ -93,7 +93,7 @@ class BAUVVecEnv(VecEnv):
         template = self.vector_env.template
         self.env_id = env_id
         self.config: RLConfig = config.checked(template)
-        self.spec_features = FEATURE_SPECS[plane]
+        self.spec_features = feature_spec(plane, self.config)
         self.reward_params = self.config.reward_params(template)
         self.dt = template.control_period
         self.render_mode = None

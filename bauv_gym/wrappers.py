@@ -55,7 +55,7 @@ class FeatureSpec:
     integral_time: float  # s: the error integral is divided by error_scale * integral_time
     state_scales: tuple[float, ...]  # per plant state used, its units
     state_indices: tuple[int, ...]  # which plant states (dive w, q, z, theta; yaw v, r, psi)
-    reference_scale: float  # output units
+    reference_scale: float | None  # output units; None: the reference is not a feature
 
 
 FEATURE_SPECS = {
@@ -63,10 +63,18 @@ FEATURE_SPECS = {
     "yaw": FeatureSpec(0.05, 5.0, (0.2, 0.2, 0.5), (0, 1, 2), 0.5),
 }
 
+# Without the output (z, psi) and the reference: eq. 2.3 and 2.9 do not depend on depth or heading, so
+# these features, and a policy's closed loop on them, are the same at every set point for the same error
+# history (RLConfig.observe_position=False)
+SHIFT_INVARIANT_FEATURE_SPECS = {
+    "dive": FeatureSpec(0.5, 5.0, (0.5, 0.5, 0.3), (0, 1, 3), None),
+    "yaw": FeatureSpec(0.05, 5.0, (0.2, 0.2), (0, 1), None),
+}
+
 
 def feature_size(spec: FeatureSpec, applied_scale: float | None = None) -> int:
     """Length of :func:`rl_features`' vector."""
-    return 2 + len(spec.state_indices) + 3 + (applied_scale is not None)
+    return 2 + len(spec.state_indices) + (spec.reference_scale is not None) + 2 + (applied_scale is not None)
 
 
 def bias_angle(action, bias_limit: float) -> np.ndarray:
@@ -87,7 +95,8 @@ def rl_features(obs: np.ndarray, error_integral: np.ndarray, spec: FeatureSpec, 
     """Features (float32, clipped to +-10) from a raw state-mode observation (..., n_obs):
 
     tracking error / e_s, error integral / (e_s T_i), plant state / scales (dive w, q, z, theta;
-    yaw v, r, psi), reference / r_s, sin and cos of the fin phase, and, with `applied_scale`
+    yaw v, r, psi; `spec.state_indices` of them), reference / r_s (unless `spec.reference_scale` is
+    None), sin and cos of the fin phase, and, with `applied_scale`
     (realistic envs, whose observation ends with the actuator's applied bias angle), applied
     angle / applied_scale."""
     obs = np.asarray(obs)
@@ -95,7 +104,7 @@ def rl_features(obs: np.ndarray, error_integral: np.ndarray, spec: FeatureSpec, 
         obs[..., _ERR] / spec.error_scale,
         np.asarray(error_integral).astype(np.float64) / (spec.error_scale * spec.integral_time),
         *(obs[..., _STATE0 + i].astype(np.float64) / scale for i, scale in zip(spec.state_indices, spec.state_scales)),
-        obs[..., _REF] / spec.reference_scale,
+        *((obs[..., _REF] / spec.reference_scale,) if spec.reference_scale is not None else ()),
         obs[..., _SIN],
         obs[..., _COS],
     ]
@@ -135,6 +144,7 @@ class RLConfig:
     reward_offset: float = 1.0  # survival term: staying in the envelope is worth up to 1 a step
     terminal_reward: float = 0.0  # the worst step's reward; no extra penalty
     observe_applied: bool | None = None  # append the applied bias angle; None: when the raw env observes it
+    observe_position: bool = True  # observe the output (z, psi) and the reference; False: SHIFT_INVARIANT_FEATURE_SPECS
 
     def checked(self, env: BAUVEnv) -> "RLConfig":
         if not 0 < self.bias_limit <= env.max_bias_angle:
@@ -146,6 +156,8 @@ class RLConfig:
         for name in ("reward_scale", "reward_offset", "terminal_reward"):
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f"{name}={getattr(self, name)!r} is not valid; it must be finite")
+        if not isinstance(self.observe_position, bool):
+            raise ValueError(f"observe_position={self.observe_position!r} is not valid; it must be True or False")
         if self.observe_applied and not env.observes_applied_angle:
             raise ValueError("observe_applied=True needs a raw env that observes the applied angle (a realistic actuator)")
         observe = env.observes_applied_angle if self.observe_applied is None else self.observe_applied
@@ -157,6 +169,12 @@ class RLConfig:
     @property
     def applied_scale(self) -> float | None:
         return self.bias_limit if self.observe_applied else None
+
+
+def feature_spec(plane: str, config: RLConfig) -> FeatureSpec:
+    """The feature scales and columns of the RL view of `plane` with `config`."""
+    specs = FEATURE_SPECS if getattr(config, "observe_position", True) else SHIFT_INVARIANT_FEATURE_SPECS
+    return specs[plane]
 
 
 def plane_defaults(plane: str) -> RLConfig:
@@ -189,7 +207,7 @@ class RLWrapper(gym.Wrapper):
             raise ValueError("RLWrapper needs a BAUV env made with observation='state'")
         config = plane_defaults(base.spec_plane.name) if config is None else config
         self.config = replace(config, **overrides).checked(base)
-        self.spec_features = FEATURE_SPECS[base.spec_plane.name]
+        self.spec_features = feature_spec(base.spec_plane.name, self.config)
         self.dt = base.control_period
         self.reward_params = self.config.reward_params(base)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
@@ -233,7 +251,8 @@ class RLWrapper(gym.Wrapper):
 
 
 _ENV_CLASSES = {"dive": BAUVDiveEnv, "yaw": BAUVYawEnv}
-_CONFIG_FIELDS = ("bias_limit", "repeat", "reward_kind", "reward_scale", "reward_offset", "terminal_reward", "observe_applied")
+_CONFIG_FIELDS = ("bias_limit", "repeat", "reward_kind", "reward_scale", "reward_offset", "terminal_reward", "observe_applied",
+                  "observe_position")
 
 
 def split_kwargs(plane: str, kwargs: dict[str, Any]) -> tuple[RLConfig, dict[str, Any]]:
