@@ -12,7 +12,7 @@ pytest.importorskip("stable_baselines3")
 SHORT = {"episode_duration": 2.0}
 
 
-def _train(algo: str, env_id: str, path, steps: int = 128):
+def _train(algo: str, env_id: str, path, steps: int = 128, **kwargs):
     import gymnasium as gym
 
     import bauv_gym  # noqa: F401
@@ -20,7 +20,7 @@ def _train(algo: str, env_id: str, path, steps: int = 128):
 
     on_policy = {"n_steps": 64, "batch_size": 32, "n_epochs": 2}
     extra = {"ppo": on_policy, "ppo_lstm": on_policy, "a2c": {"n_steps": 8}}.get(algo, {"learning_starts": 10})
-    env = gym.make(env_id, **SHORT)
+    env = gym.make(env_id, **SHORT, **kwargs)
     model = algorithm_class(algo)(policy_name(algo), env, seed=0, device="cpu", **extra).learn(steps)
     model.save(str(path))
     return model, env
@@ -39,21 +39,22 @@ def _rl_view_rollout(model, env, seed: int) -> tuple[float, int]:
             return total, steps
 
 
-@pytest.mark.parametrize("algo, env_id", [("sac", "BAUVYawRL-v0"), ("ppo", "BAUVDiveRealisticRL-v0"),
-                                          ("ppo_lstm", "BAUVDiveRL-v0")])
-def test_sb3_policy_on_the_raw_env_replays_the_rl_view(tmp_path, algo, env_id):
+@pytest.mark.parametrize("algo, env_id, kwargs", [("sac", "BAUVYawRL-v0", {}), ("ppo", "BAUVDiveRealisticRL-v0", {}),
+                                                  ("ppo_lstm", "BAUVDiveRL-v0", {}),
+                                                  ("sac", "BAUVDiveRL-v0", {"observe_position": False})])
+def test_sb3_policy_on_the_raw_env_replays_the_rl_view(tmp_path, algo, env_id, kwargs):
     """Same seed: the raw env's return and episode length under SB3Policy equal those of the RL id
     driven by model.predict (features, error integral, repeat, applied angle on the realistic id,
-    the LSTM state of RecurrentPPO)."""
+    the LSTM state of RecurrentPPO, the shift-invariant features)."""
     if algo == "ppo_lstm":
         pytest.importorskip("sb3_contrib")
     from agents.sb3_policy import SB3Policy, TrainedEnv, algorithm_of, make_eval_env
     from bauv_gym.evaluation import run_episode
 
     path = tmp_path / f"{algo}.zip"
-    model, env = _train(algo, env_id, path)
+    model, env = _train(algo, env_id, path, **kwargs)
     assert algorithm_of(str(path)) == algo
-    raw, config = make_eval_env(TrainedEnv(env_id, dict(SHORT)))
+    raw, config = make_eval_env(TrainedEnv(env_id, dict(SHORT, **kwargs)))
     policy = SB3Policy(raw, model_path=str(path), config=config)
     for seed in (3, 4):
         expected, steps = _rl_view_rollout(model, env, seed)

@@ -10,7 +10,8 @@ from gymnasium.utils.env_checker import check_env
 
 import bauv_gym  # noqa: F401
 from bauv_gym.envs import COST_CAP
-from bauv_gym.wrappers import FEATURE_SPECS, RLConfig, RLWrapper, bias_angle, integrate_error, learner_reward, rl_features
+from bauv_gym.wrappers import (FEATURE_SPECS, RLConfig, RLWrapper, bias_angle, feature_size, feature_spec, integrate_error,
+                               learner_reward, rl_features)
 
 RL_IDS = ("BAUVDiveRL-v0", "BAUVYawRL-v0", "BAUVDiveRealisticRL-v0", "BAUVYawRealisticRL-v0")
 
@@ -58,6 +59,28 @@ def test_features_by_hand():
     rows = np.stack([obs, big])
     np.testing.assert_array_equal(rl_features(rows, np.float32([0.5, 0.0]), spec),
                                   np.stack([rl_features(obs, np.float32(0.5), spec), rl_features(big, np.float32(0.0), spec)]))
+
+
+def test_shift_invariant_features_by_hand():
+    """observe_position=False drops z (psi) and the reference; shifting both by the same amount changes nothing."""
+    spec = feature_spec("dive", RLConfig(bias_limit=0.1, observe_position=False))
+    # y, r, e, sin, cos, w, q, z, theta
+    obs = np.float32([1.2, 1.0, 0.2, 0.6, 0.8, 0.1, -0.2, 1.2, 0.03])
+    f = rl_features(obs, np.float32(0.5), spec)
+    np.testing.assert_allclose(f, [0.2 / 0.5, 0.5 / (0.5 * 5.0), 0.1 / 0.5, -0.2 / 0.5, 0.03 / 0.3, 0.6, 0.8], rtol=1e-6)
+    assert feature_size(spec) == f.size == 7 and feature_size(spec, 0.1) == 8
+    shifted = obs.copy()
+    shifted[[0, 1, 7]] -= 2.5  # y, the reference and z, 2.5 m shallower
+    np.testing.assert_array_equal(rl_features(shifted, np.float32(0.5), spec), f)
+    assert feature_spec("dive", RLConfig(bias_limit=0.1)) == FEATURE_SPECS["dive"]  # the ids' default
+    yaw = feature_spec("yaw", RLConfig(bias_limit=0.1, observe_position=False))
+    # y, r, e, sin, cos, v, r, psi
+    np.testing.assert_allclose(rl_features(np.float32([0.3, 0.2, -0.1, 0.0, 1.0, 0.04, 0.02, 0.3]), np.float32(0.0), yaw),
+                               [-0.1 / 0.05, 0.0, 0.04 / 0.2, 0.02 / 0.2, 0.0, 1.0], rtol=1e-6)
+    env = gym.make("BAUVDiveRL-v0", observe_position=False)
+    assert env.observation_space.shape == (7,) and env.reset(seed=0)[0].shape == (7,)
+    with pytest.raises(ValueError, match="observe_position='no' is not valid"):
+        gym.make("BAUVDiveRL-v0", observe_position="no")
 
 
 def test_learner_reward_has_no_cliff():
