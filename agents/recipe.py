@@ -235,8 +235,13 @@ def _run(module_argv: list[str]) -> dict[str, Any]:
     text = "python -m " + " ".join(module_argv)
     print(text, flush=True)
     start = time.perf_counter()
-    subprocess.run([sys.executable, "-m", *module_argv], cwd=REPO, check=True)
+    _execute(module_argv)
     return {"command": text, "wall_time_s": time.perf_counter() - start}
+
+
+def _execute(module_argv: list[str]) -> None:
+    """Run `python -m <module_argv>` in its own process from the repository root; raise if it fails."""
+    subprocess.run([sys.executable, "-m", *module_argv], cwd=REPO, check=True)
 
 
 def _run_stages(recipe: dict[str, Any], out: str, overrides: dict[str, Any], from_stage: int) -> list[dict[str, Any]]:

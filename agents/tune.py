@@ -143,28 +143,32 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.Namespace, list[
     return args, specs
 
 
-def run(args: argparse.Namespace, specs: list[TrialSpec]) -> list[dict[str, Any]]:
-    """The sweep on Ray Tune, then the summary over seeds (agents.aggregate.write_summary)."""
+def fit(args: argparse.Namespace, configs: list[dict[str, Any]]) -> list[str]:
+    """Train every trial (`{"spec": TrialSpec as a dict, "folder": ...}`) on Ray Tune; the failed trials' errors."""
     import ray
     from ray import tune
 
-    from .aggregate import write_summary
-
-    out = os.path.abspath(args.out)
-    os.makedirs(out, exist_ok=True)
     cli.start_ray(args)  # local instance, or the cluster at --address (shared with benchmarks.tune_classical)
     try:
-        configs = [{"spec": dataclasses.asdict(s), "folder": trial_folder(out, s)} for s in specs]
         tuner = tune.Tuner(
             tune.with_resources(_trainable, {"cpu": args.cpus_per_trial}),
             param_space={"trial": tune.grid_search(configs)},
             tune_config=tune.TuneConfig(reuse_actors=True),
-            run_config=tune.RunConfig(name="tune", storage_path=os.path.join(out, "ray"), verbose=0),
+            run_config=tune.RunConfig(name="tune", storage_path=os.path.join(os.path.abspath(args.out), "ray"), verbose=0),
         )
         results = tuner.fit()
-        errors = [str(r.error) for r in results if r.error is not None]
+        return [str(r.error) for r in results if r.error is not None]
     finally:
         ray.shutdown()
+
+
+def run(args: argparse.Namespace, specs: list[TrialSpec]) -> list[dict[str, Any]]:
+    """The sweep on Ray Tune (`fit`), then the summary over seeds (agents.aggregate.write_summary)."""
+    from .aggregate import write_summary
+
+    out = os.path.abspath(args.out)
+    os.makedirs(out, exist_ok=True)
+    errors = fit(args, [{"spec": dataclasses.asdict(s), "folder": trial_folder(out, s)} for s in specs])
     rows = write_summary(out)
     if errors:
         raise RuntimeError(f"{len(errors)} of {len(specs)} trials failed; the first: {errors[0]}")

@@ -9,7 +9,7 @@ ENV_IDS = ("BAUVDive-v0", "BAUVYaw-v0")
 # `make test` runs `pytest -n auto --dist loadgroup` (pytest-xdist): each test file stays on one
 # worker (its module fixtures and numba compiles are built once), and the files that start a local
 # Ray instance share one worker, so two Ray clusters never start side by side on one machine.
-RAY_TEST_FILES = ("test_recipe.py", "test_tune.py", "test_tune_classical.py")
+RAY_TEST_FILES = ("test_tune.py", "test_tune_classical.py")
 
 
 def pytest_collection_modifyitems(config, items):
@@ -18,3 +18,34 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         name = os.path.basename(str(item.path))
         item.add_marker(pytest.mark.xdist_group("ray" if name in RAY_TEST_FILES else name))
+
+
+@pytest.fixture
+def tune_in_process(monkeypatch):
+    """agents.recipe's agents.tune runs in this process, its trials one after another through agents.trial.run_trial
+    (what each Ray trial runs) instead of on a local Ray instance: the recipe tests check the recipe runner, and
+    tests/test_tune.py checks the sweep on Ray. Other modules still run in their own process."""
+    import agents.recipe
+    import agents.tune
+    from agents.trial import TrialSpec, run_trial
+
+    def fit_one_by_one(args, configs):
+        errors = []
+        for config in configs:
+            try:
+                run_trial(TrialSpec(**config["spec"]), config["folder"])
+            except Exception as err:  # a failed trial, as Ray Tune reports it
+                errors.append(repr(err))
+        return errors
+
+    real_execute = agents.recipe._execute
+
+    def execute(module_argv):
+        if module_argv[0] != "agents.tune":
+            return real_execute(module_argv)
+        if agents.tune.main(module_argv[1:]) != 0:
+            raise RuntimeError(f"{module_argv} failed")
+
+    monkeypatch.chdir(agents.recipe.REPO)
+    monkeypatch.setattr(agents.tune, "fit", fit_one_by_one)
+    monkeypatch.setattr(agents.recipe, "_execute", execute)
