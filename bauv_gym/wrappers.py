@@ -56,6 +56,7 @@ class FeatureSpec:
     state_scales: tuple[float, ...]  # per plant state used, its units
     state_indices: tuple[int, ...]  # which plant states (dive w, q, z, theta; yaw v, r, psi)
     reference_scale: float | None  # output units; None: the reference is not a feature
+    integral_band: float | None = None  # output units: the error integral grows only while |e| < band; None: always
 
 
 FEATURE_SPECS = {
@@ -84,11 +85,15 @@ def bias_angle(action, bias_limit: float) -> np.ndarray:
 
 
 def integrate_error(error_integral: np.ndarray, obs: np.ndarray, dt: float, spec: FeatureSpec) -> np.ndarray:
-    """The error integral after one env step: rectangle rule at the step's end, clipped where its feature saturates.
+    """The error integral after one env step: rectangle rule at the step's end, clipped where its feature saturates;
+    with `spec.integral_band`, only the steps with |e| < band add (conditional integration, an anti-windup rule).
 
     `error_integral` is float32 of shape obs.shape[:-1]; `obs` the raw float32 state-mode observation."""
     limit = FEATURE_CLIP * spec.error_scale * spec.integral_time
-    return np.clip(error_integral + obs[..., _ERR] * np.float32(dt), -limit, limit)
+    error = obs[..., _ERR]
+    if spec.integral_band is not None:
+        error = np.where(np.abs(error) < spec.integral_band, error, np.float32(0.0))
+    return np.clip(error_integral + error * np.float32(dt), -limit, limit)
 
 
 def rl_features(obs: np.ndarray, error_integral: np.ndarray, spec: FeatureSpec, applied_scale: float | None = None) -> np.ndarray:
@@ -145,6 +150,7 @@ class RLConfig:
     terminal_reward: float = 0.0  # the worst step's reward; no extra penalty
     observe_applied: bool | None = None  # append the applied bias angle; None: when the raw env observes it
     observe_position: bool = True  # observe the output (z, psi) and the reference; False: SHIFT_INVARIANT_FEATURE_SPECS
+    integral_band: float | None = None  # output units: integrate the error only while |e| < band (FeatureSpec); None: always
 
     def checked(self, env: BAUVEnv) -> "RLConfig":
         if not 0 < self.bias_limit <= env.max_bias_angle:
@@ -158,6 +164,10 @@ class RLConfig:
                 raise ValueError(f"{name}={getattr(self, name)!r} is not valid; it must be finite")
         if not isinstance(self.observe_position, bool):
             raise ValueError(f"observe_position={self.observe_position!r} is not valid; it must be True or False")
+        band = self.integral_band
+        if band is not None and (isinstance(band, bool) or not isinstance(band, (int, float)) or not 0 < band < math.inf):
+            raise ValueError(f"integral_band={self.integral_band!r} is not valid; it must be None or a number in (0, inf) "
+                             f"({env.spec_plane.name} output units)")
         if self.observe_applied and not env.observes_applied_angle:
             raise ValueError("observe_applied=True needs a raw env that observes the applied angle (a realistic actuator)")
         observe = env.observes_applied_angle if self.observe_applied is None else self.observe_applied
@@ -174,7 +184,8 @@ class RLConfig:
 def feature_spec(plane: str, config: RLConfig) -> FeatureSpec:
     """The feature scales and columns of the RL view of `plane` with `config`."""
     specs = FEATURE_SPECS if getattr(config, "observe_position", True) else SHIFT_INVARIANT_FEATURE_SPECS
-    return specs[plane]
+    band = getattr(config, "integral_band", None)
+    return specs[plane] if band is None else replace(specs[plane], integral_band=float(band))
 
 
 def plane_defaults(plane: str) -> RLConfig:
@@ -252,7 +263,7 @@ class RLWrapper(gym.Wrapper):
 
 _ENV_CLASSES = {"dive": BAUVDiveEnv, "yaw": BAUVYawEnv}
 _CONFIG_FIELDS = ("bias_limit", "repeat", "reward_kind", "reward_scale", "reward_offset", "terminal_reward", "observe_applied",
-                  "observe_position")
+                  "observe_position", "integral_band")
 
 
 def split_kwargs(plane: str, kwargs: dict[str, Any]) -> tuple[RLConfig, dict[str, Any]]:
