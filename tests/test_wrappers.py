@@ -83,6 +83,25 @@ def test_shift_invariant_features_by_hand():
         gym.make("BAUVDiveRL-v0", observe_position="no")
 
 
+def test_banded_error_integral_by_hand():
+    """integral_band=b: a control step adds e dt to the integral only while |e| < b (output units)."""
+    spec = feature_spec("dive", RLConfig(bias_limit=0.1, integral_band=0.2))
+    assert spec.integral_band == 0.2 and feature_spec("dive", RLConfig(bias_limit=0.1)).integral_band is None
+    # y, r, e, sin, cos, w, q, z, theta
+    inside = np.float32([1.0, 1.15, 0.15, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0])
+    outside = inside.copy()
+    outside[2] = -0.25
+    assert integrate_error(np.float32(0.5), inside, 0.1, spec) == pytest.approx(0.5 + 0.015, rel=1e-6)
+    assert integrate_error(np.float32(0.5), outside, 0.1, spec) == np.float32(0.5)
+    assert integrate_error(np.float32(0.5), outside, 0.1, FEATURE_SPECS["dive"]) == pytest.approx(0.5 - 0.025, rel=1e-6)
+    np.testing.assert_allclose(integrate_error(np.float32([0.0, 0.0]), np.stack([inside, outside]), 0.1, spec), [0.015, 0.0], rtol=1e-6)
+    env = gym.make("BAUVDiveRL-v0", integral_band=0.2)
+    assert env.get_wrapper_attr("spec_features").integral_band == 0.2
+    for bad in (0.0, -1.0, float("inf"), True, "0.2"):
+        with pytest.raises(ValueError, match=r"integral_band=.* is not valid; it must be None or a number in \(0, inf\)"):
+            gym.make("BAUVDiveRL-v0", integral_band=bad)
+
+
 def test_learner_reward_has_no_cliff():
     env = gym.make("BAUVDiveRL-v0")
     p = env.get_wrapper_attr("reward_params")
