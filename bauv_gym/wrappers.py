@@ -24,6 +24,12 @@ episode early forfeits reward and never pays, without a penalty that is 10^4 tim
 reward is kept in ``info["env_reward"]`` (summed over the repeat), so evaluations use the
 benchmark's figure.
 
+Options off in the registered ids (keyword arguments of ``gym.make``, :class:`RLConfig`):
+``observe_position=False`` drops the output and the reference from the features (eq. 2.3 and 2.9
+do not depend on z or psi, so the features are the same at every set point for the same error
+history), and ``integral_band=b`` integrates the error only while |e| < b (conditional
+integration). docs/rl.md reports what they did for stock SAC.
+
 The transforms are pure array functions (:func:`bias_angle`, :func:`integrate_error`,
 :func:`rl_features`, :func:`learner_reward`), shape-polymorphic over leading axes, so the single
 env wrapper here and the batched SB3 VecEnv (:mod:`bauv_gym.sb3`) run exactly the same arithmetic.
