@@ -187,8 +187,9 @@ class RLConfig:
         return self.bias_limit if self.observe_applied else None
 
 
-def feature_spec(plane: str, config: RLConfig) -> FeatureSpec:
-    """The feature scales and columns of the RL view of `plane` with `config`."""
+def feature_spec(plane: str, config: RLConfig | None) -> FeatureSpec:
+    """The feature scales and columns of the RL view of `plane` with `config` (None, as for a model of a raw id: the
+    registered ids' FEATURE_SPECS)."""
     specs = FEATURE_SPECS if getattr(config, "observe_position", True) else SHIFT_INVARIANT_FEATURE_SPECS
     band = getattr(config, "integral_band", None)
     return specs[plane] if band is None else replace(specs[plane], integral_band=float(band))
