@@ -73,6 +73,8 @@ def test_shift_invariant_features_by_hand():
     shifted[[0, 1, 7]] -= 2.5  # y, the reference and z, 2.5 m shallower
     np.testing.assert_array_equal(rl_features(shifted, np.float32(0.5), spec), f)
     assert feature_spec("dive", RLConfig(bias_limit=0.1)) == FEATURE_SPECS["dive"]  # the ids' default
+    for plane in ("dive", "yaw"):  # no config (a model of a raw id): the ids' features too
+        assert feature_spec(plane, None) == FEATURE_SPECS[plane]
     yaw = feature_spec("yaw", RLConfig(bias_limit=0.1, observe_position=False))
     # y, r, e, sin, cos, v, r, psi
     np.testing.assert_allclose(rl_features(np.float32([0.3, 0.2, -0.1, 0.0, 1.0, 0.04, 0.02, 0.3]), np.float32(0.0), yaw),
@@ -93,6 +95,9 @@ def test_banded_error_integral_by_hand():
     outside[2] = -0.25
     assert integrate_error(np.float32(0.5), inside, 0.1, spec) == pytest.approx(0.5 + 0.015, rel=1e-6)
     assert integrate_error(np.float32(0.5), outside, 0.1, spec) == np.float32(0.5)
+    on_edge = inside.copy()
+    on_edge[2] = 0.25  # |e| = band exactly (0.25 is exact in float32): outside
+    assert integrate_error(np.float32(0.5), on_edge, 0.1, feature_spec("dive", RLConfig(bias_limit=0.1, integral_band=0.25))) == np.float32(0.5)
     assert integrate_error(np.float32(0.5), outside, 0.1, FEATURE_SPECS["dive"]) == pytest.approx(0.5 - 0.025, rel=1e-6)
     np.testing.assert_allclose(integrate_error(np.float32([0.0, 0.0]), np.stack([inside, outside]), 0.1, spec), [0.015, 0.0], rtol=1e-6)
     env = gym.make("BAUVDiveRL-v0", integral_band=0.2)
