@@ -38,7 +38,7 @@ env wrapper here and the batched SB3 VecEnv (:mod:`bauv_gym.sb3`) run exactly th
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from typing import Any, NamedTuple
 
 import gymnasium as gym
@@ -269,8 +269,7 @@ class RLWrapper(gym.Wrapper):
 
 
 _ENV_CLASSES = {"dive": BAUVDiveEnv, "yaw": BAUVYawEnv}
-_CONFIG_FIELDS = ("bias_limit", "repeat", "reward_kind", "reward_scale", "reward_offset", "terminal_reward", "observe_applied",
-                  "observe_position", "integral_band")
+_CONFIG_FIELDS = tuple(f.name for f in fields(RLConfig))  # the RL settings among an RL id's kwargs
 
 
 def split_kwargs(plane: str, kwargs: dict[str, Any]) -> tuple[RLConfig, dict[str, Any]]:
