@@ -48,6 +48,7 @@ from gymnasium import spaces
 from .envs import COST_CAP, BAUVDiveEnv, BAUVEnv, BAUVYawEnv
 
 FEATURE_CLIP = 10.0  # every feature is clipped to +-FEATURE_CLIP
+DEFAULT_TOLERANCE_FRACTION = 0.02  # reward_kind="log" without reward_tolerance: c_0 is the cost of an error of 2 % of e_s
 
 # Layout of the raw env's state-mode observation (bauv_gym.envs): y, y_ref, error, sin, cos, state...[, applied beta]
 _REF, _ERR, _SIN, _COS, _STATE0 = 1, 2, 3, 4, 5
@@ -125,9 +126,14 @@ def rl_features(obs: np.ndarray, error_integral: np.ndarray, spec: FeatureSpec, 
     return np.clip(out, -FEATURE_CLIP, FEATURE_CLIP).astype(np.float32)
 
 
+REWARD_KINDS = ("env", "sqrt", "log")
+
+
 class RewardParams(NamedTuple):
     """The learner reward: `offset - scale * g(c)` with c the mean cost rate over the agent step
-    (-env reward / time, 1/s) and g the identity ("env") or the square root ("sqrt");
+    (-env reward / time, 1/s) and g the identity ("env"), the square root ("sqrt"), or
+    sqrt(cap) log(1 + c / c_0) / log(1 + cap / c_0) ("log": the square root's value at the cost cap,
+    with a slope at small errors that the square root's |e| / e_s lacks; c_0 = `cost_floor`);
     `terminal_reward` on termination instead."""
 
     kind: str
@@ -135,12 +141,18 @@ class RewardParams(NamedTuple):
     offset: float
     terminal_reward: float
     control_period: float
+    cost_floor: float = 1.0  # c_0 of "log": (tolerance / e_s)^2, the cost rate of an error of one tolerance
 
 
 def learner_reward(env_reward, env_steps, terminated, p: RewardParams):
     """Learner reward from the env reward summed over `env_steps` control steps (arrays or scalars)."""
     cost_rate = np.maximum(-env_reward / (env_steps * p.control_period), 0.0)
-    shaped = cost_rate if p.kind == "env" else np.sqrt(cost_rate)
+    if p.kind == "env":
+        shaped = cost_rate
+    elif p.kind == "sqrt":
+        shaped = np.sqrt(cost_rate)
+    else:
+        shaped = math.sqrt(COST_CAP) * np.log1p(cost_rate / p.cost_floor) / math.log1p(COST_CAP / p.cost_floor)
     return np.where(terminated, p.terminal_reward, p.offset - p.scale * shaped)
 
 
@@ -150,37 +162,42 @@ class RLConfig:
 
     bias_limit: float  # rad: |beta| at a = +-1
     repeat: int = 8  # control steps each action is held for
-    reward_kind: str = "sqrt"  # "sqrt" or "env", see RewardParams
+    reward_kind: str = "sqrt"  # "sqrt", "env" or "log", see RewardParams
     reward_scale: float = 1.0 / math.sqrt(COST_CAP)  # with "sqrt": the capped cost rate maps to 0
     reward_offset: float = 1.0  # survival term: staying in the envelope is worth up to 1 a step
     terminal_reward: float = 0.0  # the worst step's reward; no extra penalty
     observe_applied: bool | None = None  # append the applied bias angle; None: when the raw env observes it
     observe_position: bool = True  # observe the output (z, psi) and the reference; False: SHIFT_INVARIANT_FEATURE_SPECS
     integral_band: float | None = None  # output units: integrate the error only while |e| < band (FeatureSpec); None: always
+    reward_tolerance: float | None = None  # output units, "log" only: the error whose cost rate is c_0; None: 2 % of e_s
 
     def checked(self, env: BAUVEnv) -> "RLConfig":
         if not 0 < self.bias_limit <= env.max_bias_angle:
             raise ValueError(f"bias_limit={self.bias_limit!r} is not valid; it must lie in (0, {env.max_bias_angle}] rad")
         if int(self.repeat) != self.repeat or self.repeat < 1:
             raise ValueError(f"repeat={self.repeat!r} is not valid; it must be an integer >= 1")
-        if self.reward_kind not in ("env", "sqrt"):
-            raise ValueError(f"reward_kind={self.reward_kind!r} is not valid; choose 'env' or 'sqrt'")
+        if self.reward_kind not in REWARD_KINDS:
+            raise ValueError(f"reward_kind={self.reward_kind!r} is not valid; choose one of {REWARD_KINDS}")
         for name in ("reward_scale", "reward_offset", "terminal_reward"):
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f"{name}={getattr(self, name)!r} is not valid; it must be finite")
         if not isinstance(self.observe_position, bool):
             raise ValueError(f"observe_position={self.observe_position!r} is not valid; it must be True or False")
-        band = self.integral_band
-        if band is not None and (isinstance(band, bool) or not isinstance(band, (int, float)) or not 0 < band < math.inf):
-            raise ValueError(f"integral_band={self.integral_band!r} is not valid; it must be None or a number in (0, inf) "
-                             f"({env.spec_plane.name} output units)")
+        for name in ("integral_band", "reward_tolerance"):
+            value = getattr(self, name)
+            if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value < math.inf):
+                raise ValueError(f"{name}={value!r} is not valid; it must be None or a number in (0, inf) "
+                                 f"({env.spec_plane.name} output units)")
         if self.observe_applied and not env.observes_applied_angle:
             raise ValueError("observe_applied=True needs a raw env that observes the applied angle (a realistic actuator)")
         observe = env.observes_applied_angle if self.observe_applied is None else self.observe_applied
         return replace(self, repeat=int(self.repeat), observe_applied=bool(observe))
 
     def reward_params(self, env: BAUVEnv) -> RewardParams:
-        return RewardParams(self.reward_kind, float(self.reward_scale), float(self.reward_offset), float(self.terminal_reward), env.control_period)
+        error_scale = env.spec_plane.error_scale
+        tolerance = DEFAULT_TOLERANCE_FRACTION * error_scale if self.reward_tolerance is None else float(self.reward_tolerance)
+        return RewardParams(self.reward_kind, float(self.reward_scale), float(self.reward_offset), float(self.terminal_reward),
+                            env.control_period, (tolerance / error_scale) ** 2)
 
     @property
     def applied_scale(self) -> float | None:

@@ -127,6 +127,32 @@ def test_learner_reward_has_no_cliff():
     assert term and info["env_reward"] < -100 and min(rewards) >= 0.0 and max(rewards) <= 1.0
 
 
+def test_log_reward_is_steep_at_small_errors():
+    """reward_kind="log": 10 log(1 + c / c_0) / log(1 + 100 / c_0), c_0 = (tolerance / e_s)^2, worked by hand."""
+    env = gym.make("BAUVDiveRL-v0", reward_kind="log", reward_tolerance=0.01)
+    p = env.get_wrapper_attr("reward_params")
+    dt = env.unwrapped.control_period
+    assert p.cost_floor == pytest.approx((0.01 / 0.5) ** 2)
+    steady = lambda error: -((error / 0.5) ** 2) * 8 * dt  # the env reward of 8 steps at a constant error, effort 0
+    assert learner_reward(0.0, 8, False, p) == 1.0
+    assert learner_reward(-COST_CAP * 8 * dt, 8, False, p) == pytest.approx(0.0)  # the cap maps to 0, as "sqrt"
+    # an error of one tolerance: c = c_0, so g = 10 log 2 / log(1 + 100 / 4e-4) = 0.5577...
+    assert learner_reward(steady(0.01), 8, False, p) == pytest.approx(1 - 0.1 * 10 * math.log(2) / math.log(250001))
+    assert learner_reward(steady(0.03), 8, False, p) == pytest.approx(1 - 0.1 * 10 * math.log(10) / math.log(250001))
+    assert learner_reward(-6000.0, 3, True, p) == 0.0
+    # 0.01 m -> 0.03 m costs 0.13 a step here and 0.004 with "sqrt" (0.2 |e|)
+    sqrt = gym.make("BAUVDiveRL-v0").get_wrapper_attr("reward_params")
+    assert learner_reward(steady(0.01), 8, False, sqrt) - learner_reward(steady(0.03), 8, False, sqrt) == pytest.approx(0.004)
+    # without reward_tolerance: 2 % of e_s (0.01 m dive, 0.001 rad yaw)
+    assert gym.make("BAUVDiveRL-v0", reward_kind="log").get_wrapper_attr("reward_params").cost_floor == pytest.approx(4e-4)
+    assert gym.make("BAUVYawRL-v0", reward_kind="log").get_wrapper_attr("reward_params").cost_floor == pytest.approx(4e-4)
+    for bad in (0.0, -0.01, float("nan"), True):
+        with pytest.raises(ValueError, match=r"reward_tolerance=.* is not valid; it must be None or a number in \(0, inf\)"):
+            gym.make("BAUVDiveRL-v0", reward_kind="log", reward_tolerance=bad)
+    with pytest.raises(ValueError, match=r"reward_kind='tanh' is not valid; choose one of \('env', 'sqrt', 'log'\)"):
+        gym.make("BAUVDiveRL-v0", reward_kind="tanh")
+
+
 def test_error_integral_resets_and_follows_every_control_step():
     raw = gym.make("BAUVDive-v0", observation="state").unwrapped
     env = RLWrapper(raw, RLConfig(bias_limit=0.1, repeat=3))
