@@ -1032,7 +1032,9 @@ def test_rl_config_checks_each_bound_and_message():
     assert RLConfig(bias_limit=0.1, reward_kind="env").checked(env).reward_kind == "env"
     for config, message in [
         (RLConfig(bias_limit=0.0), "bias_limit=0.0 is not valid; it must lie in (0, 1.0] rad"),
-        (RLConfig(bias_limit=0.1, reward_kind="log"), "reward_kind='log' is not valid; choose 'env' or 'sqrt'"),
+        (RLConfig(bias_limit=0.1, reward_kind="tanh"), "reward_kind='tanh' is not valid; choose one of ('env', 'sqrt', 'log')"),
+        (RLConfig(bias_limit=0.1, reward_tolerance=0.0),
+         "reward_tolerance=0.0 is not valid; it must be None or a number in (0, inf) (dive output units)"),
         (RLConfig(bias_limit=0.1, reward_offset=math.inf), "reward_offset=inf is not valid; it must be finite"),
         (RLConfig(bias_limit=0.1, observe_applied=True),
          "observe_applied=True needs a raw env that observes the applied angle (a realistic actuator)"),
