@@ -143,6 +143,8 @@ def test_log_reward_is_steep_at_small_errors():
     # 0.01 m -> 0.03 m costs 0.13 a step here and 0.004 with "sqrt" (0.2 |e|)
     sqrt = gym.make("BAUVDiveRL-v0").get_wrapper_attr("reward_params")
     assert learner_reward(steady(0.01), 8, False, sqrt) - learner_reward(steady(0.03), 8, False, sqrt) == pytest.approx(0.004)
+    assert gym.make("BAUVDiveRL-v0", reward_kind="log", reward_tolerance=0.02).get_wrapper_attr("reward_params").cost_floor \
+        == pytest.approx((0.02 / 0.5) ** 2)
     # without reward_tolerance: 2 % of e_s (0.01 m dive, 0.001 rad yaw)
     assert gym.make("BAUVDiveRL-v0", reward_kind="log").get_wrapper_attr("reward_params").cost_floor == pytest.approx(4e-4)
     assert gym.make("BAUVYawRL-v0", reward_kind="log").get_wrapper_attr("reward_params").cost_floor == pytest.approx(4e-4)
