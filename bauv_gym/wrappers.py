@@ -191,6 +191,9 @@ class RLConfig:
             if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value < math.inf):
                 raise ValueError(f"{name}={value!r} is not valid; it must be None or a number in (0, inf) "
                                  f"({env.spec_plane.name} output units)")
+        if self.reward_tolerance is not None and self.reward_kind != "log":
+            raise ValueError(f"reward_tolerance={self.reward_tolerance!r} has no effect with reward_kind={self.reward_kind!r}; "
+                             "it sets the 'log' reward's c_0 (leave it out, or set reward_kind='log')")
         if self.observe_applied and not env.observes_applied_angle:
             raise ValueError("observe_applied=True needs a raw env that observes the applied angle (a realistic actuator)")
         observe = env.observes_applied_angle if self.observe_applied is None else self.observe_applied

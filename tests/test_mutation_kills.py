@@ -1035,6 +1035,9 @@ def test_rl_config_checks_each_bound_and_message():
         (RLConfig(bias_limit=0.1, reward_kind="tanh"), "reward_kind='tanh' is not valid; choose one of ('env', 'sqrt', 'log')"),
         (RLConfig(bias_limit=0.1, reward_tolerance=0.0),
          "reward_tolerance=0.0 is not valid; it must be None or a number in (0, inf) (dive output units)"),
+        (RLConfig(bias_limit=0.1, reward_kind="env", reward_tolerance=0.02),
+         "reward_tolerance=0.02 has no effect with reward_kind='env'; it sets the 'log' reward's c_0 "
+         "(leave it out, or set reward_kind='log')"),
         (RLConfig(bias_limit=0.1, reward_offset=math.inf), "reward_offset=inf is not valid; it must be finite"),
         (RLConfig(bias_limit=0.1, observe_applied=True),
          "observe_applied=True needs a raw env that observes the applied angle (a realistic actuator)"),

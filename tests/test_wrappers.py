@@ -151,6 +151,8 @@ def test_log_reward_is_steep_at_small_errors():
     for bad in (0.0, -0.01, float("nan"), True):
         with pytest.raises(ValueError, match=r"reward_tolerance=.* is not valid; it must be None or a number in \(0, inf\)"):
             gym.make("BAUVDiveRL-v0", reward_kind="log", reward_tolerance=bad)
+    with pytest.raises(ValueError, match=r"reward_tolerance=0.01 has no effect with reward_kind='sqrt'; it sets the 'log'"):
+        gym.make("BAUVDiveRL-v0", reward_tolerance=0.01)  # a tolerance the default reward would ignore
     with pytest.raises(ValueError, match=r"reward_kind='tanh' is not valid; choose one of \('env', 'sqrt', 'log'\)"):
         gym.make("BAUVDiveRL-v0", reward_kind="tanh")
 
