@@ -166,7 +166,7 @@ class RLConfig:
     bias_limit: float  # rad: |beta| at a = +-1
     repeat: int = 8  # control steps each action is held for
     reward_kind: str = "sqrt"  # "sqrt", "env" or "log", see RewardParams
-    reward_scale: float = 1.0 / math.sqrt(COST_CAP)  # with "sqrt": the capped cost rate maps to 0
+    reward_scale: float = 1.0 / math.sqrt(COST_CAP)  # with "sqrt" or "log": the capped cost rate maps to 0
     reward_offset: float = 1.0  # survival term: staying in the envelope is worth up to 1 a step
     terminal_reward: float = 0.0  # the worst step's reward; no extra penalty
     observe_applied: bool | None = None  # append the applied bias angle; None: when the raw env observes it
