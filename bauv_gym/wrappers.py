@@ -30,8 +30,8 @@ do not depend on z or psi, so the features are the same at every set point for t
 history), ``integral_band=b`` integrates the error only while |e| < b (conditional
 integration), and ``reward_kind="log"`` (with ``reward_tolerance``) makes the learner reward
 logarithmic in the cost rate, so that it still changes between errors of a few centimetres, where
-the square root's 1 - 0.2 |e| (dive) changes by 0.004 a step. docs/rl.md reports what they did for
-stock SAC.
+the square root's 1 - 0.2 |e| (dive) changes by only 0.004 a step between a 0.01 m and a 0.03 m
+error. docs/rl.md reports what they did for stock SAC.
 
 The transforms are pure array functions (:func:`bias_angle`, :func:`integrate_error`,
 :func:`rl_features`, :func:`learner_reward`), shape-polymorphic over leading axes, so the single
