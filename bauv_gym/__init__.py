@@ -3,6 +3,7 @@
 from gymnasium.envs.registration import register, registry
 
 from .envs import BAUVDiveEnv, BAUVYawEnv
+from .wrappers import DIVE_RL_V1
 
 __all__ = ["BAUVDiveEnv", "BAUVYawEnv"]
 __version__ = "0.1.0"
@@ -28,6 +29,7 @@ for _env_id, _plane, _kwargs in (
     ("BAUVYawRL-v0", "yaw", {}),
     ("BAUVDiveRealisticRL-v0", "dive", {"realism": "realistic"}),
     ("BAUVYawRealisticRL-v0", "yaw", {"realism": "realistic"}),
+    ("BAUVDiveRL-v1", "dive", DIVE_RL_V1),  # the dive view on which stock SAC learns (docs/rl.md)
 ):
     if _env_id not in registry:
         register(id=_env_id, entry_point="bauv_gym.wrappers:make_rl_env", kwargs={"plane": _plane, **_kwargs})

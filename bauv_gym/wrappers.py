@@ -226,6 +226,14 @@ def plane_defaults(plane: str) -> RLConfig:
     return RLConfig(bias_limit=limits[plane])
 
 
+# The RL settings of BAUVDiveRL-v1 (over BAUVDive-v0 with plane_defaults("dive")), the view on which stock SAC (SB3's
+# defaults, 200k steps) reaches the dive set point (docs/rl.md, "BAUVDiveRL-v1"): one decision a fin period at 8 Hz,
+# the shift-invariant features, the learner reward centred (-100 on termination, the survival term's worth at
+# gamma 0.99) and logarithmic in the cost rate
+DIVE_RL_V1 = {"repeat": 16, "observe_position": False, "reward_offset": 0.0, "terminal_reward": -100.0,
+              "reward_kind": "log", "reward_tolerance": 0.02}
+
+
 def observation_space(spec: FeatureSpec, applied_scale: float | None) -> spaces.Box:
     return spaces.Box(-FEATURE_CLIP, FEATURE_CLIP, shape=(feature_size(spec, applied_scale),), dtype=np.float32)
 

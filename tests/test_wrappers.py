@@ -28,6 +28,26 @@ def test_registered_ids_pass_the_checker(env_id):
     assert obs.shape[0] == (9 if "Dive" in env_id else 8) + realistic  # + the applied angle
 
 
+@pytest.mark.filterwarnings("ignore:.*is different from the unwrapped version")
+def test_dive_rl_v1_is_v0_with_its_settings():
+    """BAUVDiveRL-v1 = BAUVDiveRL-v0 with a 16-step repeat, the shift-invariant features and the centred log reward
+    (written out here): the same config, spaces and steps."""
+    v1 = gym.make("BAUVDiveRL-v1", episode_duration=2.0)
+    check_env(v1, skip_render_check=True)
+    v0 = gym.make("BAUVDiveRL-v0", episode_duration=2.0, repeat=16, observe_position=False, reward_offset=0.0,
+                  terminal_reward=-100.0, reward_kind="log", reward_tolerance=0.02)
+    cfg = v1.get_wrapper_attr("config")
+    assert cfg == v0.get_wrapper_attr("config") and cfg.bias_limit == 0.1 and cfg.repeat == 16
+    assert v1.observation_space.shape == (7,) and v1.get_wrapper_attr("reward_params").cost_floor == pytest.approx((0.02 / 0.5) ** 2)
+    (o1, _), (o0, _) = v1.reset(seed=3), v0.reset(seed=3)
+    np.testing.assert_array_equal(o1, o0)
+    for a in np.linspace(-0.2, 0.2, 16, dtype=np.float32):  # 16 steps of 16 control steps: the 2 s episode, no termination
+        s1, s0 = v1.step(np.array([a])), v0.step(np.array([a]))
+        np.testing.assert_array_equal(s1[0], s0[0])
+        assert s1[1:4] == s0[1:4] and s1[4]["env_steps"] == 16
+    assert s1[2:4] == (False, True)
+
+
 def test_action_scale_and_repeat():
     env = gym.make("BAUVDiveRL-v0")
     env.reset(seed=1)

@@ -17,3 +17,6 @@ BAUVYawRL-v0: *stock
 # settings, not yet measured with them.
 BAUVDiveRealisticRL-v0: *stock
 BAUVYawRealisticRL-v0: *stock
+
+# The dive view made for stock SAC (docs/rl.md, "BAUVDiveRL-v1"); stock PPO learns on it too.
+BAUVDiveRL-v1: *stock
