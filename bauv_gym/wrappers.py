@@ -24,14 +24,16 @@ episode early forfeits reward and never pays, without a penalty that is 10^4 tim
 reward is kept in ``info["env_reward"]`` (summed over the repeat), so evaluations use the
 benchmark's figure.
 
-Options off in the registered ids (keyword arguments of ``gym.make``, :class:`RLConfig`):
+Options off in the v0 ids (keyword arguments of ``gym.make``, :class:`RLConfig`):
 ``observe_position=False`` drops the output and the reference from the features (eq. 2.3 and 2.9
 do not depend on z or psi, so the features are the same at every set point for the same error
 history), ``integral_band=b`` integrates the error only while |e| < b (conditional
 integration), and ``reward_kind="log"`` (with ``reward_tolerance``) makes the learner reward
 logarithmic in the cost rate, so that it still changes between errors of a few centimetres, where
 the square root's 1 - 0.2 |e| (dive) changes by only 0.004 a step between a 0.01 m and a 0.03 m
-error. docs/rl.md reports what they did for stock SAC.
+error. docs/rl.md reports what they did for stock SAC. ``BAUVDiveRL-v1`` registers the dive view on
+which stock SAC learns (:data:`DIVE_RL_V1`): ``observe_position=False`` and the log reward (tolerance
+0.02 m), centred (offset 0, -100 on termination), with a 16-step repeat.
 
 The transforms are pure array functions (:func:`bias_angle`, :func:`integrate_error`,
 :func:`rl_features`, :func:`learner_reward`), shape-polymorphic over leading axes, so the single
