@@ -4,7 +4,7 @@ nominal episodes (fin scale 1) that reach the set point and stay within 5 % (flo
 
     python -m agents.acceptance --env-id BAUVDiveRL-v0 --total-timesteps 300000 --n-envs 4 --episodes 20
     python -m agents.acceptance --algo sac --env-id BAUVDiveRL-v0 --total-timesteps 200000 --n-envs 1 --episodes 20
-    python -m agents.acceptance --algo sac --env-id BAUVDiveRL-v0 --env-kwargs repeat=16 --total-timesteps 200000 --n-envs 1
+    python -m agents.acceptance --algo sac --env-id BAUVDiveRL-v1 --total-timesteps 200000 --n-envs 1 --episodes 20
 
 --env-kwargs are keyword arguments of the id (``gym.make(env_id, **kwargs)``, e.g. the RL view's
 ``repeat``), used for training and for the evaluation's replay alike.
