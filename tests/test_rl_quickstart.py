@@ -14,10 +14,15 @@ STOCK_LINE = 'model = PPO("MlpPolicy", venv).learn(300_000)'
 VENV_LINE = 'venv = make_vec_env("BAUVDiveRL-v0", n_envs=4, seed=0)'
 
 
-def _quickstart() -> str:
+def _blocks() -> list[str]:
+    """The python blocks of docs/rl.md, in page order (the tests run what the page shows)."""
     with open(DOCS) as fh:
-        block = re.search(r"```python\n(.*?)```", fh.read(), re.S).group(1)
-    assert STOCK_LINE in block and VENV_LINE in block  # the test runs what the page shows
+        return re.findall(r"```python\n(.*?)```", fh.read(), re.S)
+
+
+def _quickstart() -> str:
+    block = _blocks()[0]
+    assert STOCK_LINE in block and VENV_LINE in block  # the page's first block is the quickstart
     return block
 
 
@@ -67,9 +72,7 @@ def test_sac_block_runs_on_the_v1_id_as_shown():
 
     from bauv_gym.sb3 import make_vec_env
 
-    with open(DOCS) as fh:
-        blocks = re.findall(r"```python\n(.*?)```", fh.read(), re.S)
-    block = next(b for b in blocks if SAC_LINE in b)
+    block = next(b for b in _blocks() if SAC_LINE in b)
     code = "from bauv_gym.sb3 import make_vec_env\n" + block.replace(
         SAC_LINE, 'model = SAC("MlpPolicy", make_vec_env("BAUVDiveRL-v1", n_envs=1, seed=0, episode_duration=2.0), seed=0, '
                   'device="cpu").learn(300)')
