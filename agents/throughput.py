@@ -60,7 +60,7 @@ def make_venv(pipeline: str, args: Args):
         return make_vec_env(args.env_id, n_envs=args.native_envs)
 
     def thunk():
-        import bauv_gym  # noqa: F401  (registers the ids in subprocesses)
+        import bauv_gym  # noqa: F401, F811  (registers the ids in subprocesses)
 
         return Monitor(gym.make(args.env_id))
 

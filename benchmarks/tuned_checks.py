@@ -103,7 +103,7 @@ def preview(per_plane: int = 100, episode_duration: float | None = None) -> dict
         seeds = [c.seed for c in cases if c.env_id == env_id]
         for row in [r for (r, p, t) in TUNED if p == plane and t == "realistic"]:
             controller = ROW_CONTROLLER[row]
-            maker = lambda env, r=row, c=controller: make_controller(c, env, **tuned_design(r, plane, "realistic"))  # noqa: E731
+            maker = lambda env, r=row, c=controller, p=plane: make_controller(c, env, **tuned_design(r, p, "realistic"))  # noqa: E731
             metrics = splits.evaluate(maker, env_id, seeds, tracks.REALISTIC_SEED, kwargs,
                                       controller_class(controller).observation_mode)
             s = scores[(plane, row)] = splits.score(metrics)
