@@ -578,9 +578,10 @@ class BAUVEnv(gym.Env):
     def render(self):
         if self.render_mode != "rgb_array":
             return None
-        from .render import plot_history
+        from .render import draw_frame
 
-        return plot_history(self._history, self.spec_plane.name, self.spec_plane.output_unit)
+        plane, reference = self.spec_plane.name, self._ref_at(self._step_index)
+        return draw_frame(plane, self._x, reference, self.applied_bias_angle, self.time, self._history, self._coefficients.speed)
 
     # ----- helpers -------------------------------------------------------------
     def _draw_episodes(self, rngs: Generators, options: dict[str, Any] | None) -> "Episodes":

@@ -58,18 +58,23 @@ def test_numpy_scalar_targets_are_taken_as_their_value():
 
 
 # ----- render: what it hands the drawing function (render.py itself only draws and is not mutated) -----
-@pytest.mark.parametrize("cls, plane, unit", [(BAUVDiveEnv, "dive", "m"), (BAUVYawEnv, "yaw", "rad")])
-def test_render_draws_the_history_with_the_plane_and_its_unit(monkeypatch, cls, plane, unit):
+@pytest.mark.parametrize("cls, plane", [(BAUVDiveEnv, "dive"), (BAUVYawEnv, "yaw")])
+def test_render_draws_the_state_reference_applied_angle_and_history_of_the_plane(monkeypatch, cls, plane):
     from bauv_gym import render
 
     calls = []
-    monkeypatch.setattr(render, "plot_history", lambda *args: calls.append(args) or "picture")
-    env = cls(render_mode="rgb_array")
+    monkeypatch.setattr(render, "draw_frame", lambda *args: calls.append(args) or "picture")
+    env = cls(render_mode="rgb_array", actuator_delay_steps=1)
     env.reset(seed=0, options={"target": 0.1})
-    info = env.step(np.array([0.25], dtype=np.float32))[4]
+    infos = [env.step(np.array([a], dtype=np.float32))[4] for a in (0.25, 0.5)]
     assert env.render() == "picture"
-    # one call: the (t, true y, r, applied angle) rows so far, the plane's name (the y label: depth or yaw) and its unit
-    assert calls == [([(1 / 128, info["true_output"], info["reference"], 0.25)], plane, unit)]
+    # one call: the plane's name, the true state, r(t), the applied angle (one step late), t, the (t, true y, r, applied
+    # angle) rows so far and the forward speed
+    (args,) = calls
+    assert args[0] == plane and np.array_equal(args[1], env.state) and args[2] == infos[1]["reference"]
+    assert args[3] == 0.25 == infos[1]["applied_bias_angle"] and args[4] == 2 / 128 == infos[1]["time"]
+    assert args[5] == [(i["time"], i["true_output"], i["reference"], i["applied_bias_angle"]) for i in infos]
+    assert args[6] == env._coefficients.speed == 0.8
     assert cls().render() is None and len(calls) == 1  # no render_mode: nothing drawn
 
 
