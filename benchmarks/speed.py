@@ -358,6 +358,23 @@ def ppo_throughput(args: Args) -> dict[str, Any]:
 
 
 # ----- report -------------------------------------------------------------------------------
+def render_ms_per_frame(frames: int, seed: int) -> float:
+    """Median wall ms of one rgb_array render() mid-episode, the slower of the two planes."""
+    medians = []
+    for env_id in ("BAUVDive-v0", "BAUVYaw-v0"):
+        env = gym.make(env_id, render_mode="rgb_array")
+        env.reset(seed=seed)
+        for _ in range(256):  # two seconds of history for the dive trail
+            env.step(np.zeros(1, dtype=np.float32))
+        times = []
+        for _ in range(frames):
+            start = time.perf_counter()
+            env.render()
+            times.append(time.perf_counter() - start)
+        medians.append(1e3 * float(np.median(times)))
+    return max(medians)
+
+
 def _git_commit() -> str:
     try:
         return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10, check=True).stdout.strip()
@@ -410,6 +427,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         / vector["extra"][f"BAUVYaw-v0 N={big}"]["env_steps_per_s"],
         "ppo_native64_vs_subproc4": first_batch["native_vs_subproc"],
         "ppo_native64_vs_subproc4_cpu": first_batch["native_vs_subproc_cpu"],  # SubprocVecEnv's CPU s per frame / native's
+        "render_ms_per_frame": render_ms_per_frame(10 if args.quick else 100, args.seed),
     }
     payload = {
         "command": "python -m benchmarks.speed " + " ".join(sys.argv[1:] if argv is None else argv),
