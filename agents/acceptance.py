@@ -1,10 +1,10 @@
-"""Issue 10 acceptance: a stock SB3 algorithm (default hyperparameters; PPO unless --algo) on an RL id, then the fraction of
+"""RL acceptance check: a stock SB3 algorithm (default hyperparameters; PPO unless --algo) on an RL id, then the fraction of
 nominal episodes (fin scale 1) that reach the set point and stay within 5 % (floor 0.02 m /
 0.25 deg) from at most 10 s before the end of the episode.
 
     python -m agents.acceptance --env-id BAUVDiveRL-v0 --total-timesteps 300000 --n-envs 4 --episodes 20
     python -m agents.acceptance --algo sac --env-id BAUVDiveRL-v0 --total-timesteps 200000 --n-envs 1 --episodes 20
-    python -m agents.acceptance --algo sac --env-id BAUVDiveRL-v1 --total-timesteps 200000 --n-envs 1 --episodes 20
+    python -m agents.acceptance --algo sac --env-id BAUVDiveFinPeriodRL-v0 --total-timesteps 200000 --n-envs 1 --episodes 20
 
 --env-kwargs are keyword arguments of the id (``gym.make(env_id, **kwargs)``, e.g. the RL view's
 ``repeat``), used for training and for the evaluation's replay alike.

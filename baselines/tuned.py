@@ -1,10 +1,10 @@
-"""Classical designs tuned on the validation split (issue 15), written by benchmarks.tune_classical
+"""Classical designs tuned on the validation split, written by benchmarks.tune_classical
 (`RUNS`: each command with its date, commit and time, and the rows it wrote; `SOURCE`: each key's run):
 
     python -m benchmarks.tune_classical --num-cpus 2 --out results/tune_classical.json --write-module
-        (2026-12-13 08:29 UTC, git 462967e, 2020 s): servo k=0, servo k=2, adaptive-yaw, adaptive-dive
+        (2026-12-13 08:29 UTC, 2020 s): servo k=0, servo k=2, adaptive-yaw, adaptive-dive
     python -m benchmarks.tune_classical --rows mpc --workers 1 --num-cpus 1 --out results/tune_mpc.json --write-module
-        (2026-12-13 11:02 UTC, git 3eeb059, 1476 s): mpc
+        (2026-12-13 11:02 UTC, 1476 s): mpc
 
 Keys: (benchmark row, plane, track); values: the design arguments of the row's controller
 (`ROW_CONTROLLER`), to pass as `make_controller(ROW_CONTROLLER[row], env, **design)`.

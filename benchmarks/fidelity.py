@@ -1,4 +1,4 @@
-"""Evidence for the open fidelity points of the reproduction (issue 12, sec. 3).
+"""Evidence for the open fidelity points of the reproduction: chatter, fin loads, sampled-model zeros.
 
     python -m benchmarks.fidelity [--sections chatter,loads,zeros] [--quick]
     python -m benchmarks.fidelity --write-docs   # also docs/reproduce.md (between its fidelity markers)

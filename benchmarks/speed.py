@@ -15,14 +15,15 @@ Measures (all with a fixed action, episodes reset when they end, as a training l
     room for), for model="linear" the plant update alone (stepping.vector_hold_update: the ceiling of the exact-LTI
     mode), and SyncVectorEnv of Pendulum-v1 at N = 64;
   * stable-baselines3 PPO frames/s on BAUVDive-v0 and Pendulum-v1 with identical settings;
-  * PPO training throughput on BAUVDiveRL-v0 (issue 10): the native SB3 VecEnv (bauv_gym.sb3) at N = 64
+  * PPO training throughput on BAUVDiveRL-v0: the native SB3 VecEnv (bauv_gym.sb3) at N = 64
     against SubprocVecEnv of 4 envs (agents.train's pipeline), same PPO settings, per batch size
     (agents.throughput.measure: frames/s of `learn` and CPU time per frame, workers included);
-  * step cost against the number of RK4 sub-steps (single env and vector env).
+  * step cost against the number of RK4 sub-steps (single env and vector env);
+  * one rgb_array frame's render time (render_ms_per_frame, the slower plane).
 Single-env and PPO rates are the best of `--repeats` interleaved rounds, and vector rates the best
 burst of about BURST_S seconds within --vector-seconds, so that load from other processes on a
-shared machine hits both sides of a ratio alike. Prints the ratios against the targets
-of issues 5, 8, 10 and 13 and writes everything as JSON (atomically: a temporary file, then os.replace).
+shared machine hits both sides of a ratio alike. Prints the ratios against the speed targets
+(`TARGETS`) and writes everything as JSON (atomically: a temporary file, then os.replace).
 """
 
 from __future__ import annotations
@@ -45,21 +46,21 @@ from bauv_gym import accel
 from benchmarks import atomic, cli, docs_section
 
 TARGETS = {
-    "single_nonlinear_vs_pendulum": 1.0,  # BAUVDive-v0 steps/s / Pendulum-v1 steps/s (issue 13)
+    "single_nonlinear_vs_pendulum": 1.0,  # BAUVDive-v0 steps/s / Pendulum-v1 steps/s
     "single_yaw_nonlinear_vs_pendulum": 1.0,
-    "vector_nonlinear_n4096_env_steps_per_s": 3_000_000.0,  # all threads (issue 13)
+    "vector_nonlinear_n4096_env_steps_per_s": 3_000_000.0,  # all threads
     "vector_n4096_vs_pendulum_single": 33.0,  # the same, as a ratio to Pendulum-v1's single-env steps/s in this run
     "vector_yaw_n4096_env_steps_per_s": 1_500_000.0,
     "vector_linear_n4096_env_steps_per_s": 20_000_000.0,
     "vector_n16384_vs_n4096": 1.0,  # env-steps/s per env-step, no loss with size
     "ppo_dive_vs_pendulum": 0.9,  # frames/s ratio
-    "single_realistic_vs_pendulum": 0.7,  # BAUVDive-v0 realism="realistic" steps/s / Pendulum-v1 (issue 8)
-    "vector_realistic_vs_default_n4096": 0.7,  # realistic / default vector env-steps/s, dive (issues 8, 13)
+    "single_realistic_vs_pendulum": 0.7,  # BAUVDive-v0 realism="realistic" steps/s / Pendulum-v1
+    "vector_realistic_vs_default_n4096": 0.7,  # realistic / default vector env-steps/s, dive
     "vector_yaw_realistic_vs_default_n4096": 0.7,
-    "ppo_native64_vs_subproc4": 10.0,  # PPO frames/s, native SB3 VecEnv N = 64 / SubprocVecEnv of 4, THROUGHPUT_BATCHES[0] (issue 10)
+    "ppo_native64_vs_subproc4": 10.0,  # PPO frames/s, native SB3 VecEnv N = 64 / SubprocVecEnv of 4, THROUGHPUT_BATCHES[0]
 }
 
-# PPO throughput row (issue 10): settings shared by both pipelines; the target is read at the first batch size, and
+# PPO throughput row: settings shared by both pipelines; the target is read at the first batch size, and
 # the second is agents.train's. n_steps is per env, so the native buffer holds 16x the samples of SubprocVecEnv's and
 # both take the same gradient steps per frame (n_epochs / batch_size), i.e. the update costs the same per frame.
 # n_steps 512 (agents.train: 1024; the per-frame costs do not depend on it) halves the timed runs; most of the row's

@@ -1,4 +1,4 @@
-"""Seed splits of the classical tuning and the margins (issue 15), and their batched scorer.
+"""Seed splits of the classical tuning and of the margins, and their batched scorer.
 
 - validation (`VALIDATION_SEED + i`): what `benchmarks.tune_classical` scores designs on;
 - margins (`MARGINS_SEED + i`): what `benchmarks.margins` measures delay and noise margins on.

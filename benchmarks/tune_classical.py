@@ -1,4 +1,4 @@
-"""Budgeted tuning of the classical controllers on the validation split (issue 15), on Ray Tune.
+"""Budgeted tuning of the classical controllers on the validation split, on Ray Tune.
 
     python -m benchmarks.tune_classical --num-cpus 2 --out results/tune_classical.json --write-module   # baselines/tuned.py
     python -m benchmarks.tune_classical --rows mpc --workers 1 --num-cpus 1 --out results/tune_mpc.json --write-module

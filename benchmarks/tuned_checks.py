@@ -1,4 +1,4 @@
-"""Two checks behind docs/controllers.md's issue-15 section (each prints one line per design).
+"""Two checks behind docs/controllers.md's anti-windup, tuning and margins section (each prints one line per design).
 
     python -m benchmarks.tuned_checks anti-windup   # k = 0 / 2 dive from a +-0.5 m start depth, with and without anti-windup
     python -m benchmarks.tuned_checks anti-windup --write-docs   # its table, into docs/controllers.md between its markers

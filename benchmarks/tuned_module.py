@@ -75,14 +75,19 @@ def merged(results: list[dict], command: str, stamp: str, existing: dict | None 
             "validation": validation, "row_controller": row_controller}
 
 
+def _without_commit(stamp: str) -> str:
+    """A run's stamp as the docstring lists it: date and time; the commit stays in RUNS, the record."""
+    return re.sub(r"git [0-9a-f]{7,40}, ", "", stamp)
+
+
 def text(module: dict) -> str:
-    runs = "\n".join(f"    {command}\n        ({stamp}): "
+    runs = "\n".join(f"    {command}\n        ({_without_commit(stamp)}): "
                      + ", ".join(dict.fromkeys(k[0] for k, i in module["source"].items() if i == n))
                      for n, (command, stamp) in enumerate(module["runs"]))
     tuned = "\n".join(f"    {key!r}: {_design_text(design)}," for key, design in module["tuned"].items())
     scores = "\n".join(f"    {key!r}: {entry!r}," for key, entry in module["validation"].items())
     source = "\n".join(f"    {key!r}: {i}," for key, i in module["source"].items())
-    return f'''"""Classical designs tuned on the validation split (issue 15), written by benchmarks.tune_classical
+    return f'''"""Classical designs tuned on the validation split, written by benchmarks.tune_classical
 (`RUNS`: each command with its date, commit and time, and the rows it wrote; `SOURCE`: each key's run):
 
 {runs}
