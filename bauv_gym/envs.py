@@ -18,6 +18,7 @@ from .disturbances import LOAD_FIELDS, DisturbanceDraw, current_decay, current_s
 from .fins import fin_load_table, fourier_basis
 from .integrate import BIAS_ANGLE, DISTURBANCE_FORCE, DISTURBANCE_MOMENT, N_WORK, held_inputs
 from .linearize import HoldTransition, exosystem_hold, harmonic_generator, linear_model
+from .ordered import matmul
 from .params import (
     D_CG_BY_CHAPTER,
     DiveCoefficients,
@@ -207,8 +208,8 @@ def linear_hold(plant: DivePlant | YawPlant, fins_matrix: np.ndarray, control_pe
     """
     A, B_v, affine = linear_state_model(plant)
     S = harmonic_generator(plant.fin_omega)
-    forcing_a = B_v @ np.swapaxes(fins_matrix[..., [0, 2]], -1, -2)  # (..., n, 9)
-    forcing_b = B_v @ np.swapaxes(fins_matrix[..., [1, 3]], -1, -2)
+    forcing_a = matmul(B_v, np.swapaxes(fins_matrix[..., [0, 2]], -1, -2))  # (..., n, 9)
+    forcing_b = matmul(B_v, np.swapaxes(fins_matrix[..., [1, 3]], -1, -2))
     forcing_a = forcing_a + np.outer(affine, np.eye(S.shape[0])[0])  # a constant rides on phi_0 = 1
     return exosystem_hold(A, forcing_a, forcing_b, S, control_period)
 
@@ -233,15 +234,22 @@ def hold_of_fins(hold_map: HoldTransition, fins_matrix: np.ndarray) -> HoldTrans
 
     Equal to the direct exponential up to rounding (tests/test_vector.py); fins_matrix (..., 9, 4) may carry batch axes.
     """
-    G_a = hold_map.G_a + np.einsum("...jc,jcab->...ab", fins_matrix[..., [0, 2]], hold_map.G_b)
-    G_b = np.einsum("...jc,jcab->...ab", fins_matrix[..., [1, 3]], hold_map.G_b)
+    per_unit = hold_map.G_b.reshape((-1,) + hold_map.G_b.shape[2:])  # (9 * 2, n, 9): one map per unit (j, c)
+    batch = fins_matrix.shape[:-2]
+
+    def weighted(columns):  # sum over (j, c) of fins[..., j, c] G_b[j, c], in index order
+        weights = fins_matrix[..., columns].reshape(batch + (-1,))
+        return matmul(weights, per_unit.reshape(per_unit.shape[0], -1)).reshape(batch + per_unit.shape[1:])
+
+    G_a = hold_map.G_a + weighted([0, 2])
+    G_b = weighted([1, 3])
     return HoldTransition(hold_map.A_d, G_a, G_b)
 
 
 def hold_phase_tables(hold: HoldTransition, omega: float, start_times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(B_d, D_d), shape (..., P, n): x' = A_d x + B_d[k] beta + D_d[k] for a step starting at start_times[k]."""
     phi = fourier_basis(omega, start_times)  # (P, 9)
-    return np.einsum("...ij,pj->...pi", hold.G_b, phi), np.einsum("...ij,pj->...pi", hold.G_a, phi)
+    return matmul(phi, np.swapaxes(hold.G_b, -1, -2)), matmul(phi, np.swapaxes(hold.G_a, -1, -2))
 
 
 class Episode(NamedTuple):
@@ -673,7 +681,7 @@ class BAUVEnv(gym.Env):
         n_rows = self._steps_per_fin_period or 0
         offsets = np.arange(2 * self.substeps + 1) * (self._h / 2.0)
         starts = np.arange(n_rows) * self.control_period
-        return np.matmul(fourier_basis(self.nominal_plant.fin_omega, starts[:, None] + offsets[None, :]), fins_matrix[:, None])
+        return matmul(fourier_basis(self.nominal_plant.fin_omega, starts[:, None] + offsets[None, :]), fins_matrix[:, None])
 
     def _stage_loads(self, step_index: int) -> np.ndarray:
         if self._steps_per_fin_period is not None:

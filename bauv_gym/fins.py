@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .ordered import matmul
 from .params import NUM_HARMONICS, FinCoefficients
 
 
@@ -25,7 +26,7 @@ def fin_load_table(fins: FinCoefficients, omega: float, t: np.ndarray | float) -
     With columns L, eq. 2.7 reads f = L0 + beta L1, m = L2 + beta L3. Tabulating L
     once lets the integrator evaluate the fins without trigonometry.
     """
-    return fourier_basis(omega, t) @ fins.as_matrix()
+    return matmul(fourier_basis(omega, t), fins.as_matrix())  # in index order: the same bits on every CPU
 
 
 def fin_load(table_row, bias_angle):

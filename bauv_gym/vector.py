@@ -33,6 +33,7 @@ from .actuator import rest_state
 from .disturbances import LOAD_FIELDS, DisturbanceDraw, disturbance_load, draw_values, wave_sine
 from .envs import BAUVDiveEnv, BAUVEnv, BAUVYawEnv, checked_actions
 from .fins import fourier_basis
+from .ordered import matmul
 from .integrate import BIAS_ANGLE, DISTURBANCE_FORCE, DISTURBANCE_MOMENT, N_STAGE_INPUTS, N_WORK
 from .realism import Generators, StageSettings
 from .sensors import NOISE_BLOCK_STEPS, noise_block
@@ -302,7 +303,7 @@ class BAUVVectorEnv(VectorEnv):
             return self._loads, self._clock % t._steps_per_fin_period
         offsets = np.arange(2 * t.substeps + 1) * t._h / 2.0
         phi = fourier_basis(t.nominal_plant.fin_omega, step_index[:, None] * t.control_period + offsets)
-        return np.matmul(phi, self._fins_matrix)[None], 0  # = fin_load_table per vehicle
+        return matmul(phi, self._fins_matrix)[None], 0  # = fin_load_table per vehicle
 
     def _linear_tables(self, step_index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(B_d, D_d) of model="linear", shape (P, N, n), this step's at the column _stage_loads gives."""
@@ -310,7 +311,7 @@ class BAUVVectorEnv(VectorEnv):
         if t.model != "linear" or t._steps_per_fin_period is not None:
             return self._B_table, self._D_table
         phi = fourier_basis(t.nominal_plant.fin_omega, step_index * t.control_period)  # (N, 9)
-        return np.einsum("nij,nj->ni", self._G_b, phi)[None], np.einsum("nij,nj->ni", self._G_a, phi)[None]
+        return matmul(self._G_b, phi[..., None])[None, ..., 0], matmul(self._G_a, phi[..., None])[None, ..., 0]
 
     def _fin_loads(self, table_rows: np.ndarray, bias_angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Net fin force and moment of each vehicle (fins.fin_load, fins.net_fin_load) for one load-table row each."""
@@ -376,7 +377,7 @@ def _is_seed(value: Any) -> bool:
 
 def fin_load_table_row(fins_matrix: np.ndarray, template: BAUVEnv, time: float) -> np.ndarray:
     """One row of fins.fin_load_table for a vehicle's true fin matrix."""
-    return fourier_basis(template.nominal_plant.fin_omega, time) @ fins_matrix
+    return matmul(fourier_basis(template.nominal_plant.fin_omega, time), fins_matrix)
 
 
 class BAUVDiveVectorEnv(BAUVVectorEnv):
