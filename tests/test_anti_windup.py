@@ -32,12 +32,43 @@ def test_changes_nothing_where_the_limit_never_binds():
     np.testing.assert_array_equal(with_aw.output, plain.output)
 
 
-def test_stops_windup_of_a_step_against_a_low_bias_limit():
-    # k = 2, 2 m step, fin limited to 20 deg: the internal model winds up while the fin saturates,
-    # overshoots by ~80 % and leaves the envelope; back-calculated, it settles with a small overshoot
+def _commands(env, seconds: float, **design) -> np.ndarray:
+    """The servo's unclipped commands over the first `seconds` of the 2 m step (the env applies the clipped angle)."""
+    controller = make_controller("servo", env, k=2, **design)
+    obs, _ = env.reset(seed=1, options={"target": 2.0, "fin_scale": 1.0})
+    controller.reset()
+    commands = []
+    for _ in range(int(seconds / env.unwrapped.control_period)):
+        command = controller.act(obs)
+        commands.append(float(np.ravel(command)[0]))
+        obs, _, terminated, _, _ = env.step(np.asarray(command, dtype=np.float32).reshape(1))
+        assert not terminated
+    return np.abs(commands)
+
+
+def test_without_anti_windup_the_command_winds_far_past_the_limit():
+    # k = 2, 2 m step, fin limited to 20 deg: while the fin saturates the internal model winds up (22x the limit
+    # within 0.5 s here); the mechanism, not the chaotic overshoot that follows, is what this checks
     env = gym.make("BAUVDive-v0", observation="state", max_bias_angle=math.radians(20.0))
-    plain, plain_m = _run(env, k=2)
-    assert plain.terminated and plain_m["overshoot_pct"] > 50.0
+    limit = env.unwrapped.max_bias_angle
+    assert np.max(_commands(env, 1.0)) > 10.0 * limit
+
+
+def test_back_calculation_moves_the_internal_model_share_by_g_times_the_excess():
+    # L = -g K2^T / (K2 K2^T): the next command's internal-model share -K2 x_s moves by exactly g (beta_hat - beta)
+    env = gym.make("BAUVDive-v0", observation="state", max_bias_angle=math.radians(20.0))
+    for gain in (1.0, 0.3):
+        controller = make_controller("servo", env, k=2, anti_windup=True, anti_windup_gain=gain)
+        share = -controller.servo.K[controller.n_plant:] @ controller.back_calculation
+        assert share == pytest.approx(gain, rel=1e-12)
+
+
+def test_with_anti_windup_the_step_settles_without_windup():
+    # the same step back-calculated: the command peaks at 4.9x the limit in the first 6 steps, before anything can
+    # wind up, and never again (22x within 0.5 s without, above); the depth settles with a small overshoot (6.5 %
+    # at fin scales 0.99 ... 1.001; the bounds leave room for any machine)
+    env = gym.make("BAUVDive-v0", observation="state", max_bias_angle=math.radians(20.0))
+    assert np.max(_commands(env, 1.0, anti_windup=True)) < 6.0 * env.unwrapped.max_bias_angle
     with_aw, aw_m = _run(env, k=2, anti_windup=True)
     assert not with_aw.terminated and aw_m["overshoot_pct"] < 10.0
 
