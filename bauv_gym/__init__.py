@@ -1,46 +1,15 @@
 """bauv_gym: Gymnasium environments for pectoral-fin BAUVs (Ramasamy 2009 MSc thesis)."""
 
-from gymnasium.envs.registration import register, registry
-
-from .envs import BAUVDiveEnv, BAUVYawEnv
-from .wrappers import DIVE_RL_V1
+from . import registration  # noqa: F401  (registers the ids)
 
 __all__ = ["BAUVDiveEnv", "BAUVYawEnv"]
 __version__ = "0.1.0"
 
-_IDS = (
-    ("BAUVDive-v0", "Dive", {}),
-    ("BAUVYaw-v0", "Yaw", {}),
-    ("BAUVDiveRealistic-v0", "Dive", {"realism": "realistic"}),  # the realism layer's preset (docs/model.md)
-    ("BAUVYawRealistic-v0", "Yaw", {"realism": "realistic"}),
-)
-for _env_id, _plane, _kwargs in _IDS:
-    if _env_id not in registry:
-        register(
-            id=_env_id,
-            entry_point=f"bauv_gym.envs:BAUV{_plane}Env",
-            vector_entry_point=f"bauv_gym.vector:BAUV{_plane}VectorEnv",
-            kwargs=_kwargs,
-        )
 
-# The RL view (bauv_gym.wrappers.RLWrapper over the raw env): normalised action, O(1) features, action repeat, learner reward
-for _env_id, _plane, _kwargs in (
-    ("BAUVDiveRL-v0", "dive", {}),
-    ("BAUVYawRL-v0", "yaw", {}),
-    ("BAUVDiveRealisticRL-v0", "dive", {"realism": "realistic"}),
-    ("BAUVYawRealisticRL-v0", "yaw", {"realism": "realistic"}),
-    ("BAUVDiveRL-v1", "dive", DIVE_RL_V1),  # the dive view on which stock SAC learns (docs/rl.md)
-):
-    if _env_id not in registry:
-        register(id=_env_id, entry_point="bauv_gym.wrappers:make_rl_env", kwargs={"plane": _plane, **_kwargs})
+def __getattr__(name: str):
+    """The env classes on first use: registering the ids needs no physics, so `import bauv_gym` stays light."""
+    if name in __all__:
+        from . import envs
 
-# Residual RL (bauv_gym.residual): the agent's action corrects servo k = 0's bias angle by at most
-# correction_limit; the nominal ids' base has the thesis weights, the realistic ids' the realistic-tuned design
-for _env_id, _plane, _kwargs in (
-    ("BAUVDiveResidualRL-v0", "dive", {"base_design": "thesis"}),
-    ("BAUVYawResidualRL-v0", "yaw", {"base_design": "thesis"}),
-    ("BAUVDiveRealisticResidualRL-v0", "dive", {"realism": "realistic", "base_design": "tuned-realistic"}),
-    ("BAUVYawRealisticResidualRL-v0", "yaw", {"realism": "realistic", "base_design": "tuned-realistic"}),
-):
-    if _env_id not in registry:
-        register(id=_env_id, entry_point="bauv_gym.residual:make_residual_env", kwargs={"plane": _plane, **_kwargs})
+        return getattr(envs, name)
+    raise AttributeError(f"module 'bauv_gym' has no attribute {name!r}")

@@ -31,8 +31,8 @@ history), ``integral_band=b`` integrates the error only while |e| < b (condition
 integration), and ``reward_kind="log"`` (with ``reward_tolerance``) makes the learner reward
 logarithmic in the cost rate, so that it still changes between errors of a few centimetres, where
 the square root's 1 - 0.2 |e| (dive) changes by only 0.004 a step between a 0.01 m and a 0.03 m
-error. docs/rl.md reports what they did for stock SAC. ``BAUVDiveRL-v1`` registers the dive view on
-which stock SAC learns (:data:`DIVE_RL_V1`): ``observe_position=False`` and the log reward (tolerance
+error. docs/rl.md reports what they did for stock SAC. ``BAUVDiveFinPeriodRL-v0`` registers the dive view on
+which stock SAC learns (:data:`DIVE_FIN_PERIOD_RL`): ``observe_position=False`` and the log reward (tolerance
 0.02 m), centred (offset 0, -100 on termination), with a 16-step repeat.
 
 The transforms are pure array functions (:func:`bias_angle`, :func:`integrate_error`,
@@ -51,6 +51,7 @@ import numpy as np
 from gymnasium import spaces
 
 from .envs import COST_CAP, BAUVDiveEnv, BAUVEnv, BAUVYawEnv
+from .registration import DIVE_FIN_PERIOD_RL  # noqa: F401  (its settings, beside the view they configure)
 
 FEATURE_CLIP = 10.0  # every feature is clipped to +-FEATURE_CLIP
 DEFAULT_TOLERANCE_FRACTION = 0.02  # reward_kind="log" without reward_tolerance: c_0 is the cost of an error of 2 % of e_s
@@ -228,12 +229,6 @@ def plane_defaults(plane: str) -> RLConfig:
     return RLConfig(bias_limit=limits[plane])
 
 
-# The RL settings of BAUVDiveRL-v1 (over BAUVDive-v0 with plane_defaults("dive")), the view on which stock SAC (SB3's
-# defaults, 200k steps) reaches the dive set point (docs/rl.md, "BAUVDiveRL-v1"): one decision a fin period at 8 Hz,
-# the shift-invariant features, the learner reward centred (-100 on termination, the survival term's worth at
-# gamma 0.99) and logarithmic in the cost rate
-DIVE_RL_V1 = {"repeat": 16, "observe_position": False, "reward_offset": 0.0, "terminal_reward": -100.0,
-              "reward_kind": "log", "reward_tolerance": 0.02}
 
 
 def observation_space(spec: FeatureSpec, applied_scale: float | None) -> spaces.Box:

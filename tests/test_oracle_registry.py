@@ -82,7 +82,7 @@ ENV_IDS = {  # id -> (entry point, vector entry point or None, kwargs)
     "BAUVYawRL-v0": ("bauv_gym.wrappers:make_rl_env", None, {"plane": "yaw"}),
     "BAUVDiveRealisticRL-v0": ("bauv_gym.wrappers:make_rl_env", None, {"plane": "dive", "realism": "realistic"}),
     "BAUVYawRealisticRL-v0": ("bauv_gym.wrappers:make_rl_env", None, {"plane": "yaw", "realism": "realistic"}),
-    "BAUVDiveRL-v1": ("bauv_gym.wrappers:make_rl_env", None,
+    "BAUVDiveFinPeriodRL-v0": ("bauv_gym.wrappers:make_rl_env", None,
                       {"plane": "dive", "repeat": 16, "observe_position": False, "reward_offset": 0.0, "terminal_reward": -100.0,
                        "reward_kind": "log", "reward_tolerance": 0.02}),
     "BAUVDiveResidualRL-v0": ("bauv_gym.residual:make_residual_env", None, {"plane": "dive", "base_design": "thesis"}),

@@ -60,12 +60,12 @@ def test_quickstart_ppo_with_stock_settings_learns():
     assert 0.0 < zero < 160.0 and learned > zero + 10.0, (zero, learned)
 
 
-SAC_LINE = 'model = SAC("MlpPolicy", make_vec_env("BAUVDiveRL-v1", n_envs=1, seed=0)).learn(200_000)  # stock SAC'
+SAC_LINE = 'model = SAC("MlpPolicy", make_vec_env("BAUVDiveFinPeriodRL-v0", n_envs=1, seed=0)).learn(200_000)  # stock SAC'
 
 
 def test_sac_block_runs_on_the_v1_id_as_shown():
     """The page's SAC block (the id change) runs as shown, with 300 steps instead of 200k and 2 s episodes: a stock
-    SAC model of BAUVDiveRL-v1's 7 features that SB3's evaluate_policy scores. It checks the block, not learning
+    SAC model of BAUVDiveFinPeriodRL-v0's 7 features that SB3's evaluate_policy scores. It checks the block, not learning
     (docs/rl.md gives the 200k-step figures and their command)."""
     import torch
     from stable_baselines3.common.evaluation import evaluate_policy
@@ -74,13 +74,13 @@ def test_sac_block_runs_on_the_v1_id_as_shown():
 
     block = next(b for b in _blocks() if SAC_LINE in b)
     code = "from bauv_gym.sb3 import make_vec_env\n" + block.replace(
-        SAC_LINE, 'model = SAC("MlpPolicy", make_vec_env("BAUVDiveRL-v1", n_envs=1, seed=0, episode_duration=2.0), seed=0, '
+        SAC_LINE, 'model = SAC("MlpPolicy", make_vec_env("BAUVDiveFinPeriodRL-v0", n_envs=1, seed=0, episode_duration=2.0), seed=0, '
                   'device="cpu").learn(300)')
     torch.set_num_threads(1)
     namespace: dict = {}
     exec(compile(code, DOCS, "exec"), namespace)
     model = namespace["model"]
     assert model.num_timesteps == 300 and model.observation_space.shape == (7,)
-    mean, _ = evaluate_policy(model, make_vec_env("BAUVDiveRL-v1", n_envs=1, seed=5, episode_duration=2.0), n_eval_episodes=1)
+    mean, _ = evaluate_policy(model, make_vec_env("BAUVDiveFinPeriodRL-v0", n_envs=1, seed=5, episode_duration=2.0), n_eval_episodes=1)
     # 16 agent steps of 16 control steps: each in [-1, 0] (the centred log reward), or -100 on termination
     assert np.isfinite(mean) and -115.0 <= mean <= 0.0

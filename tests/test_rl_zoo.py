@@ -12,7 +12,7 @@ pytest.importorskip("rl_zoo3")
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ZOO = os.path.join(ROOT, "agents", "zoo")
-RL_IDS = ("BAUVDiveRL-v0", "BAUVYawRL-v0", "BAUVDiveRealisticRL-v0", "BAUVYawRealisticRL-v0", "BAUVDiveRL-v1")
+RL_IDS = ("BAUVDiveRL-v0", "BAUVYawRL-v0", "BAUVDiveRealisticRL-v0", "BAUVYawRealisticRL-v0", "BAUVDiveFinPeriodRL-v0")
 
 
 @pytest.mark.parametrize("algo", ["ppo", "sac"])

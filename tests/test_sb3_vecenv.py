@@ -74,7 +74,7 @@ def test_matches_dummy_vec_env(env_id, repeat, duration, steps):
     ("BAUVYawRL-v0", 4, {"bias_limit": 1.0, "observe_position": False, "integral_band": 0.05}),  # shift-invariant, banded integral
     ("BAUVDiveRL-v0", 8, {"bias_limit": 1.0, "reward_kind": "log", "reward_tolerance": 0.02, "reward_offset": 0.0,
                           "terminal_reward": -100.0}),  # the log learner reward, centred
-    ("BAUVDiveRL-v1", 16, {"bias_limit": 1.0}),  # its own repeat, features and reward
+    ("BAUVDiveFinPeriodRL-v0", 16, {"bias_limit": 1.0}),  # its own repeat, features and reward
 ])
 def test_bit_identical_to_dummy_vec_env(env_id, repeat, kwargs):
     """Observations, rewards, dones and the ended envs' infos (terminal_observation, env_reward, the raw env's info) equal

@@ -30,9 +30,9 @@ def test_registered_ids_pass_the_checker(env_id):
 
 @pytest.mark.filterwarnings("ignore:.*is different from the unwrapped version")
 def test_dive_rl_v1_is_v0_with_its_settings():
-    """BAUVDiveRL-v1 = BAUVDiveRL-v0 with a 16-step repeat, the shift-invariant features and the centred log reward
+    """BAUVDiveFinPeriodRL-v0 = BAUVDiveRL-v0 with a 16-step repeat, the shift-invariant features and the centred log reward
     (written out here): the same config, spaces and steps."""
-    v1 = gym.make("BAUVDiveRL-v1", episode_duration=2.0)
+    v1 = gym.make("BAUVDiveFinPeriodRL-v0", episode_duration=2.0)
     check_env(v1, skip_render_check=True)
     v0 = gym.make("BAUVDiveRL-v0", episode_duration=2.0, repeat=16, observe_position=False, reward_offset=0.0,
                   terminal_reward=-100.0, reward_kind="log", reward_tolerance=0.02)

@@ -18,5 +18,5 @@ BAUVYawRL-v0: *stock
 BAUVDiveRealisticRL-v0: *stock
 BAUVYawRealisticRL-v0: *stock
 
-# The dive view made for stock SAC (docs/rl.md, "BAUVDiveRL-v1"); stock PPO learns on it too.
-BAUVDiveRL-v1: *stock
+# The dive view made for stock SAC (docs/rl.md, "BAUVDiveFinPeriodRL-v0"); stock PPO learns on it too.
+BAUVDiveFinPeriodRL-v0: *stock

@@ -11,7 +11,7 @@ BAUVYawRL-v0: *stock
 BAUVDiveRealisticRL-v0: *stock
 BAUVYawRealisticRL-v0: *stock
 # The dive view on which stock SAC reaches the set point (16-step repeat, shift-invariant features, centred log
-# reward; docs/rl.md, "BAUVDiveRL-v1": 100 / 100 / 90 % of the nominal episodes over three seeds, measured with
+# reward; docs/rl.md, "BAUVDiveFinPeriodRL-v0": 100 / 100 / 90 % of the nominal episodes over three seeds, measured with
 # agents.acceptance on the native VecEnv):
-#   python -m rl_zoo3.train --algo sac --env BAUVDiveRL-v1 --gym-packages bauv_gym --conf-file agents/zoo/sac.yml
-BAUVDiveRL-v1: *stock
+#   python -m rl_zoo3.train --algo sac --env BAUVDiveFinPeriodRL-v0 --gym-packages bauv_gym --conf-file agents/zoo/sac.yml
+BAUVDiveFinPeriodRL-v0: *stock
