@@ -477,10 +477,12 @@ class BAUVEnv(gym.Env):
         self._fill_stage_inputs = stage_inputs_kernel(jit)
 
     def __getstate__(self) -> dict[str, Any]:  # compiled kernels do not pickle; __setstate__ fetches them again
-        return {key: value for key, value in self.__dict__.items() if key not in self._KERNEL_FIELDS}
+        return {key: value for key, value in self.__dict__.items() if key not in self._KERNEL_FIELDS + ("_inputs_batch",)}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
+        # a copied view is an array of its own: rebuild it on the copy's `_inputs`, which the step reads
+        self._inputs_batch = self._inputs.reshape(self._inputs.shape + (1,))
         self._use_kernels(self._kernel_jit)
 
     # ----- public read-only views ------------------------------------------------

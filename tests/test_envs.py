@@ -1,0 +1,79 @@
+"""bauv_gym.envs: copies of a live env, and the keyword checks of the env constructors and make functions."""
+
+import copy
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import bauv_gym  # noqa: F401  (registers the envs)
+from bauv_gym.registration import _IDS  # noqa: F401  (the raw ids)
+
+ALL_IDS = tuple(sorted(env_id for env_id in gym.registry if env_id.startswith("BAUV")))
+RAW_IDS = ("BAUVDive-v0", "BAUVYaw-v0", "BAUVDiveRealistic-v0", "BAUVYawRealistic-v0")
+
+
+def _actions(space, n, seed):
+    space.seed(seed)
+    return [space.sample() for _ in range(n)]
+
+
+def _run(env, actions):
+    out = []
+    for a in actions:
+        obs, reward, terminated, truncated, _ = env.step(a)
+        out.append((np.asarray(obs).copy(), float(reward), bool(terminated), bool(truncated)))
+        if terminated or truncated:
+            env.reset()
+    return out
+
+
+def _same(a, b) -> bool:
+    return all(np.array_equal(x[0], y[0]) and x[1:] == y[1:] for x, y in zip(a, b, strict=True))
+
+
+def test_registry_lists_thirteen_ids():
+    assert len(ALL_IDS) == 13
+
+
+@pytest.mark.parametrize("how", ["deepcopy", "pickle"])
+@pytest.mark.parametrize("env_id", ALL_IDS)
+def test_a_copy_mid_episode_continues_as_the_original_and_follows_its_own_actions(env_id, how):
+    # a copy must own its state: a view (e.g. the stage-input table as a batch of one) must stay a view of the copy's array
+    env = gym.make(env_id, disable_env_checker=True)
+    env.reset(seed=3)
+    _run(env, _actions(env.action_space, 20, 0))
+    twin = copy.deepcopy(env) if how == "deepcopy" else pickle.loads(pickle.dumps(env))
+    probe = copy.deepcopy(twin)  # for the negative control: the copy's response to other actions
+    actions = _actions(env.action_space, 100, 1)
+    original, copied = _run(env, actions), _run(twin, actions)
+    assert _same(original, copied), f"{env_id}: the {how} copy diverges from the original under the same actions"
+    other = [np.clip(-a, env.action_space.low, env.action_space.high) for a in actions]
+    assert not _same(copied, _run(probe, other)), f"{env_id}: the {how} copy ignores its actions"
+
+
+def _vector_run(venv, actions):
+    out = []
+    for a in actions:
+        obs, reward, terminated, truncated, _ = venv.step(a)
+        out.append((obs.copy(), reward.copy(), terminated.copy(), truncated.copy()))
+    return out
+
+
+def _vector_same(a, b) -> bool:
+    return all(all(np.array_equal(u, v) for u, v in zip(x, y)) for x, y in zip(a, b, strict=True))
+
+
+@pytest.mark.parametrize("how", ["deepcopy", "pickle"])
+@pytest.mark.parametrize("env_id", RAW_IDS)
+def test_a_copy_of_the_vector_env_continues_as_the_original(env_id, how):
+    venv = gym.make_vec(env_id, num_envs=3)
+    venv.reset(seed=5)
+    _vector_run(venv, _actions(venv.action_space, 20, 0))
+    twin = copy.deepcopy(venv) if how == "deepcopy" else pickle.loads(pickle.dumps(venv))
+    probe = copy.deepcopy(twin)
+    actions = _actions(venv.action_space, 100, 1)
+    original, copied = _vector_run(venv, actions), _vector_run(twin, actions)
+    assert _vector_same(original, copied)
+    assert not _vector_same(copied, _vector_run(probe, [-a for a in actions]))
