@@ -59,6 +59,19 @@ from .wrappers import (
 )
 
 _VECTOR_CLASSES = {"dive": BAUVDiveVectorEnv, "yaw": BAUVYawVectorEnv}
+# get_attr: the episode values of each vehicle (the single env's attribute of the same name), from the vector env
+_PER_VEHICLE = {
+    "target": lambda venv: [float(v) for v in venv._target],
+    "fin_scale": lambda venv: list(venv._fin_scale),
+    "state": lambda venv: list(venv.state),
+    "time": lambda venv: [float(v) for v in venv.time],
+    "true_plant": lambda venv: list(venv.true_plants),
+    "true_disturbance": lambda venv: list(venv.true_disturbances),
+}
+# the single env's other values that its reset or step changes: the never-stepped template's would mislead
+_EPISODE_ATTRS = ("np_random", "np_random_seed", "applied_bias_angle", "_x", "_step_index", "_true_plant", "_true_fins",
+                  "_loads", "_actuator", "_noise", "_current", "_clipped_actions", "_episode_realism", "_has_reset")
+
 _RESIDUAL_ENTRY_POINTS = ("bauv_gym.residual:make_residual_env", make_residual_env)
 
 
@@ -127,8 +140,16 @@ class BAUVVecEnv(VecEnv):
     def reset(self) -> np.ndarray:
         seeds = self._seeds
         seed = None if all(s is None for s in seeds) else list(seeds)
-        options = self._options[0] if self._options[0] else None  # SB3 sets one options dict for all envs
-        raw_obs, info = self.vector_env.reset(seed=seed, options=options)
+        # each vehicle its own options dict, as DummyVecEnv: one masked reset per distinct dict (a vehicle's seed and draws
+        # are its own, so the grouping does not change them)
+        groups: dict[str, list[int]] = {}
+        for i, opts in enumerate(self._options):
+            groups.setdefault(repr(sorted((k, np.asarray(v).tolist()) for k, v in (opts or {}).items())), []).append(i)
+        for indices in groups.values():
+            options = dict(self._options[indices[0]] or {})
+            if len(groups) > 1:
+                options[RESET_MASK] = np.isin(np.arange(self.num_envs), indices)
+            raw_obs, info = self.vector_env.reset(seed=seed, options=options or None)
         self._reset_seeds()
         self._reset_options()
         self._raw_obs = raw_obs
@@ -233,7 +254,16 @@ class BAUVVecEnv(VecEnv):
         self.vector_env.close()
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        """An attribute of the RL view (`config`, `dt`, `render_mode`) or of the vector env's template env, per index."""
+        """An attribute of the RL view (`config`, `dt`, `render_mode`), a vehicle's episode value (`_PER_VEHICLE`), or a
+        setting of the vector env's template env (the same for every vehicle), per index. AttributeError for the template's
+        other per-episode values: the template is never reset, so its values are no vehicle's."""
+        indices = self._get_indices(indices)
+        if attr_name in _PER_VEHICLE:
+            values = _PER_VEHICLE[attr_name](self.vector_env)
+            return [values[i] for i in indices]
+        if attr_name in _EPISODE_ATTRS:
+            raise AttributeError(f"BAUVVecEnv has no per-vehicle {attr_name!r}; per-vehicle attributes are {sorted(_PER_VEHICLE)} "
+                                 "(and `vector_env` holds the vehicles' state)")
         if attr_name in ("config", "dt", "render_mode", "spec_features", "reward_params", "base"):
             value = getattr(self, attr_name)
         else:
