@@ -68,6 +68,7 @@ class BAUVVectorEnv(VectorEnv):
         plane = t.spec_plane
         n_state = len(plane.state_names)
         self._rngs: list[np.random.Generator | None] = [None] * n
+        self._seeds: list[int | None] = [None] * n  # each generator's seed (np_random_seed)
         self._x = np.zeros((n_state, n))
         self._step_index = np.zeros(n, dtype=np.int64)
         self._target = np.zeros(n)
@@ -154,6 +155,14 @@ class BAUVVectorEnv(VectorEnv):
     def true_disturbances(self) -> tuple:
         """Each vehicle's disturbance draw or None (as the single env's `true_disturbance`)."""
         return tuple(None if values is None else DisturbanceDraw(*values.tolist()) for values in self._true_disturbances)
+
+    @property
+    def np_random_seed(self) -> tuple[int, ...]:
+        """Each vehicle's seed, as SyncVectorEnv gives its envs' (`reset(seed=s)`: s + i; unseeded: the seed drawn for it)."""
+        for i, rng in enumerate(self._rngs):
+            if rng is None:  # as the single env's np_random_seed: a generator drawn on first use, kept for the next reset
+                self._rngs[i], self._seeds[i] = seeding.np_random()
+        return tuple(self._seeds)
 
     # ----- Gymnasium API -----------------------------------------------------------
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
@@ -262,7 +271,7 @@ class BAUVVectorEnv(VectorEnv):
         shift = self._clock % t._steps_per_fin_period if t._steps_per_fin_period else 0
         for i, seed in zip(indices, seeds):
             if seed is not None or self._rngs[i] is None:
-                self._rngs[i], _ = seeding.np_random(seed)
+                self._rngs[i], self._seeds[i] = seeding.np_random(seed)
         e = t._draw_episodes(Generators([self._rngs[i] for i in indices]), options)
         self._x[:, indices] = e.initial_state.T
         realism = e.realism

@@ -390,3 +390,19 @@ def test_vector_hold_update_is_the_exact_hold_of_every_vehicle(env_id, jit):
     expected = env._A_d @ x0 + env._B_table[column].T * beta + env._D_table[column].T
     np.testing.assert_allclose(x, expected, rtol=0, atol=1e-12)
     assert np.abs(env._D_table[column]).max() > 0 and len({env._B_table[column, i].tobytes() for i in range(5)}) == 5
+
+
+@pytest.mark.parametrize("seed", [42, [7, None, 9]])
+def test_np_random_seed_after_a_seeded_reset_is_sync_vector_envs(seed):
+    native, sync = gym.make_vec("BAUVDive-v0", num_envs=3), _sync("BAUVDive-v0", 3)
+    native.reset(seed=seed)
+    sync.reset(seed=seed)
+    if seed == 42:
+        assert native.np_random_seed == sync.np_random_seed == (42, 43, 44)
+    else:  # an unseeded vehicle draws its seed (as the single env): only the seeded ones are known
+        got, expected = native.np_random_seed, sync.np_random_seed
+        assert isinstance(got, tuple) and len(got) == 3 and (got[0], got[2]) == (expected[0], expected[2]) == (7, 9)
+        assert isinstance(got[1], int) and got[1] >= 0
+    native.reset()  # unseeded: each vehicle keeps its generator, and so its seed
+    sync.reset()
+    assert native.np_random_seed[0] == sync.np_random_seed[0] == (42 if seed == 42 else 7)
