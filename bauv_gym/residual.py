@@ -37,7 +37,7 @@ from gymnasium import spaces
 
 from .envs import BAUVEnv
 from .validation import checked_number
-from .wrappers import FEATURE_CLIP, RLConfig, RLWrapper, _ENV_CLASSES, feature_size, plane_defaults, split_kwargs
+from .wrappers import FEATURE_CLIP, RLConfig, RLWrapper, _ENV_CLASSES, checked_action, feature_size, plane_defaults, split_kwargs
 
 # rad: |correction| at a = +-1. About half the RL ids' full bias range (0.1 / 0.15 rad, which suffice
 # for PPO to track alone), about a sixth of the tuned base's own swing within a fin period on the
@@ -175,7 +175,7 @@ class ResidualWrapper(RLWrapper):
         return self._features(obs), info
 
     def _command(self, action) -> np.ndarray:
-        return np.asarray(action, dtype=np.float64).reshape(-1)[:1]
+        return checked_action(action)
 
     def _control_angle(self, command: np.ndarray) -> np.ndarray:
         return self.base.angle(command[None])[0]

@@ -97,6 +97,17 @@ def bias_angle(action, bias_limit: float) -> np.ndarray:
     return (a * bias_limit).astype(np.float32)
 
 
+def checked_action(action) -> np.ndarray:
+    """The agent's action as a float64 array of shape (1,): one real number (a in [-1, 1]; clipped later), or ValueError
+    naming the shape or dtype. Any shape of one element passes, as the raw env's check (envs.checked_actions) lets it."""
+    arr = np.asarray(action)
+    if arr.dtype.kind not in "fiu":
+        raise ValueError(f"action must be a real number in [-1, 1], shape (1,); got {action!r} of dtype {arr.dtype}")
+    if arr.size != 1:  # not the first of several: a batch or a wrong action space would pass unnoticed
+        raise ValueError(f"action must hold one number in [-1, 1], expected shape (1,); got shape {arr.shape}")
+    return arr.reshape(1).astype(np.float64)
+
+
 def integrate_error(error_integral: np.ndarray, obs: np.ndarray, dt: float, spec: FeatureSpec) -> np.ndarray:
     """The error integral after one env step: rectangle rule at the step's end, clipped where its feature saturates;
     with `spec.integral_band`, only the steps with |e| < band add (conditional integration, an anti-windup rule).
@@ -272,7 +283,7 @@ class RLWrapper(gym.Wrapper):
     # -> a command, the command -> each control step's bias angle, and what follows a control step
     # that did not end the episode.
     def _command(self, action) -> np.ndarray:
-        return bias_angle(np.asarray(action).reshape(-1)[:1], self.config.bias_limit)
+        return bias_angle(checked_action(action), self.config.bias_limit)
 
     def _control_angle(self, command: np.ndarray) -> np.ndarray:
         return command

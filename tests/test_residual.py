@@ -255,3 +255,13 @@ def test_replays_on_the_raw_env_equal_the_residual_view(tmp_path):
         assert np.abs(e - base).max() > 1e-4  # the correction acts
         np.testing.assert_allclose(a, e, atol=1e-6)
         np.testing.assert_allclose(b.fin_angle, e, atol=1e-6)
+
+
+@pytest.mark.parametrize("action", [np.array([0.5, 0.9]), np.zeros((1, 2)), np.zeros(0)])
+def test_a_mis_shaped_action_is_refused(action):
+    env = gym.make("BAUVDiveResidualRL-v0")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"shape \(1,\)") as raised:
+        env.step(action)
+    assert str(action.shape) in str(raised.value)
+    env.step(np.array([0.5], dtype=np.float32))

@@ -226,3 +226,15 @@ def test_agent_env_is_the_public_wrapper_with_the_shipped_settings():
         if term or trunc:
             break
     assert term and r == -500.0
+
+
+@pytest.mark.parametrize("action", [np.array([0.5, 0.9]), np.zeros((1, 2)), np.zeros(0), np.array(["a"])])
+@pytest.mark.parametrize("env_id", ("BAUVDiveRL-v0", "BAUVYawRealisticRL-v0"))
+def test_a_mis_shaped_action_is_refused_as_the_raw_env_refuses_it(env_id, action):
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"shape \(1,\)") as raised:
+        env.step(action)
+    assert str(action.shape) in str(raised.value)
+    for good in (np.array([0.5], dtype=np.float32), np.array([[0.5]]), 0.5):  # one number, as the raw env takes it
+        env.step(good)
