@@ -31,6 +31,7 @@ import gymnasium as gym
 import numpy as np
 
 import bauv_gym  # noqa: F401  (registers the envs)
+from bauv_gym.plotting_style import REFERENCE_STYLE, style_of
 from baselines import controller_class, controller_names, make_controller
 from baselines.servo import THESIS_DESIGN as SERVO_THESIS
 from baselines.servo import design_servo, periodic_loop_radius
@@ -403,6 +404,8 @@ def _continuous_gain_episode(env, base, K: np.ndarray, label: str, fin_scale) ->
 
 
 def save_figure(path: str, case: Case, traj: Trajectory, base) -> None:
+    """One case's trajectory, the thesis's figure panels (a)-(g): every axis labelled with its unit, the output against
+    its reference in the shared reference style, signed angles on y ranges symmetric about 0."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -411,29 +414,37 @@ def save_figure(path: str, case: Case, traj: Trajectory, base) -> None:
     dive = case.plane == "dive"
     scale = 1.0 if dive else 180.0 / math.pi
     unit = "m" if dive else "deg"
-    second = (np.degrees(traj.state[:, 3]), "pitch angle theta (deg)") if dive else (traj.state[:, 0], "lateral velocity v (m/s)")
+    output = "depth z" if dive else "yaw psi"
+    second = (np.degrees(traj.state[:, 3]), "pitch angle theta", "deg") if dive else (traj.state[:, 0], "lateral velocity v", "m/s")
     zoom = traj.t >= traj.t[-1] - 1.0
+    # (series, title, y label, signed angle): the output's panel draws the reference second, in the reference style
     panels = [
-        ((traj.output * scale, traj.reference * scale), f"(a) {'depth z' if dive else 'yaw psi'} and reference ({unit})"),
-        ((second[0],), f"(b) {second[1]}"),
-        ((traj.fin_force,), "(c) fin force (N)"),
-        ((traj.fin_moment,), "(d) moment (N m)"),
-        ((np.degrees(traj.beta),), "(e) bias angle (deg)"),
-        ((traj.error * scale,), f"(f) tracking error e ({unit})"),
+        ((traj.output * scale, traj.reference * scale), f"(a) {output} and reference", f"{output} ({unit})", False),
+        ((second[0],), f"(b) {second[1]}", f"{second[1].split()[-1]} ({second[2]})", second[2] == "deg"),
+        ((traj.fin_force,), "(c) fin force", "force (N)", False),
+        ((traj.fin_moment,), "(d) moment", "moment (N m)", False),
+        ((np.degrees(traj.beta),), "(e) bias angle", "beta (deg)", True),
+        ((traj.error * scale,), "(f) tracking error e", f"e ({unit})", not dive),
     ]
-    fig, axes = plt.subplots(4, 2, figsize=(10, 11))
-    for ax, (series, label) in zip(axes.flat, panels):
-        for s in series:
-            ax.plot(traj.t, s, lw=0.6)
-        ax.set_title(label, fontsize=9)
+    line = style_of(0).line()
+    fig, axes = plt.subplots(4, 2, figsize=(10, 11), layout="constrained")
+    for ax, (series, title, ylabel, signed_angle) in zip(axes.flat, panels):
+        for i, s in enumerate(series):
+            ax.plot(traj.t, s, **({**line, "linewidth": 0.6} if i == 0 else REFERENCE_STYLE), label="reference" if i else output)
+        if signed_angle:
+            top = max(abs(v) for v in ax.get_ylim())
+            ax.set_ylim(-top, top)
+        ax.set_title(title, fontsize=9)
         ax.set_xlabel("t (s)", fontsize=8)
+        ax.set_ylabel(ylabel, fontsize=8)
     ax = axes.flat[6]
-    ax.plot(traj.t[zoom], traj.error[zoom] * scale, lw=0.8)
-    ax.set_title(f"(g) tracking error, last 1 s ({unit})", fontsize=9)
+    ax.plot(traj.t[zoom], traj.error[zoom] * scale, lw=0.8, **line)
+    ax.set_title("(g) tracking error, last 1 s", fontsize=9)
     ax.set_xlabel("t (s)", fontsize=8)
+    ax.set_ylabel(f"e ({unit})", fontsize=8)
     axes.flat[7].axis("off")
+    fig.legend(*axes.flat[0].get_legend_handles_labels(), loc="outside right upper", fontsize=8)
     fig.suptitle(f"{case.case_id} {case.variant or 'thesis setting'}: {case.title}", fontsize=10)
-    fig.tight_layout()
     atomic.save_figure(fig, path, dpi=80)
     plt.close(fig)
 
