@@ -2,7 +2,7 @@
 
     python -m benchmarks.compare --out results/compare                 # make benchmark: all tracks
     python -m benchmarks.compare --track held-out --out results/compare-held-out --force
-    python -m benchmarks.compare --write-docs                          # also docs/compare.md + README Results
+    python -m benchmarks.compare --write-docs                          # also docs/results/compare.md + summary.md
 
 Tracks (benchmarks/tracks.py): nominal (the conditions PPO trained on; the pre-v2 cases plus more
 draws), held-out (fin 5/7/10 Hz, fin scale 0.6/1.4, per-coefficient extremes, start offsets,
@@ -49,8 +49,8 @@ import numpy as np  # noqa: E402
 from bauv_gym.evaluation import effort_metrics, episode_metrics, run_episode  # noqa: E402
 
 from . import atomic, cli, tracks  # noqa: E402
-from .compare_report import (DOCS_PATH, FIGURES_DIR, README_PATH, aggregate, markdown, plots_for, readme_section,  # noqa: E402
-                             seed_aggregate, write_readme_section)
+from .compare_report import (DOCS_PATH, FIGURES_DIR, SUMMARY_PATH, aggregate, markdown, plots_for,  # noqa: E402
+                             seed_aggregate, summary_section, write_summary_section)
 from .tracks import ENV_IDS, TRACKS  # noqa: E402
 
 # agents.train's staged PPO (agents/recipes/{dive,yaw}.json) over 5 training seeds on the RL ids with its agent view
@@ -299,7 +299,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--episode-duration", type=cli.number(0, low_open=True), default=None,
                         help="seconds, > 0 (default: the env's 60 s)")
     parser.add_argument("--write-docs", action="store_true",
-                        help=f"also write {DOCS_PATH} and the README's Results section (between its markers) from this run")
+                        help=f"also write {DOCS_PATH} and {SUMMARY_PATH}'s section (between its markers) from this run")
     args = parser.parse_args(argv)
     preset = QUICK if args.quick else {}
     for key, full in (*FULL.items(), ("episode_duration", None), ("bootstrap", 2000)):
@@ -421,7 +421,7 @@ def main(argv: list[str] | None = None) -> int:
                 with open(os.path.join(args.out, name), "rb") as src, atomic.atomic_path(os.path.join(FIGURES_DIR, name)) as tmp:
                     with open(tmp, "wb") as dst:
                         dst.write(src.read())
-        write_readme_section(README_PATH, readme_section(aggs, rankings, settings, seed_aggs))
+        write_summary_section(SUMMARY_PATH, summary_section(aggs, rankings, settings, seed_aggs))
     print(text)
     print(f"{len(rows)} episodes in {wall:.0f} s -> {args.out}/")
     return 0

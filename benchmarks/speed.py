@@ -79,8 +79,8 @@ class Args:
     vector_seconds: float = 0.6  # stepping time per vector-env size
     ppo_timesteps: int = 8192
     force: bool = False  # replace an existing --out other than the default results/speed.json
-    write_docs: bool = False  # write the figures table into docs/speed.md and README.md (between their speed markers)
-    docs_root: str = "."  # where README.md and docs/speed.md are (tests point it at a copy)
+    write_docs: bool = False  # write the figures table into DOCS_FILE (between its speed markers)
+    docs_root: str = "."  # the repository root DOCS_FILE is under (tests point it at a copy)
 
     @classmethod
     def parse(cls, argv: list[str] | None = None) -> "Args":
@@ -454,17 +454,17 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     _print_report(payload, big)
     if args.write_docs:
         table = docs_table(payload, big)
-        for name in ("docs/speed.md", "README.md"):
-            docs_section.write_section(os.path.join(args.docs_root, name), DOCS_BEGIN, DOCS_END, table)
+        docs_section.write_section(os.path.join(args.docs_root, DOCS_FILE), DOCS_BEGIN, DOCS_END, table)
     return payload
 
 
+DOCS_FILE = "docs/results/speed.md"  # --write-docs: the figures table, between the markers below
 DOCS_BEGIN = "<!-- speed:begin (written by python -m benchmarks.speed --write-docs) -->"
 DOCS_END = "<!-- speed:end -->"
 
 
 def docs_table(p: dict[str, Any], big: str) -> str:
-    """The figures table of docs/speed.md and the README, from one run's payload, stamped."""
+    """The figures table of DOCS_FILE, from one run's payload, stamped."""
     rates, vector, ratios = p["single_env"]["steps_per_s"], p["vector_env"], p["ratios"]
     pendulum = rates["Pendulum-v1"]
     load = p["machine"]["load_average_start"][0], p["machine"]["load_average_end"][0]

@@ -157,23 +157,24 @@ def test_a_tiny_run_of_each_track(track, tmp_path):
         assert any(e["fin_scale"] != 1.0 for e in episodes)
 
 
-def test_write_docs_writes_compare_md_and_the_readme_section(tmp_path, monkeypatch):
+def test_write_docs_writes_compare_md_and_the_summary_section(tmp_path, monkeypatch):
     from benchmarks import compare, compare_report
 
     monkeypatch.chdir(tmp_path)
-    (tmp_path / "docs").mkdir()
-    readme = tmp_path / "README.md"
-    readme.write_text("# x\n\n## Results\n\nold words\n\n## Environments\n\nkept\n")
+    (tmp_path / "docs" / "results").mkdir(parents=True)
+    summary = tmp_path / compare_report.SUMMARY_PATH
+    summary.write_text("# x\n\nkept\n")
     argv = ["--out", str(tmp_path / "out"), "--track", "nominal", "--write-docs", *TINY, "--models", MODELS]
     assert compare.main(argv) == 0
-    doc = (tmp_path / "docs" / "compare.md").read_text()
+    doc = (tmp_path / compare_report.DOCS_PATH).read_text()
     assert doc == (tmp_path / "out" / "compare.md").read_text() and "Commit `" in doc
-    text = readme.read_text()
-    assert text.count(compare_report.README_BEGIN) == 1 and "## Environments\n\nkept" in text
-    assert "| nominal | dive | ppo |" in text and "docs/figures/precision_effort.png" in text
+    text = summary.read_text()
+    assert text.count(compare_report.SUMMARY_BEGIN) == 1 and text.startswith("# x\n\nkept\n")
+    # the links are relative to the summary's folder: the full tables beside it, the figures in docs/figures
+    assert "| nominal | dive | ppo |" in text and "](../figures/precision_effort.png)" in text and "](compare.md)" in text
     assert (tmp_path / "docs" / "figures" / "precision_effort.png").stat().st_size > 1000
     assert compare.main(argv[:1] + [str(tmp_path / "out2")] + argv[2:]) == 0  # again: the section replaced, not added
-    assert readme.read_text().count(compare_report.README_BEGIN) == 1
+    assert summary.read_text().count(compare_report.SUMMARY_BEGIN) == 1
 
 
 def _doc_structure(text: str) -> list[str]:
@@ -191,30 +192,30 @@ def _doc_structure(text: str) -> list[str]:
 
 
 def test_docs_written_by_a_quick_run_have_the_committed_structure(tmp_path, monkeypatch):
-    """docs/compare.md and the README's Results section are what `benchmarks.compare --write-docs`
+    """docs/results/compare.md and docs/results/summary.md's section are what `benchmarks.compare --write-docs`
     writes: a quick run of every track and default policy gives the same tables (rows, columns)."""
     from benchmarks import compare, compare_report
 
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     committed_doc = open(os.path.join(root, compare_report.DOCS_PATH)).read()
-    committed_readme = open(os.path.join(root, compare_report.README_PATH)).read()
+    committed_summary = open(os.path.join(root, compare_report.SUMMARY_PATH)).read()
     monkeypatch.chdir(tmp_path)
     # the figures are not part of the structure compared here (the tiny runs above check they are written):
     # drawing them is about a fifth of this run
     monkeypatch.setattr(compare, "plots", lambda rows, out: None)
-    (tmp_path / "docs").mkdir()
-    (tmp_path / "README.md").write_text(committed_readme)
+    (tmp_path / "docs" / "results").mkdir(parents=True)
+    (tmp_path / compare_report.SUMMARY_PATH).write_text(committed_summary)
     argv = ["--out", str(tmp_path / "out"), "--quick", "--workers", "1", "--driver", "single", "--episode-duration", "2",
             "--bootstrap", "100", "--models", MODELS, "--write-docs"]
     assert compare.main(argv) == 0
-    assert _doc_structure((tmp_path / "docs" / "compare.md").read_text()) == _doc_structure(committed_doc)
+    assert _doc_structure((tmp_path / compare_report.DOCS_PATH).read_text()) == _doc_structure(committed_doc)
 
     def section(text: str) -> str:
-        return text.split(compare_report.README_BEGIN, 1)[1].split(compare_report.README_END, 1)[0]
+        return text.split(compare_report.SUMMARY_BEGIN, 1)[1].split(compare_report.SUMMARY_END, 1)[0]
 
-    written = (tmp_path / "README.md").read_text()
-    assert _doc_structure(section(written)) == _doc_structure(section(committed_readme))
-    assert written.split(compare_report.README_BEGIN)[0] == committed_readme.split(compare_report.README_BEGIN)[0]
+    written = (tmp_path / compare_report.SUMMARY_PATH).read_text()
+    assert _doc_structure(section(written)) == _doc_structure(section(committed_summary))
+    assert written.split(compare_report.SUMMARY_BEGIN)[0] == committed_summary.split(compare_report.SUMMARY_BEGIN)[0]
 
 
 def test_tuned_rows_run_the_design_tuned_for_the_track():

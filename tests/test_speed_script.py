@@ -31,10 +31,11 @@ THROUGHPUT_ROW = _digits_dropped("SB3 PPO `BAUVDiveRL-v0`, native VecEnv N = 64 
 
 def test_speed_quick_writes_json(tmp_path):
     out = tmp_path / "nested" / "speed.json"
-    docs_root = tmp_path / "root"  # a copy of the two files --write-docs edits
-    (docs_root / "docs").mkdir(parents=True)
-    for name in ("README.md", "docs/speed.md"):
-        (docs_root / name).write_text((ROOT / name).read_text())
+    from benchmarks.speed import DOCS_FILE
+
+    docs_root = tmp_path / "root"  # a copy of the file --write-docs edits
+    (docs_root / DOCS_FILE).parent.mkdir(parents=True)
+    (docs_root / DOCS_FILE).write_text((ROOT / DOCS_FILE).read_text())
     # The numpy path skips numba's compilation, which would dominate a run this short.
     env = dict(os.environ, BAUV_GYM_DISABLE_JIT="1")
     result = subprocess.run(
@@ -73,7 +74,7 @@ def test_speed_quick_writes_json(tmp_path):
         assert target["met"] == (target["measured"] >= target["target"])
     # --write-docs: the same table structure as the committed docs, stamped with this run
     # (the throughput row, last, is new: committed tables written before it lack it until the next --write-docs)
-    for name in ("README.md", "docs/speed.md"):
+    for name in (DOCS_FILE,):
         written, committed = (docs_root / name).read_text(), (ROOT / name).read_text()
         rows = _table_rows(written)
         assert rows[-1].startswith(THROUGHPUT_ROW), rows[-1]
