@@ -10,6 +10,7 @@ import numpy as np
 
 from bauv_gym import realism
 from bauv_gym.evaluation import bootstrap_ci, cvar_worst, summarize, wilson_interval
+from bauv_gym.plotting_style import REFERENCE_STYLE, policy_styles
 
 from . import atomic, docs_section, tracks
 from .tracks import ENV_IDS, TRACKS
@@ -394,7 +395,27 @@ def _per_fin_period(t: np.ndarray, beta: np.ndarray, per: int):
     return centre, blocks.mean(axis=1), blocks.min(axis=1), blocks.max(axis=1)
 
 
+def _symmetric_angle_limits(axes) -> None:
+    """Signed angles: one y range for all `axes`, symmetric about 0, so that the same angle is the same height in
+    every panel (dive and yaw side by side) and a deflection reads alike either way."""
+    top = max((max(abs(v) for v in ax.get_ylim()) for ax in axes), default=1.0)
+    for ax in axes:
+        ax.set_ylim(-top, top)
+
+
+def _legend_outside(fig, axes) -> None:
+    """One legend for the figure, right of the panels (outside the data), each label once."""
+    handles: dict[str, object] = {}
+    for ax in axes:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(label, handle)
+    if handles:
+        fig.legend(list(handles.values()), list(handles), loc="outside right upper", fontsize=7)
+
+
 def plots_for(rows: list[dict], out: str, order: list[str]) -> None:
+    """precision_effort.png, rms_steady.png and trajectories*.png under `out`; each policy of `order` (the full list, so
+    that its style is the same in every run) has its own colour and line style or marker (bauv_gym.plotting_style)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -402,9 +423,9 @@ def plots_for(rows: list[dict], out: str, order: list[str]) -> None:
 
     aggs, _ = aggregate(rows, order, n_resamples=200)  # figures: fewer resamples (the tables hold the reported CIs)
     present = [t for t in TRACKS if any(r["track"] == t for r in rows)]
-    colors = {label: plt.cm.tab10(i % 10) for i, label in enumerate(order)}
+    styles = policy_styles([*order, *(r["policy"] for r in rows)])  # a policy not in `order` still gets its own
 
-    fig, axes = plt.subplots(2, len(present), figsize=(5.5 * len(present), 8), squeeze=False)
+    fig, axes = plt.subplots(2, len(present), figsize=(7.5 * len(present), 8), squeeze=False, layout="constrained")
     for col, track in enumerate(present):
         for row, env_id in enumerate(ENV_IDS):
             ax, e, d = axes[row, col], _scale(env_id, "error"), math.degrees(1.0)
@@ -416,7 +437,8 @@ def plots_for(rows: list[dict], out: str, order: list[str]) -> None:
                 xm, xlo, xhi = (v * d for v in (x["mean"], *x["mean_ci"]))
                 yerr = [[max(y - ylo, 0)], [max(yhi - y, 0)]] if math.isfinite(ylo) else None
                 xerr = [[max(xm - xlo, 0)], [max(xhi - xm, 0)]] if math.isfinite(xlo) else None
-                ax.errorbar([xm], [y], xerr=xerr, yerr=yerr, fmt="o", color=colors[a["policy"]], capsize=3,
+                style = styles[a["policy"]]
+                ax.errorbar([xm], [y], xerr=xerr, yerr=yerr, fmt=style.marker, color=style.color, capsize=3,
                             label=f"{a['policy']} (fails {a['failure_rate'] * 100:.0f} %)")
             if ax.lines:  # log axes need positive data
                 ax.set_xscale("log")
@@ -425,17 +447,16 @@ def plots_for(rows: list[dict], out: str, order: list[str]) -> None:
             ax.set_ylabel(f"steady RMS error ({_unit(env_id)}), median")
             ax.set_title(f"{track}: {env_id}")
             ax.grid(True, which="both", alpha=0.3)
-            if ax.lines:
-                ax.legend(fontsize=7)
-    fig.tight_layout()
+            if ax.lines:  # the failure rates differ per panel: one legend each, right of its panel
+                ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
     atomic.save_figure(fig, os.path.join(out, "precision_effort.png"), dpi=90)
     plt.close(fig)
 
-    fig, axes = plt.subplots(2, len(present), figsize=(5.5 * len(present), 8), squeeze=False)
+    fig, axes = plt.subplots(2, len(present), figsize=(5.5 * len(present), 8), squeeze=False, layout="constrained")
     for col, track in enumerate(present):
         for row, env_id in enumerate(ENV_IDS):
             ax, e = axes[row, col], _scale(env_id, "error")
-            data, names = [], []
+            data, names, drawn = [], [], []
             for label in order:
                 sel = [r for r in rows if (r["track"], r["env_id"], r["policy"]) == (track, env_id, label) and _shown(r)]
                 if not sel:
@@ -443,14 +464,18 @@ def plots_for(rows: list[dict], out: str, order: list[str]) -> None:
                 vals = [r["rms_error_steady"] * e for r in sel if np.isfinite(r["rms_error_steady"])]
                 data.append(vals or [np.nan])
                 names.append(f"{label}\nfails {100 * np.mean([r['failed'] for r in sel]):.0f} %")
+                drawn.append(styles[label])
             if data:
-                ax.boxplot(data, showfliers=True)
+                boxes = ax.boxplot(data, showfliers=True)
+                for i, style in enumerate(drawn):  # each box in its policy's colour and line style
+                    for part in (boxes["boxes"][i], *boxes["whiskers"][2 * i : 2 * i + 2], boxes["medians"][i]):
+                        part.set(**style.line())
                 ax.set_xticks(range(1, len(names) + 1), names, rotation=35, ha="right", fontsize=7)
             if any(v > 0 for vals in data for v in vals):  # log axes need positive data
                 ax.set_yscale("log")
-            ax.set_title(f"{track}: {env_id}: steady RMS error ({_unit(env_id)})", fontsize=9)
+            ax.set_ylabel(f"steady RMS error ({_unit(env_id)})")
+            ax.set_title(f"{track}: {env_id}: steady RMS error per episode", fontsize=9)
             ax.grid(True, alpha=0.3)
-    fig.tight_layout()
     atomic.save_figure(fig, os.path.join(out, "rms_steady.png"), dpi=90)
     plt.close(fig)
 
@@ -458,32 +483,35 @@ def plots_for(rows: list[dict], out: str, order: list[str]) -> None:
         kept = [r for r in rows if r["track"] == track and "trajectory" in r]
         if not kept:
             continue
-        fig, axes = plt.subplots(3, 2, figsize=(12, 9), squeeze=False)
+        fig, axes = plt.subplots(3, 2, figsize=(14, 9), squeeze=False, layout="constrained")
         for col, env_id in enumerate(ENV_IDS):
             e = _scale(env_id, "error")
             ref_drawn = False
             for r in (r for r in kept if r["env_id"] == env_id):
                 tr = r["trajectory"]
                 t, beta = np.asarray(tr["t"]), np.degrees(tr["beta"])
-                color = colors[r["policy"]]
+                line = styles[r["policy"]].line()
                 if not ref_drawn:
-                    axes[0, col].plot(t, np.asarray(tr["reference"]) * e, "k--", lw=1, label="reference")
+                    axes[0, col].plot(t, np.asarray(tr["reference"]) * e, **REFERENCE_STYLE, label="reference")
                     ref_drawn = True
                     axes[0, col].set_title(f"{track}: {env_id}, {tr['fin_frequency']:g} Hz, {tr['case']}, seed {r['seed']}", fontsize=9)
-                axes[0, col].plot(t, np.asarray(tr["output"]) * e, color=color, lw=1, label=r["policy"])
+                axes[0, col].plot(t, np.asarray(tr["output"]) * e, lw=1, label=r["policy"], **line)
                 per = max(1, int(round(1.0 / (tr["fin_frequency"] * tr["control_period"]))))
                 centre, mean, low, high = _per_fin_period(t, beta, per)
-                axes[1, col].plot(centre, mean, color=color, lw=1, label=r["policy"])
-                axes[1, col].fill_between(centre, low, high, color=color, alpha=0.2)
+                axes[1, col].plot(centre, mean, lw=1, label=r["policy"], **line)
+                axes[1, col].fill_between(centre, low, high, color=line["color"], alpha=0.2)
                 zoom = t >= t[-1] - 2.0 / tr["fin_frequency"] - 1e-9
-                axes[2, col].step(t[zoom], beta[zoom], where="pre", color=color, lw=1, label=r["policy"])
+                axes[2, col].step(t[zoom], beta[zoom], where="pre", lw=1, label=r["policy"], **line)
             axes[0, col].set_ylabel("depth (m)" if env_id == "BAUVDive-v0" else "yaw (deg)")
-            axes[1, col].set_ylabel("bias angle (deg): fin-period mean, min..max band")
-            axes[2, col].set_ylabel("bias angle (deg): last two fin periods")
-            axes[1, col].set_xlabel("time (s)")
-            axes[2, col].set_xlabel("time (s)")
-            axes[0, col].legend(fontsize=7)
-        fig.tight_layout()
+            axes[1, col].set_ylabel("bias angle (deg)")
+            axes[1, col].set_title("bias angle: fin-period mean, min..max band", fontsize=9)
+            axes[2, col].set_ylabel("bias angle (deg)")
+            axes[2, col].set_title("bias angle: last two fin periods", fontsize=9)
+            for row in range(3):
+                axes[row, col].set_xlabel("time (s)")
+        for row in (1, 2):  # the bias angle: one symmetric scale for both planes
+            _symmetric_angle_limits(axes[row])
+        _legend_outside(fig, axes[0])
         name = "trajectories.png" if track == "nominal" else f"trajectories_{track}.png"
         atomic.save_figure(fig, os.path.join(out, name), dpi=90)
         plt.close(fig)
