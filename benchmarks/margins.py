@@ -38,7 +38,7 @@ NOISE_LEVELS = {  # std of the measured output
     "yaw": tuple(math.radians(d) for d in (0.0, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0)),  # rad
 }
 REACHED = 0.95
-DOCS_PATH = "docs/controllers.md"
+DOCS_PATH = "docs/results/margins.md"  # --write-docs: the table, between the markers below
 BEGIN, END = "<!-- margins:begin -->", "<!-- margins:end -->"
 MODELS = {"dive": "agents/models/dive/model.zip", "yaw": "agents/models/yaw/model.zip"}
 

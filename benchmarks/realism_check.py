@@ -47,7 +47,7 @@ POLICIES = {  # label: (controller name, design kwargs, planes)
 }
 ENV_IDS = {"dive": "BAUVDive-v0", "yaw": "BAUVYaw-v0"}
 REALISMS = ("thesis", "realistic")
-DOCS_PATH = "docs/model.md"
+DOCS_PATH = "docs/results/realism.md"  # --write-docs: each report, between its markers
 MARKERS = {False: ("<!-- realism_check:begin (written by python -m benchmarks.realism_check --write-docs) -->",
                    "<!-- realism_check:end -->"),
            True: ("<!-- realism_check-ablation:begin (written by python -m benchmarks.realism_check --ablation --write-docs) -->",

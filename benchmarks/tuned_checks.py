@@ -35,7 +35,7 @@ AW_EPISODES = 20
 START_DEPTH = 0.5  # m
 AW_DESIGNS = ({"k": 2}, {"k": 2, "anti_windup": True}, {"k": 0}, {"k": 0, "anti_windup": True})
 STEP_TARGET, STEP_LIMIT_DEG = 2.0, 20.0  # m, deg: the limited-fin step case
-DOCS_PATH = "docs/controllers.md"
+DOCS_PATH = "docs/results/anti_windup.md"  # --write-docs: the table, between the markers below
 AW_BEGIN = "<!-- anti-windup:begin (written by python -m benchmarks.tuned_checks anti-windup --write-docs) -->"
 AW_END = "<!-- anti-windup:end -->"
 AW_HEADER = ("| case | without | with `anti_windup=True` |", "|---|---|---|")
