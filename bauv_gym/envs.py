@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import difflib
+import inspect
 import math
 import warnings
 from dataclasses import dataclass
-from typing import Any, ClassVar, NamedTuple
+from typing import Any, ClassVar, Iterable, NamedTuple
 
 import gymnasium as gym
 import numpy as np
@@ -45,6 +47,9 @@ MODELS = ("nonlinear", "linear")
 
 DEFAULT_STEPS_PER_FIN_PERIOD = 16  # control period = fin period / 16 (128 Hz at 8 Hz)
 MAX_FIN_FREQUENCY = 100.0  # Hz: far above any pectoral fin; bounds the per-episode tables
+# RK4 sub-steps per control step, when given: the default (4 dive, 8 yaw) is within 1e-6 of solve_ivp, so 1000 is far
+# past any accuracy need, and each sub-step costs time (10**6 of them make one control step take seconds)
+MAX_SUBSTEPS = 1000
 MAX_EPISODE_STEPS = 2_000_000  # control steps per episode (the per-episode tables hold one row each)
 
 
@@ -91,8 +96,27 @@ _PLANE_TABLE: dict[str, tuple[Any, Any]] = {
 DIVE, YAW = (PlaneSpec(**{field: pair[column] for field, pair in _PLANE_TABLE.items()}) for column in (0, 1))
 
 
+def unknown_keyword_error(unknown: Iterable[str], valid: Iterable[str], where: str) -> TypeError:
+    """The TypeError for keyword arguments not among `valid`: the first unknown one, the closest valid one and the list."""
+    name, valid = sorted(unknown)[0], sorted(valid)
+    close = difflib.get_close_matches(name, valid, n=1)
+    hint = f"; did you mean {close[0]!r}?" if close else ";"
+    return TypeError(f"{where} got an unexpected keyword argument {name!r}{hint} valid keywords are {valid}")
+
+
+def _real(name: str, value: Any, valid: str) -> float:
+    """`value` as a float, or ValueError naming the keyword, the value and `valid`; strings and bools are refused, not
+    converted (float("8") would take a quoted number, and True would be 1.0)."""
+    if not isinstance(value, (str, bytes, bool, np.bool_)):
+        try:
+            return float(value)
+        except (TypeError, ValueError):
+            pass
+    raise ValueError(f"{name}={value!r} is not valid; it must be {valid}")
+
+
 def _positive(name: str, value: float) -> float:
-    value = float(value)
+    value = _real(name, value, "a finite number > 0")
     if not math.isfinite(value) or value <= 0.0:
         raise ValueError(f"{name}={value!r} is not valid; it must be a finite number > 0")
     return value
@@ -329,7 +353,10 @@ class BAUVEnv(gym.Env):
         sensor_bias_std: float | dict[str, float] | None = None,
         disturbance: dict[str, Any] | None = None,
         initial_state_range: dict[str, Any] | None = None,
+        **unknown: Any,
     ):
+        if unknown:  # Python's own TypeError names neither the keyword meant nor the valid ones
+            raise unknown_keyword_error(unknown, ENV_KEYWORDS, f"{type(self).__name__}()")
         plane = self.spec_plane
         self.fin_frequency = _positive("fin_frequency", fin_frequency)
         if self.fin_frequency > MAX_FIN_FREQUENCY:
@@ -337,6 +364,7 @@ class BAUVEnv(gym.Env):
         fin_period = 1.0 / self.fin_frequency
         default_period = fin_period / DEFAULT_STEPS_PER_FIN_PERIOD
         self.control_period = default_period if control_period is None else _positive("control_period", control_period)
+        given_substeps = substeps is not None
         if substeps is None:  # keep the default sub-step length for any control period
             max_h = default_period / plane.default_substeps
             substeps = max(1, math.ceil(self.control_period / max_h - 1e-9))
@@ -344,15 +372,18 @@ class BAUVEnv(gym.Env):
             raise ValueError(f"substeps={substeps!r} is not valid; it must be an integer >= 1")
         if int(substeps) != substeps or substeps < 1:
             raise ValueError(f"substeps={substeps!r} is not valid; it must be an integer >= 1")
+        if given_substeps and substeps > MAX_SUBSTEPS:  # (a derived count follows control_period: a long one needs it)
+            raise ValueError(f"substeps={substeps!r} is not valid; it must be an integer in [1, {MAX_SUBSTEPS}] (each control "
+                             "step runs every sub-step: more makes a step take milliseconds to seconds)")
         self.substeps = int(substeps)
-        self.fin_uncertainty = float(fin_uncertainty)
+        self.fin_uncertainty = _real("fin_uncertainty", fin_uncertainty, "a number in [0, 1)")
         if not 0.0 <= self.fin_uncertainty < 1.0:
             raise ValueError(f"fin_uncertainty={fin_uncertainty!r} is not valid; it must lie in [0, 1)")
         self.randomization = _choice("randomization", randomization, RANDOMIZATION_MODES)
         self.observation_mode = _choice("observation", observation, OBSERVATION_MODES)
         fin_set = plane.default_fin_set if fin_set is None else fin_set
         self.fin_set = _choice("fin_set", fin_set, tuple(FIN_SETS))
-        self.d_cg = plane.default_d_cg[self.fin_set] if d_cg is None else float(d_cg)
+        self.d_cg = plane.default_d_cg[self.fin_set] if d_cg is None else _real("d_cg", d_cg, "a finite number (m)")
         if not math.isfinite(self.d_cg):
             raise ValueError(f"d_cg={d_cg!r} is not valid; it must be a finite number (m)")
         self.reference = Reference(_choice("reference", reference, REFERENCE_KINDS))
@@ -805,7 +836,7 @@ _COMMON_ARGUMENTS = """
     |---|---|---|
     | `fin_frequency` | 8.0 | fin oscillation frequency f (Hz); w_f = 2 pi f |
     | `control_period` | 1 / (16 f) | seconds per step; the default divides the fin period (ch. 6 runs on it) |
-    | `substeps` | see text | RK4 sub-steps per control step; default: sub-step <= fin period / 64 (dive) or / 128 (yaw) |
+    | `substeps` | see text | RK4 sub-steps per control step; given, at most 1000 (time: each costs four derivative evaluations); default: sub-step <= fin period / 64 (dive) or / 128 (yaw) |
     | `fin_uncertainty` | 0.25 | u: fin coefficients scaled by c ~ U[1 - u, 1 + u] at each reset, u in [0, 1) |
     | `randomization` | "scalar" | "scalar": one c for f_a, f_b, m_a, m_b (thesis); "per-coefficient": 36 independent draws |
     | `observation` | "output" | "output" or "state" (adds the plant state) |
@@ -852,6 +883,11 @@ _COMMON_ARGUMENTS = """
     episode), `target`. Without realism features the applied angle is the commanded one and the
     disturbances are zero.
 """
+
+
+# the env's keyword arguments (unknown_keyword_error; the RL views add their own settings to these)
+ENV_KEYWORDS = tuple(name for name, p in inspect.signature(BAUVEnv.__init__).parameters.items()
+                     if name != "self" and p.kind is not inspect.Parameter.VAR_KEYWORD)
 
 
 class BAUVDiveEnv(BAUVEnv):

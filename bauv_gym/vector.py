@@ -41,10 +41,15 @@ from .stepping import CHUNK, INFO_ROWS, TERMINATED, TRUNCATED, step_info
 from .task import ObservationSettings, write_observation
 
 RESET_MASK = "reset_mask"
+# Vehicles per vector env: each holds its rolled fin tables (16 phases x 9 stage rows x 4 doubles at the default settings,
+# more with more sub-steps), its noise block with sensor noise (256 steps x 5 doubles) and its state: 5 to 15 KB, so 2**20
+# vehicles take 5 to 15 GB; more is past one machine's memory
+MAX_NUM_ENVS = 2**20
 
 
 class BAUVVectorEnv(VectorEnv):
-    """N vehicles of one plane; keyword arguments as the single env (see BAUVDiveEnv / BAUVYawEnv)."""
+    """N vehicles of one plane (1 <= N <= MAX_NUM_ENVS = 2**20, a memory bound); keyword arguments as the single env (see
+    BAUVDiveEnv / BAUVYawEnv)."""
 
     metadata: ClassVar[dict[str, Any]] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
     single_env_class: ClassVar[type[BAUVEnv]]
@@ -52,6 +57,9 @@ class BAUVVectorEnv(VectorEnv):
     def __init__(self, num_envs: int = 1, **kwargs: Any):
         if int(num_envs) != num_envs or num_envs < 1:
             raise ValueError(f"num_envs={num_envs!r} is not valid; it must be an integer >= 1")
+        if num_envs > MAX_NUM_ENVS:  # before any allocation: 2**40 vehicles would end in a MemoryError
+            raise ValueError(f"num_envs={num_envs!r} is not valid; it must be an integer in [1, {MAX_NUM_ENVS}] (memory: each "
+                             "vehicle holds 5 to 15 KB of fin tables, noise and state at the default settings)")
         if kwargs.get("render_mode") is not None:
             raise ValueError("the vector env does not render; make single envs with render_mode='rgb_array'")
         kwargs.pop("render_mode", None)

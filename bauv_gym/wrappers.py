@@ -44,17 +44,20 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
-from typing import Any, NamedTuple
+from typing import Any, Iterable, NamedTuple
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .envs import COST_CAP, BAUVDiveEnv, BAUVEnv, BAUVYawEnv
+from .envs import COST_CAP, ENV_KEYWORDS, BAUVDiveEnv, BAUVEnv, BAUVYawEnv, unknown_keyword_error
 from .registration import DIVE_FIN_PERIOD_RL  # noqa: F401  (its settings, beside the view they configure)
 
 FEATURE_CLIP = 10.0  # every feature is clipped to +-FEATURE_CLIP
 DEFAULT_TOLERANCE_FRACTION = 0.02  # reward_kind="log" without reward_tolerance: c_0 is the cost of an error of 2 % of e_s
+# reward_tolerance's range, in units of e_s: c_0 = (tolerance / e_s)^2 stays >= 1e-12, so c / c_0 and log1p(cap / c_0) stay
+# finite (1e-300 m makes c_0 = 0 and the first step divide by zero); above e_s the reward no longer tells errors apart
+TOLERANCE_FRACTIONS = (1e-6, 1.0)
 
 # Layout of the raw env's state-mode observation (bauv_gym.envs): y, y_ref, error, sin, cos, state...[, applied beta]
 _REF, _ERR, _SIN, _COS, _STATE0 = 1, 2, 3, 4, 5
@@ -186,7 +189,7 @@ class RLConfig:
     observe_applied: bool | None = None  # append the applied bias angle; None: when the raw env observes it
     observe_position: bool = True  # observe the output (z, psi) and the reference; False: SHIFT_INVARIANT_FEATURE_SPECS
     integral_band: float | None = None  # output units: integrate the error only while |e| < band (FeatureSpec); None: always
-    reward_tolerance: float | None = None  # output units, "log" only: the error whose cost rate is c_0; None: 2 % of e_s
+    reward_tolerance: float | None = None  # output units, "log" only: the error whose cost rate is c_0, in [1e-6, 1] e_s; None: 2 % of e_s
 
     def checked(self, env: BAUVEnv) -> "RLConfig":
         if not 0 < self.bias_limit <= env.max_bias_angle:
@@ -205,6 +208,11 @@ class RLConfig:
             if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value < math.inf):
                 raise ValueError(f"{name}={value!r} is not valid; it must be None or a number in (0, inf) "
                                  f"({env.spec_plane.name} output units)")
+        low, high = (fraction * env.spec_plane.error_scale for fraction in TOLERANCE_FRACTIONS)
+        if self.reward_tolerance is not None and not low <= self.reward_tolerance <= high:
+            raise ValueError(f"reward_tolerance={self.reward_tolerance!r} is not valid; it must lie in [{low:g}, {high:g}] "
+                             f"({env.spec_plane.name} output units: {TOLERANCE_FRACTIONS[0]:g} to {TOLERANCE_FRACTIONS[1]:g} times "
+                             "the error scale; below, the log reward's c_0 underflows, above, it is flat at every error)")
         if self.reward_tolerance is not None and self.reward_kind != "log":
             raise ValueError(f"reward_tolerance={self.reward_tolerance!r} has no effect with reward_kind={self.reward_kind!r}; "
                              "it sets the 'log' reward's c_0 (leave it out, or set reward_kind='log')")
@@ -311,8 +319,13 @@ _ENV_CLASSES = {"dive": BAUVDiveEnv, "yaw": BAUVYawEnv}
 _CONFIG_FIELDS = tuple(f.name for f in fields(RLConfig))  # the RL settings among an RL id's kwargs
 
 
-def split_kwargs(plane: str, kwargs: dict[str, Any]) -> tuple[RLConfig, dict[str, Any]]:
-    """(RL settings, raw env kwargs) from the keyword arguments of an ``*RL-v0`` id."""
+def split_kwargs(plane: str, kwargs: dict[str, Any], extra: Iterable[str] = ()) -> tuple[RLConfig, dict[str, Any]]:
+    """(RL settings, raw env kwargs) from the keyword arguments of an ``*RL-v0`` id; TypeError for a keyword that is neither
+    (`extra`: the caller's own settings, already taken out of `kwargs`, named among the valid ones)."""
+    valid = (*ENV_KEYWORDS, *_CONFIG_FIELDS, *extra)
+    unknown = set(kwargs) - set(valid)
+    if unknown:
+        raise unknown_keyword_error(unknown, valid, f"the RL view of the {plane} env")
     overrides = {k: v for k, v in kwargs.items() if k in _CONFIG_FIELDS}
     env_kwargs = {k: v for k, v in kwargs.items() if k not in _CONFIG_FIELDS}
     if env_kwargs.get("observation", "state") != "state":

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 import bauv_gym  # noqa: F401  (registers the envs)
-from bauv_gym.registration import _IDS  # noqa: F401  (the raw ids)
 
 ALL_IDS = tuple(sorted(env_id for env_id in gym.registry if env_id.startswith("BAUV")))
 RAW_IDS = ("BAUVDive-v0", "BAUVYaw-v0", "BAUVDiveRealistic-v0", "BAUVYawRealistic-v0")
@@ -77,3 +76,46 @@ def test_a_copy_of_the_vector_env_continues_as_the_original(env_id, how):
     original, copied = _vector_run(venv, actions), _vector_run(twin, actions)
     assert _vector_same(original, copied)
     assert not _vector_same(copied, _vector_run(probe, [-a for a in actions]))
+
+
+# ----- keyword checks: a misspelled keyword, a value of the wrong type, a value out of its range -----
+RL_AND_RESIDUAL = ("BAUVDiveRL-v0", "BAUVYawRealisticRL-v0", "BAUVDiveResidualRL-v0", "BAUVYawRealisticResidualRL-v0")
+
+
+@pytest.mark.parametrize("env_id", ("BAUVDive-v0", "BAUVYawRealistic-v0") + RL_AND_RESIDUAL)
+def test_a_misspelled_keyword_names_itself_the_closest_valid_one_and_the_list(env_id):
+    with pytest.raises(TypeError) as raised:
+        gym.make(env_id, fin_frequncy=7)
+    text = str(raised.value)
+    assert "'fin_frequncy'" in text and "did you mean 'fin_frequency'" in text and "'episode_duration'" in text
+    if env_id.endswith("RL-v0"):  # the view's own settings are valid keywords too
+        assert "'repeat'" in text
+    if "Residual" in env_id:
+        assert "'correction_limit'" in text
+
+
+def test_a_misspelled_keyword_of_the_env_class_and_of_the_vector_env():
+    from bauv_gym.envs import BAUVDiveEnv
+
+    with pytest.raises(TypeError, match="did you mean 'substeps'"):
+        BAUVDiveEnv(substep=3)
+    with pytest.raises(TypeError, match="did you mean 'fin_uncertainty'"):
+        gym.make_vec("BAUVDive-v0", num_envs=2, fin_uncertanty=0.1)
+
+
+@pytest.mark.parametrize("env_id", ("BAUVDive-v0",) + RL_AND_RESIDUAL)
+@pytest.mark.parametrize("name, value", [("fin_frequency", "TRUE"), ("fin_frequency", True), ("fin_uncertainty", "0.1"),
+                                         ("episode_duration", [60.0]), ("d_cg", "x"), ("max_bias_angle", None)])
+def test_a_value_of_the_wrong_type_names_the_keyword_and_the_value(env_id, name, value):
+    with pytest.raises(ValueError, match=f"{name}={value!r}".replace("[", r"\[").replace("]", r"\]")):
+        gym.make(env_id, **{name: value})
+
+
+@pytest.mark.parametrize("value", [0, 1001, 10**6])
+def test_substeps_out_of_range_is_refused_before_anything_is_built(value):
+    from bauv_gym.envs import MAX_SUBSTEPS, BAUVDiveEnv
+
+    assert MAX_SUBSTEPS == 1000
+    with pytest.raises(ValueError, match=f"substeps={value!r} is not valid; it must be an integer (>= 1|in \\[1, 1000\\])"):
+        BAUVDiveEnv(substeps=value)
+    assert BAUVDiveEnv(substeps=MAX_SUBSTEPS).substeps == MAX_SUBSTEPS

@@ -406,3 +406,12 @@ def test_np_random_seed_after_a_seeded_reset_is_sync_vector_envs(seed):
     native.reset()  # unseeded: each vehicle keeps its generator, and so its seed
     sync.reset()
     assert native.np_random_seed[0] == sync.np_random_seed[0] == (42 if seed == 42 else 7)
+
+
+@pytest.mark.parametrize("num_envs", [2**40, 2**20 + 1])
+def test_num_envs_past_the_memory_bound_is_refused_before_any_allocation(num_envs):
+    from bauv_gym.vector import MAX_NUM_ENVS
+
+    assert MAX_NUM_ENVS == 2**20
+    with pytest.raises(ValueError, match=rf"num_envs={num_envs} is not valid; it must be an integer in \[1, 1048576\] \(memory"):
+        gym.make_vec("BAUVDive-v0", num_envs=num_envs)

@@ -238,3 +238,16 @@ def test_a_mis_shaped_action_is_refused_as_the_raw_env_refuses_it(env_id, action
     assert str(action.shape) in str(raised.value)
     for good in (np.array([0.5], dtype=np.float32), np.array([[0.5]]), 0.5):  # one number, as the raw env takes it
         env.step(good)
+
+
+@pytest.mark.parametrize("env_id, value", [("BAUVDiveRL-v0", 1e-300), ("BAUVDiveRL-v0", 4e-7), ("BAUVDiveRL-v0", 0.51),
+                                           ("BAUVYawRL-v0", 0.06)])
+def test_reward_tolerance_out_of_its_range_is_refused_at_make(env_id, value):
+    scale = 0.5 if "Dive" in env_id else 0.05
+    with pytest.raises(ValueError, match=rf"reward_tolerance={value!r} is not valid; it must lie in \[{1e-6 * scale:g}, {scale:g}\]"):
+        gym.make(env_id, reward_kind="log", reward_tolerance=value)
+    for edge in (1e-6 * scale, scale):  # the ends are taken, and the first steps are finite
+        env = gym.make(env_id, reward_kind="log", reward_tolerance=edge)
+        env.reset(seed=0)
+        for _ in range(3):
+            assert math.isfinite(env.step(np.array([0.3], dtype=np.float32))[1])
