@@ -38,6 +38,7 @@ import csv  # noqa: E402
 import dataclasses  # noqa: E402
 import datetime  # noqa: E402
 import json  # noqa: E402
+import math  # noqa: E402
 import multiprocessing as mp  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
@@ -243,6 +244,32 @@ def plots(rows: list[dict], out: str) -> None:
     plots_for(rows, out, POLICY_ORDER)
 
 
+NON_FINITE_NOTE = ("strict JSON has no NaN or Infinity: each non-finite number is written as null, and `non_finite` maps its "
+                   "path to what it was (NaN: a metric with no value, e.g. the steady-state error of an episode that failed)")
+
+
+def strict_json_text(data: dict, indent: int = 1) -> str:
+    """`data` as strict JSON (allow_nan=False): NaN and +-inf become null, listed under a top-level "notes" entry."""
+    found: dict[str, str] = {}
+
+    def clean(value, path: str):
+        if isinstance(value, dict):
+            return {k: clean(v, f"{path}.{k}" if path else str(k)) for k, v in value.items()}
+        if isinstance(value, (list, tuple)):
+            return [clean(v, f"{path}[{i}]") for i, v in enumerate(value)]
+        if isinstance(value, (np.ndarray, np.generic)):
+            return clean(value.tolist(), path)
+        if isinstance(value, float) and not math.isfinite(value):
+            found[path] = repr(value)
+            return None
+        return value
+
+    out = clean(data, "")
+    if found:
+        out["notes"] = {"why_null": NON_FINITE_NOTE, "non_finite": found}
+    return json.dumps(out, indent=indent, allow_nan=False, default=float) + "\n"
+
+
 def git_commit() -> str:
     try:
         return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
@@ -405,9 +432,8 @@ def main(argv: list[str] | None = None) -> int:
             fh.write(text)
         episodes = [{k: v for k, v in r.items() if k != "trajectory"} for r in rows]
         with open(os.path.join(work, "compare.json"), "w") as fh:
-            json.dump({"settings": settings, "aggregates": aggs, "rankings": rankings, "seed_aggregates": seed_aggs,
-                       "episodes": episodes},
-                      fh, indent=1, default=float)
+            fh.write(strict_json_text({"settings": settings, "aggregates": aggs, "rankings": rankings,
+                                       "seed_aggregates": seed_aggs, "episodes": episodes}, indent=1))
         fieldnames = sorted({k for r in episodes for k in r})
         with open(os.path.join(work, "compare.csv"), "w", newline="") as fh:
             writer = csv.DictWriter(fh, fieldnames=fieldnames)
