@@ -10,6 +10,18 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 
 
+# the registered ids a controller drives (the RL and residual ids are views of these: another action and observation)
+RAW_IDS = {"dive": ("BAUVDive-v0", "BAUVDiveRealistic-v0"), "yaw": ("BAUVYaw-v0", "BAUVYawRealistic-v0")}
+
+
+def checked_finite(controller_name: str, obs: np.ndarray) -> np.ndarray:
+    """`obs` unchanged, or ValueError: a NaN or inf observation would give a NaN bias angle."""
+    if not np.all(np.isfinite(obs)):
+        raise ValueError(f"controller {controller_name!r}: the observation is not finite (NaN or inf at index "
+                         f"{np.argwhere(~np.isfinite(obs)).tolist()}); got {obs!r}")
+    return obs
+
+
 class DesignEnv(NamedTuple):
     """The env settings a controller was designed for; another env needs another design."""
 
@@ -67,6 +79,7 @@ class Controller(ABC):
                 f"({type(base).__name__}, num_envs={base.num_envs}); build it on gym.make(...) with the same "
                 "settings and pass the batch of observations to predict()"
             )
+        self._refuse_views(env)
         plane = base.spec_plane.name
         if plane not in self.planes:
             raise ValueError(f"controller {self.name!r} works on the {self.planes} plane(s), not on {plane!r}")
@@ -97,8 +110,27 @@ class Controller(ABC):
     @abstractmethod
     def _act(self, obs: np.ndarray) -> float: ...
 
+    def _refuse_views(self, env) -> None:
+        """ValueError for an env whose action or observation is not the raw env's (an RL or residual view): the policy
+        would read features as physical signals and its bias angle (rad) as a normalised action."""
+        base = env.unwrapped
+        if _is_vector(base):  # a Sync/AsyncVectorEnv's first env (the native vector env has no view)
+            if hasattr(base, "template") or not hasattr(base, "envs"):
+                return
+            env, base = base.envs[0], base.envs[0].unwrapped
+        if env.action_space == base.action_space and env.observation_space == base.observation_space:
+            return
+        raw_ids = RAW_IDS.get(getattr(base.spec_plane, "name", ""), tuple(i for ids in RAW_IDS.values() for i in ids))
+        raise ValueError(
+            f"controller {self.name!r} drives a raw env ({', '.join(raw_ids)}; observation={self.observation_mode!r}), "
+            f"whose action is the bias angle in rad and whose observation is physical; this env is a view of one "
+            f"({type(env).__name__}: normalised action {env.action_space}, observation {env.observation_space}). Build "
+            "it on the raw env"
+        )
+
     def check_env(self, env) -> None:
-        """ValueError unless `env` (single, or a vector env's vehicles) has the settings of the design."""
+        """ValueError unless `env` (single, or a vector env's vehicles) has the settings of the design (and is raw, no view)."""
+        self._refuse_views(env)
         found = DesignEnv.of(env)
         if not self.designed_for.matches(found):
             raise ValueError(
@@ -121,7 +153,7 @@ class Controller(ABC):
                 f"{self.designed_for.observation_shape}; got an observation of shape {obs.shape} (another plane, "
                 "observation mode or a batch: use predict() for batches)"
             )
-        return np.array([self._act(obs)], dtype=np.float32)
+        return np.array([self._act(checked_finite(self.name, obs))], dtype=np.float32)
 
     def batch(self, n: int) -> "BatchPolicy":
         """This design run on `n` episodes at once: `act((n, obs_dim) observations) -> (n,)` bias angles.
@@ -173,6 +205,9 @@ class BatchPolicy:
         if controller.vectorised:
             self._members = [copy.copy(controller)]
             self._members[0].batch_shape = (self.n,)
+            # the copy's state is the single episode's (no batch axis): a reset now lets `act` run before `reset()`, as
+            # the unvectorised copies (each reset at construction) do
+            self._members[0]._reset()
         else:
             self._members = [copy.copy(controller) for _ in range(self.n)]
         for member in self._members:
@@ -223,7 +258,7 @@ class BatchPolicy:
         if obs.shape != expected:
             raise ValueError(f"controller {self.controller.name!r} batch of {self.n}: observations must have shape "
                              f"{expected}; got {obs.shape}")
-        return obs
+        return checked_finite(self.controller.name, obs)
 
     def act(self, observations) -> np.ndarray:
         """Bias angles (rad), shape (n,), float32 as `act` gives them, for observations of shape (n, obs_dim)."""
