@@ -42,6 +42,10 @@ class Trajectory:
     target: float
     fin_scale: Any
     applied_beta: np.ndarray | None = None  # the fin's angle after the actuator model (None: = beta)
+    # the env's settings that scoring needs (episode_metrics reads them; None: the caller gives them)
+    plane: str | None = None
+    control_period: float | None = None  # s
+    episode_duration: float | None = None  # s
 
     @property
     def fin_angle(self) -> np.ndarray:
@@ -79,7 +83,7 @@ def run_episode(env, policy, seed: int | None, options: dict | None = None) -> T
             break
     t, y, ref, err, beta, applied, force, moment = (np.asarray(c, dtype=float) for c in zip(*rows))
     return Trajectory(t, y, ref, err, beta, np.asarray(states), force, moment, float(total), bool(terminated),
-                      float(base.target), info["fin_scale"], applied_beta=applied)
+                      float(base.target), info["fin_scale"], applied_beta=applied, **_settings(base))
 
 
 def run_episodes(vector_env, policy, seeds: list[int], options: list[dict | None] | None = None) -> list[Trajectory]:
@@ -128,8 +132,14 @@ def run_episodes(vector_env, policy, seeds: list[int], options: list[dict | None
     return [Trajectory(record["time"][:k, i], record["true_output"][:k, i], record["reference"][:k, i],
                        record["tracking_error"][:k, i], record["bias_angle"][:k, i], states[:k, i],
                        record["fin_force"][:k, i], record["fin_moment"][:k, i], float(total[i]), bool(terminated[i]),
-                       float(target[i]), fin_scale[i], applied_beta=record["applied_bias_angle"][:k, i])
+                       float(target[i]), fin_scale[i], applied_beta=record["applied_bias_angle"][:k, i], **_settings(template))
             for i, k in enumerate(length)]
+
+
+def _settings(env) -> dict[str, Any]:
+    """The Trajectory fields of the env's settings (a single raw env or the vector env's template)."""
+    return {"plane": env.spec_plane.name, "control_period": float(env.control_period),
+            "episode_duration": float(env.episode_duration)}
 
 
 def _reset_each(vector_env, seeds: list[int], options: list[dict | None]):
@@ -160,7 +170,13 @@ def is_complete(traj: Trajectory, episode_duration: float) -> bool:
     return not traj.terminated and traj.t[-1] >= episode_duration - 1e-9
 
 
-def episode_metrics(traj: Trajectory, plane: str, control_period: float, episode_duration: float) -> dict[str, float]:
+def episode_metrics(traj: Trajectory, plane: str | None = None, control_period: float | None = None,
+                    episode_duration: float | None = None) -> dict[str, float]:
+    """The episode's metrics (module docstring). `plane`, `control_period` (s) and `episode_duration` (s) default to the
+    trajectory's own (run_episode and run_episodes record them); a value given is used as given."""
+    plane, control_period, episode_duration = (_setting(traj, name, value) for name, value in
+                                               (("plane", plane), ("control_period", control_period),
+                                                ("episode_duration", episode_duration)))
     steady = traj.t >= episode_duration - STEADY_WINDOW_S
     complete = is_complete(traj, episode_duration)
     e = traj.error
@@ -181,6 +197,17 @@ def episode_metrics(traj: Trajectory, plane: str, control_period: float, episode
         # reached the set point within 5 % (or the floor) and stayed there for the last 10 s or more
         "reached_5pct": float(complete and settle_5 <= episode_duration - 10.0),
     }
+
+
+def _setting(traj: Trajectory, name: str, given: Any) -> Any:
+    """`given` (the old call: it wins, e.g. a duration to score over), else the trajectory's record of it; ValueError when
+    neither is known."""
+    if given is not None:
+        return given
+    recorded = getattr(traj, name, None)
+    if recorded is None:
+        raise ValueError(f"{name} is not known: the trajectory does not record it (built by hand?); pass {name}=...")
+    return recorded
 
 
 def effort_metrics(traj: Trajectory, control_period: float, fin_frequency: float, episode_duration: float) -> dict[str, float]:
