@@ -6,7 +6,6 @@ from collections import OrderedDict
 from typing import NamedTuple
 
 import numpy as np
-import scipy.linalg
 
 from .fins import fourier_basis
 from .params import NUM_HARMONICS, DivePlant, YawPlant, dive_coefficients, yaw_coefficients
@@ -129,6 +128,8 @@ def _cached_expm(block: np.ndarray, period: float) -> np.ndarray:
     key = (period, block.shape, block.tobytes())
     transition = _HOLD_CACHE.get(key)
     if transition is None:
+        import scipy.linalg  # here, not at import: only model="linear" needs it, and it costs a fifth of a second
+
         transition = scipy.linalg.expm(block * period)
         _HOLD_CACHE[key] = transition
         while len(_HOLD_CACHE) > HOLD_CACHE_SIZE:

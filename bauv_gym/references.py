@@ -5,9 +5,20 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.signal
 
 REFERENCE_KINDS = ("filter", "exponential", "sinusoidal")
+
+# CommandFilter()'s step-response terms as scipy.signal.residue gives them (float.hex of the real and imaginary parts;
+# tests/test_accel.py checks they still do): an env with the thesis's filter then needs no scipy.signal, whose import
+# costs most of a second. The stored trajectories (tests/data) were made with exactly these numbers.
+_DEFAULT_RESIDUES = (("-0x1.158b4f4563f89p+0", "0x0.0p+0"), ("0x1.553af38613842p-4", "0x0.0p+0"),
+                     ("0x1.bd00681601984p-12", "0x1.4e16c6dc4fa75p-6"), ("0x1.bd00681601984p-12", "-0x1.4e16c6dc4fa75p-6"))
+_DEFAULT_POLES = (("-0x1.1eb851eb851eep-3", "0x0.0p+0"), ("-0x1.c000000000000p+1", "0x0.0p+0"),
+                  ("-0x1.bff487fcb9233p+1", "-0x1.c0172b32c5d58p+1"), ("-0x1.bff487fcb9233p+1", "0x1.c0172b32c5d58p+1"))
+
+
+def _complex_array(parts: tuple[tuple[str, str], ...]) -> np.ndarray:
+    return np.array([complex(float.fromhex(re), float.fromhex(im)) for re, im in parts])
 
 
 @dataclass(frozen=True)
@@ -24,7 +35,15 @@ class CommandFilter:
     lambda_c2: float = 3.5  # 1/s
 
     def step_response_terms(self) -> tuple[np.ndarray, np.ndarray]:
-        """Residues r_i and poles p_i with step response 1 + sum r_i exp(p_i t)."""
+        """Residues r_i and poles p_i with step response 1 + sum r_i exp(p_i t) (the thesis's filter: stored, see above)."""
+        if self == CommandFilter():
+            return _complex_array(_DEFAULT_RESIDUES), _complex_array(_DEFAULT_POLES)
+        return self.residue_terms()
+
+    def residue_terms(self) -> tuple[np.ndarray, np.ndarray]:
+        """step_response_terms computed: scipy.signal.residue of G_c(s) / s, without its pole at s = 0."""
+        import scipy.signal  # here, not at import: it costs most of a second
+
         num = [self.lambda_c1 * self.lambda_c2 * self.omega_nc**2]
         den = np.polymul(
             np.polymul([1.0, self.lambda_c1], [1.0, self.lambda_c2]),

@@ -19,14 +19,19 @@ from .integrate import BIAS_ANGLE, DISTURBANCE_FORCE, DISTURBANCE_MOMENT, N_STAG
 from .realism import StageSettings, fill_stage_inputs, vehicle_stage_inputs
 from .task import ObservationSettings, RewardParams, end_of_step, where, write_observation
 
-prange = range  # accel swaps in numba.prange for the compiled vector kernel
+prange = range  # bauv_gym._kernels sets numba.prange (range in Python and in serial compiled code)
 CHUNK = 256  # vehicles per work buffer in vector_step (its allocation is paid once a chunk)
+
+
+def net_fin_load_at(table_row, bias_angle, d_cg):
+    """fins.fin_load then fins.net_fin_load: (f_p, m_p) of both fins for a row (or rows) of a fin load table."""
+    force, moment = fin_load(table_row, bias_angle)
+    return net_fin_load(force, moment, d_cg)
 
 
 def end_fin_load(inputs: np.ndarray, loads: np.ndarray, d_cg: float):
     """Net fin force and moment at the step's end (the info's fin_force, fin_moment)."""
-    force, moment = fin_load(loads[loads.shape[0] - 1], inputs[inputs.shape[0] - 1, BIAS_ANGLE])
-    return net_fin_load(force, moment, d_cg)
+    return net_fin_load_at(loads[loads.shape[0] - 1], inputs[inputs.shape[0] - 1, BIAS_ANGLE], d_cg)
 
 
 def nonlinear_step(rates, x, inputs, loads, h, coefficients, envelope, output_index, reference, time, bias_angle, p: RewardParams, d_cg):

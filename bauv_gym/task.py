@@ -14,7 +14,12 @@ import numpy as np
 
 from .sensors import measured_state
 
-where = np.where  # elementwise choice; compiled one-vehicle code gets a scalar one (numba's np.where makes a 0-d array)
+
+def where(condition, a, b):
+    """np.where(condition, a, b); compiled one-vehicle code gets a scalar choice (bauv_gym._kernels: numba's np.where makes a
+    0-d array), so this is a function of its own rather than np.where itself."""
+    return np.where(condition, a, b)
+
 
 EFFORT_WEIGHT = 0.01  # weight of (beta / max_bias_angle)^2 in the cost
 COST_CAP = 100.0  # per-second tracking cost is capped at this value; see Rewards

@@ -7,8 +7,9 @@ Prints ns of one thread's CPU time (time.thread_time, best of --rounds bursts, s
 less) per vehicle and step for: the env's step; its step kernel alone (stepping.vector_step on the env's own arrays,
 the fin-phase column turning as in the env); the same kernel compiled with the observation (task.write_observation),
 the info rows (stepping.step_info) or the reward and termination (task.end_of_step) replaced by a no-op, one at a
-time; and the plant update alone (stepping.vector_hold_update, eq. 6.4). The no-op kernels are accel's own clones with
-one name resolved to the no-op, so everything else is the code the env runs. Needs numba. Writes nothing.
+time; and the plant update alone (stepping.vector_hold_update, eq. 6.4). The no-op kernels are clones of
+stepping.vector_step with one name resolved to the no-op, so everything else is the code the env runs. Needs numba.
+Writes nothing.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from __future__ import annotations
 import argparse
 import os
 import time
+import types
 
 import numpy as np
 
@@ -31,6 +33,11 @@ def _noop_info(info, vehicle, x, step_index, target, bias_angle, applied, f_p, m
 
 def _noop_end_of_step(x, envelope, output_index, reference, time, bias_angle, p):
     return 0.0, False
+
+
+def _with_globals(func, names: dict):
+    """A copy of `func` whose global names in `names` resolve to those values (for numba, which reads globals at compile time)."""
+    return types.FunctionType(func.__code__, dict(func.__globals__, **names), func.__name__, func.__defaults__, func.__closure__)
 
 
 def _best_ns(call, vehicles: int, rounds: int, burst: int) -> float:
@@ -71,14 +78,16 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     column_at = 4  # the argument `column` of stepping.vector_step after x (rates is bound)
     periods = base._loads.shape[0]
 
-    lib = accel._library()
-    rates = lib[accel.RATES[base.template.spec_plane.derivatives]]
+    accel.vector_step_kernel(base.template.spec_plane.derivatives)  # registers the physics functions with numba
+    rates = numba.njit(accel._RATES[base.template.spec_plane.derivatives])
 
     def clone(**noop):
-        names = dict(lib, **{name: numba.njit(func, inline="always") for name, func in noop.items()})
-        if "end_of_step" in names and names["end_of_step"] is not lib["end_of_step"]:
-            names["linear_step"] = accel._compiled(stepping.linear_step, inline="always", **names)
-        compiled = accel._compiled(stepping.vector_step, nrt=False, **names)
+        """stepping.vector_step compiled with the names in `noop` resolved to them (and linear_step, which calls
+        end_of_step): not cached, this benchmark's own variant; every other callee is the env's."""
+        names = {name: numba.njit(func) for name, func in noop.items()}
+        if "end_of_step" in names:
+            names["linear_step"] = numba.njit(_with_globals(stepping.linear_step, names))
+        compiled = numba.njit(_with_globals(stepping.vector_step, names), _nrt=False)
         return lambda *a: compiled(rates, *a)
 
     def on_arrays(step):

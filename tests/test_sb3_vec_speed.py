@@ -1,5 +1,5 @@
 """The per-step savings of the SB3 VecEnv (issue 10): a held vehicle is not drawn again, an ended episode is drawn once,
-the compiled kernels get their rates bound inside compiled code. The numbers themselves: tests/test_sb3_vecenv.py
+the compiled kernels have their rates inside compiled code. The numbers themselves: tests/test_sb3_vecenv.py
 (bit for bit against DummyVecEnv) and tests/test_vector.py (compiled = numpy path)."""
 
 import warnings
@@ -82,22 +82,19 @@ def test_an_episode_that_ends_within_the_repeat_is_drawn_once(monkeypatch):
     assert mid_repeat >= 2, mid_repeat
 
 
-def _scale_all(f, x, out):
-    for i in range(x.shape[1]):
-        out[i] = f(x[0, i])
-
-
 @pytest.mark.skipif(not accel.JIT_ENABLED, reason="numba not installed or disabled")
-def test_bound_kernel_calls_the_bound_function_quietly():
-    import numba
+def test_the_vector_kernel_binds_its_rates_and_steps_quietly():
+    """The plane's rates are part of the compiled entry point (no function handed over from Python each step), and its
+    first call, which compiles or loads it from the cache, lets no numba warning out."""
+    from bauv_gym import _kernels
 
-    double = numba.njit(lambda v: 2.0 * v)
-    step = accel._threaded(_scale_all, {}, double)
-    out = np.zeros(3)
+    venv = BAUVDiveVectorEnv(num_envs=3, episode_duration=1.0)
+    venv.reset(seed=0)
     with warnings.catch_warnings():
-        warnings.simplefilter("error")  # the first call compiles: numba's first-class-function note stays inside
-        step(np.array([[1.0, 2.0, 3.5]]), out)
-    np.testing.assert_array_equal(out, [2.0, 4.0, 7.0])
+        warnings.simplefilter("error")
+        venv.step(np.zeros((3, 1)))
+    assert list(_kernels.dive_vector_step.signatures) and all(
+        "Function" not in str(arg) and "Dispatcher" not in str(arg) for sig in _kernels.dive_vector_step.signatures for arg in sig)
 
 
 def test_a_plain_ids_action_is_checked_once_a_repeat_and_stepping_needs_a_reset(monkeypatch):
