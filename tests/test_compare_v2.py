@@ -126,6 +126,7 @@ TINY = ["--quick", "--workers", "1", "--policies", "zero", "servo", "ppo", "--ep
         "--bootstrap", "100"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("track", tracks.TRACKS)
 def test_a_tiny_run_of_each_track(track, tmp_path):
     from benchmarks.compare import main
@@ -157,6 +158,7 @@ def test_a_tiny_run_of_each_track(track, tmp_path):
         assert any(e["fin_scale"] != 1.0 for e in episodes)
 
 
+@pytest.mark.slow
 def test_write_docs_writes_compare_md_and_the_summary_section(tmp_path, monkeypatch):
     from benchmarks import compare, compare_report
 
@@ -191,6 +193,7 @@ def _doc_structure(text: str) -> list[str]:
     return shape
 
 
+@pytest.mark.slow
 def test_docs_written_by_a_quick_run_have_the_committed_structure(tmp_path, monkeypatch):
     """docs/results/compare.md and docs/results/summary.md's section are what `benchmarks.compare --write-docs`
     writes: a quick run of every track and default policy gives the same tables (rows, columns)."""

@@ -544,6 +544,7 @@ def _assert_same_trajectory(a, b):
     assert (b.terminated, b.target, b.fin_scale) == (a.terminated, a.target, a.fin_scale)
 
 
+@pytest.mark.slow
 def test_run_episodes_records_each_vehicle_up_to_its_own_end():
     singles, batched = _single_and_batched(ScriptedGain(), ScriptedGain())
     # 13 steps + the reset row; vehicle 2 leaves the envelope on its first step (2 rows) and its
@@ -1228,6 +1229,7 @@ def test_float32_observations_reach_adaptive_yaw_as_float64():
     assert in_float32 != lone32
 
 
+@pytest.mark.slow
 def test_sb3_vec_env_features_are_the_single_wrappers_bit_for_bit():
     """The error integral is accumulated in float32 in both (RLWrapper starts it as a float32 zero), so
     30 random agent steps give the same feature bits; a float64 integral would drift in the last bits."""

@@ -37,6 +37,7 @@ def _step_response(t, t_delay, u, rate, tau):
     return u + (a_ramp_end - u) * math.exp(-(s - s_ramp) / tau)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_step_command_gives_delayed_rate_limited_lag(env_id):
     delay, rate, tau, u = 3, 0.5, 0.05, 0.125  # u exact in float32
@@ -118,6 +119,7 @@ def test_state_observation_reports_the_applied_angle(env_id):
 
 
 # ----- sensors --------------------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("env_id,std", [("BAUVDive-v0", 0.01), ("BAUVYaw-v0", math.radians(0.5))])
 def test_noise_sample_std_within_two_percent(env_id, std):
     n, steps = 100, 1000
@@ -388,6 +390,7 @@ def test_bad_realism_kwargs_name_the_value(kwargs, match):
         gym.make("BAUVDive-v0", **kwargs)
 
 
+@pytest.mark.slow
 def test_numpy_path_equals_the_compiled_path_with_every_feature_on():
     """BAUV_GYM_DISABLE_JIT=1 (plain Python / numpy kernels) gives the compiled path's numbers."""
     import json

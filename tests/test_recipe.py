@@ -100,6 +100,7 @@ def test_tune_recipes_train_stock_ppo_at_the_acceptance_budget(name, tmp_path):
 NO_JIT = "BAUV_GYM_DISABLE_JIT"
 
 
+@pytest.mark.slow
 def test_recipe_runner_on_a_tiny_budget(capsys, monkeypatch):
     """The yaw recipe with every stage shrunk: stage k continues stage k-1, the shipped layout is
     assembled, and every record keeps its paths inside the repository."""

@@ -14,6 +14,7 @@ TINY = ["--env-id", "BAUVYawRL-v0", "--algo", "ppo", "--total-timesteps", "128",
         "--eval-episodes", "2", "--eval-seed", "500"]
 
 
+@pytest.mark.slow
 def test_two_seed_sweep_on_local_ray_writes_models_curves_evaluations_and_summary(tmp_path, capsys):
     pytest.importorskip("ray")
     from agents.evaluate import main as evaluate

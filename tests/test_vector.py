@@ -248,6 +248,7 @@ def test_parity_fin_scale_option(randomization, fin_scale):
     native.close()
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not accel.JIT_ENABLED, reason="numba not installed or disabled: only the numpy path exists")
 def test_threads_give_the_same_numbers():
     """The prange kernel on every thread == the same kernel on one thread (numba.set_num_threads, as NUMBA_NUM_THREADS=1), bit for bit."""
