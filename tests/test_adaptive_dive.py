@@ -25,6 +25,8 @@ from baselines.adaptive_dive import (
 )
 from bauv_gym.linearize import sampled_model
 
+pytestmark = pytest.mark.portable  # controller thresholds: `make test-portable` runs them on each BLAS kernel family
+
 
 def _env(**kwargs):
     return gym.make("BAUVDive-v0", fin_set="sec6.4", reference="exponential", **kwargs)

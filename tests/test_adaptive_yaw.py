@@ -10,6 +10,8 @@ from baselines import make_controller
 from baselines.adaptive_yaw import DEFAULT_DESIGN, THESIS_DESIGN
 from bauv_gym.evaluation import run_episode
 
+pytestmark = pytest.mark.portable  # controller thresholds: `make test-portable` runs them on each BLAS kernel family
+
 TARGET = math.radians(25.0)  # sec. 3.3
 
 

@@ -11,6 +11,8 @@ import bauv_gym  # noqa: F401
 from baselines import make_controller
 from bauv_gym.evaluation import episode_metrics, run_episode, run_episodes
 
+pytestmark = pytest.mark.portable  # controller thresholds: `make test-portable` runs them on each BLAS kernel family
+
 
 def _run(env, **design):
     traj = run_episode(env, make_controller("servo", env, **design), seed=1, options={"target": 2.0, "fin_scale": 1.0})

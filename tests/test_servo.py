@@ -11,6 +11,8 @@ from baselines.servo import THESIS_DESIGN, design_servo, discrete_lqr, internal_
 from bauv_gym.evaluation import run_episode
 from benchmarks.reproduce import CASES
 
+pytestmark = pytest.mark.portable  # controller thresholds: `make test-portable` runs them on each BLAS kernel family
+
 FIN_FREQUENCY = 8.0
 STEADY_PERIODS = 80  # last 10 s at 8 Hz
 
