@@ -47,6 +47,7 @@ MODELS = ("nonlinear", "linear")
 
 DEFAULT_STEPS_PER_FIN_PERIOD = 16  # control period = fin period / 16 (128 Hz at 8 Hz)
 MAX_FIN_FREQUENCY = 100.0  # Hz: far above any pectoral fin; bounds the per-episode tables
+MAX_FIN_RIPPLE_SCALE = 4.0  # the readings of the thesis lie in [0, 1] (docs/model.md); 4x leaves room to probe, beyond no reading
 # RK4 sub-steps per control step, when given: the default (4 dive, 8 yaw) is within 1e-6 of solve_ivp, so 1000 is far
 # past any accuracy need, and each sub-step costs time (10**6 of them make one control step take seconds)
 MAX_SUBSTEPS = 1000
@@ -353,6 +354,7 @@ class BAUVEnv(gym.Env):
         sensor_bias_std: float | dict[str, float] | None = None,
         disturbance: dict[str, Any] | None = None,
         initial_state_range: dict[str, Any] | None = None,
+        fin_ripple_scale: float = 1.0,
         **unknown: Any,
     ):
         if unknown:  # Python's own TypeError names neither the keyword meant nor the valid ones
@@ -426,10 +428,13 @@ class BAUVEnv(gym.Env):
                 "sensor noise and initial_state_range, but not actuator_rate_limit, actuator_time_constant or disturbance"
             )
 
+        # A reading of the thesis's fin model, not an uncertainty: the nominal plant (what controllers design on) carries it too
+        self.fin_ripple_scale = checked_number("fin_ripple_scale", fin_ripple_scale, 0.0, MAX_FIN_RIPPLE_SCALE)
+        fins = FIN_SETS[self.fin_set]
+        if self.fin_ripple_scale != 1.0:  # 1.0 leaves the printed coefficients untouched, bit for bit
+            fins = fins.with_ripple(self.fin_ripple_scale)
         # Nominal (design) plant: what controllers may read. The true plant is drawn at reset.
-        self.nominal_plant = plane.plant_type(
-            fins=FIN_SETS[self.fin_set], d_cg=self.d_cg, fin_frequency=self.fin_frequency, env=Environment()
-        )
+        self.nominal_plant = plane.plant_type(fins=fins, d_cg=self.d_cg, fin_frequency=self.fin_frequency, env=Environment())
         self._coefficients = plane.coefficients(self.nominal_plant)
         self._h = self.control_period / self.substeps
         ratio = fin_period / self.control_period
@@ -842,6 +847,7 @@ _COMMON_ARGUMENTS = """
     | `observation` | "output" | "output" or "state" (adds the plant state) |
     | `fin_set` | "sec3.3" | Fourier coefficients: "sec3.3" (ch. 3-5) or "sec6.4" (ch. 6 dive set) |
     | `d_cg` | per chapter | fin moment arm (m) |
+    | `fin_ripple_scale` | 1.0 | the fin load's harmonics (n >= 1 of eq. 2.7) times this, in [0, 4]: 1 as printed, 0 the period-mean load only (docs/model.md, fin ripple) |
     | `reference` | "filter" | "filter": step through G_c(s) of sec. 3.3; "exponential"/"sinusoidal": sec. 6.4 cases I/II |
     | `target_range` | see above | set point drawn per episode from U[low, high] |
     | `episode_duration` | 60.0 | seconds before truncation |

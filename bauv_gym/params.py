@@ -103,6 +103,15 @@ class FinCoefficients:
         mat = self.as_matrix() * factors
         return FinCoefficients(*(tuple(float(v) for v in mat[:, j]) for j in range(4)))
 
+    def with_ripple(self, ripple_scale: float) -> "FinCoefficients":
+        """The harmonics n >= 1 of eq. 2.7 (the ripple about the period mean) times `ripple_scale`, the means a_0, b_0 kept.
+
+        0 leaves the mean load a_0 + beta b_0 (a_0 = 0 in both printed sets: the bias part alone); 1 is the load as printed.
+        """
+        factors = np.ones((NUM_FOURIER, 4))
+        factors[1:] = ripple_scale
+        return self.scaled(factors)
+
 
 # Sec. 3.3 (also printed in sec. 4.6 and 5.3): the yaw set, reused for the ch. 4 dive cases.
 FINS_SEC_3_3 = FinCoefficients(

@@ -119,3 +119,55 @@ def test_substeps_out_of_range_is_refused_before_anything_is_built(value):
     with pytest.raises(ValueError, match=f"substeps={value!r} is not valid; it must be an integer (>= 1|in \\[1, 1000\\])"):
         BAUVDiveEnv(substeps=value)
     assert BAUVDiveEnv(substeps=MAX_SUBSTEPS).substeps == MAX_SUBSTEPS
+
+
+# ----- fin_ripple_scale: a reading of the thesis's fin model ---------------------------------------------------------
+
+
+def _fin_loads(env_id: str, steps: int = 64, **kwargs) -> np.ndarray:
+    env = gym.make(env_id, **kwargs)
+    env.reset(seed=7, options={"fin_scale": 1.0})
+    rows = []
+    for _ in range(steps):
+        _, _, _, _, info = env.step(np.array([0.1], dtype=np.float32))
+        rows.append((info["fin_force"], info["fin_moment"]))
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("env_id", ["BAUVDive-v0", "BAUVYaw-v0"])
+def test_fin_ripple_scale_one_is_the_default_bit_for_bit(env_id):
+    np.testing.assert_array_equal(_fin_loads(env_id, fin_ripple_scale=1.0), _fin_loads(env_id))
+
+
+@pytest.mark.parametrize("env_id", ["BAUVDive-v0", "BAUVYaw-v0"])
+def test_fin_ripple_scale_scales_the_oscillation_about_the_period_mean(env_id):
+    # 16 steps a fin period at 8 Hz: over whole periods the harmonics average out, the mean is a_0 + beta b_0 alone
+    full, half, none = (_fin_loads(env_id, fin_ripple_scale=s) for s in (1.0, 0.5, 0.0))
+    periods = full.reshape(-1, 16, 2)
+    assert np.all(np.ptp(full, axis=0) > 0)  # the premise: the printed load ripples
+    np.testing.assert_allclose(np.ptp(none[16:], axis=0), 0.0, atol=1e-9 * np.abs(none).max())  # no ripple: constant at beta held
+    ripple_full, ripple_half = full - periods.mean(axis=1).repeat(16, axis=0), half - half.reshape(-1, 16, 2).mean(axis=1).repeat(16, axis=0)
+    np.testing.assert_allclose(ripple_half[16:], 0.5 * ripple_full[16:], rtol=0.05, atol=0.02 * np.abs(ripple_full).max())
+
+
+def test_fin_ripple_scale_reaches_the_nominal_plant_and_the_vector_env():
+    env = gym.make("BAUVDive-v0", fin_ripple_scale=0.25)
+    fins = env.unwrapped.nominal_plant.fins.as_matrix()
+    printed = gym.make("BAUVDive-v0").unwrapped.nominal_plant.fins.as_matrix()
+    np.testing.assert_array_equal(fins[0], printed[0])
+    np.testing.assert_allclose(fins[1:], 0.25 * printed[1:], rtol=1e-15)
+    single = gym.make("BAUVDive-v0", fin_ripple_scale=0.25, observation="state")
+    vector = gym.make_vec("BAUVDive-v0", num_envs=2, fin_ripple_scale=0.25, observation="state")
+    obs_v, _ = vector.reset(seed=[3, 4])
+    obs_s, _ = single.reset(seed=3)
+    np.testing.assert_array_equal(obs_v[0], obs_s)
+    for _ in range(20):
+        obs_v, *_ = vector.step(np.full((2, 1), 0.1, dtype=np.float32))
+        obs_s, *_ = single.step(np.array([0.1], dtype=np.float32))
+    np.testing.assert_array_equal(obs_v[0], obs_s)
+
+
+@pytest.mark.parametrize("value", [-0.1, 4.5, float("nan"), "half"])
+def test_fin_ripple_scale_out_of_range_is_refused(value):
+    with pytest.raises(ValueError, match=r"fin_ripple_scale=.* is not valid; it must be a number in \[0.0, 4.0\]"):
+        gym.make("BAUVDive-v0", fin_ripple_scale=value)
