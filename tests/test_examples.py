@@ -8,11 +8,13 @@ import sys
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+# baselines/ and agents/ from this checkout, installed or not; the numpy kernels (the same numbers), since a tiny budget
+# costs less than the JIT compile each new process would pay
+ENV = {**os.environ, "PYTHONPATH": ROOT, "BAUV_GYM_DISABLE_JIT": "1"}
 
 
 def run_example(name: str, *args: str, cwd: str = ROOT) -> str:
-    env = {**os.environ, "PYTHONPATH": ROOT}  # baselines/ and agents/ from this checkout, installed or not
-    result = subprocess.run([sys.executable, os.path.join(ROOT, "examples", name), *args], cwd=cwd, env=env,
+    result = subprocess.run([sys.executable, os.path.join(ROOT, "examples", name), *args], cwd=cwd, env=ENV,
                             capture_output=True, text=True, timeout=900)
     assert result.returncode == 0, result.stderr[-3000:]
     return result.stdout
@@ -46,7 +48,6 @@ def test_vector_batch_counts_its_autoresets():
     assert "episodes ended 8, failed 0" in out
 
 
-@pytest.mark.slow
 def test_train_ppo_scores_as_agents_evaluate_does(tmp_path):
     out = run_example("train_ppo.py", "--timesteps", "256", "--episodes", "1", "--out", str(tmp_path), cwd=str(tmp_path))
     (row,) = episodes(out)
@@ -54,7 +55,7 @@ def test_train_ppo_scores_as_agents_evaluate_does(tmp_path):
     assert model.is_file() and row["seed"] == 1000
     # the same raw-env episode, scored by the project's own command for saved SB3 models
     result = subprocess.run([sys.executable, "-m", "agents.evaluate", str(model), "--env-id", "BAUVDiveRL-v0",
-                             "--episodes", "1", "--seed", "1000"], cwd=ROOT, capture_output=True, text=True, timeout=900)
+                             "--episodes", "1", "--seed", "1000"], cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=900)
     assert result.returncode == 0, result.stderr[-3000:]
     (evaluated,) = re.findall(r"episode 0: .*return (\S+),", result.stdout)
     assert float(evaluated) == pytest.approx(row["return"], abs=0.01)
