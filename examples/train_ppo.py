@@ -16,7 +16,7 @@ from bauv_gym.sb3 import make_vec_env
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--timesteps", type=int, default=40_000, help="agent steps (about a minute on one core)")
+    parser.add_argument("--timesteps", type=int, default=8192, help="agent steps; 8192 = one stock rollout and update, about a minute")
     parser.add_argument("--episodes", type=int, default=3, help="evaluation episodes (seeds 1000, 1001, ...)")
     parser.add_argument("--out", default="runs/example-ppo", help="folder for model.zip")
     args = parser.parse_args()
