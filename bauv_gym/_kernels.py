@@ -302,12 +302,6 @@ def vector_hold_update_parallel(*args):
 
 
 @_njit()
-def net_fin_load_at(table_row, bias_angle, d_cg):
-    """stepping.net_fin_load_at (one row, or rows: allocates, so with reference counts)."""
-    return stepping.net_fin_load_at(table_row, bias_angle, d_cg)
-
-
-@_njit()
 def fill_stage_inputs(*args):
     """realism.fill_stage_inputs."""
     realism.fill_stage_inputs(*args)

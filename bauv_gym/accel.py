@@ -170,12 +170,14 @@ def hold_update_kernel(jit: bool | None = None) -> Callable:
     return _KERNELS[key]
 
 
-_net_fin_load_of_row = stepping.net_fin_load_at  # the numpy path's kernel (envs checks which one it holds)
+_net_fin_load_of_row = stepping.net_fin_load_at
 
 
 def net_fin_load_kernel(jit: bool | None = None) -> Callable:
-    """`(table_row, bias_angle, d_cg) -> (f_p, m_p)`: stepping.net_fin_load_at (fins.fin_load, fins.net_fin_load), compiled or not."""
-    return _kernels().net_fin_load_at if _jit(jit) else _net_fin_load_of_row
+    """`(table_row, bias_angle, d_cg) -> (f_p, m_p)`: stepping.net_fin_load_at (fins.fin_load, fins.net_fin_load), with or
+    without the JIT in numpy: it runs once a reset (the single env's first info, the vector env's reset rows, on arrays),
+    where numpy costs microseconds and compiling it a second or more of a fresh process (loading it, tens of ms)."""
+    return _net_fin_load_of_row
 
 
 def stage_inputs_kernel(jit: bool | None = None) -> Callable:

@@ -46,7 +46,7 @@ for k in range(60):
 STATS = """
 from bauv_gym import _kernels
 stats = {name: [sum(getattr(_kernels, name).stats.cache_hits.values()), sum(getattr(_kernels, name).stats.cache_misses.values())]
-         for name in ("dive_nonlinear_step", "yaw_vector_step", "net_fin_load_at")}
+         for name in ("dive_nonlinear_step", "yaw_vector_step")}
 print(json.dumps({"rows": rows, "stats": stats, "stamp": _kernels._sources_stamp()}))
 """
 
@@ -96,11 +96,11 @@ def test_a_second_process_loads_the_kernels_from_the_cache_with_the_same_numbers
 @needs_jit
 def test_a_single_env_compiles_its_step_alone_and_import_stays_light(tmp_path):
     """`import bauv_gym` imports neither numba nor scipy's signal / linalg / stats; a nominal single env's first step
-    loads its step kernel and the fin-load kernel of its reset, not the vector or realism kernels."""
+    loads its step kernel alone, not the vector or realism kernels."""
     out = _run(FIRST_STEP, tmp_path)
     assert out["imported"] == {"numba": False, "scipy.signal": False, "scipy.linalg": False, "scipy.stats": False}
     assert not out["scipy.signal after"]
-    assert out["kernels"] == ["dive_nonlinear_step", "net_fin_load_at"]
+    assert out["kernels"] == ["dive_nonlinear_step"]
 
 
 @needs_jit
