@@ -19,7 +19,10 @@ Measures (all with a fixed action, episodes reset when they end, as a training l
     against SubprocVecEnv of 4 envs (agents.train's pipeline), same PPO settings, per batch size
     (agents.throughput.measure: frames/s of `learn` and CPU time per frame, workers included);
   * step cost against the number of RK4 sub-steps (single env and vector env);
-  * one rgb_array frame's render time (render_ms_per_frame, the slower plane).
+  * one rgb_array frame's render time (render_ms_per_frame, the slower plane);
+  * time to the first step of a new process (first_step_times), as ratios to a Pendulum-v1 process timed in the same
+    rounds: BAUVDive-v0 and make_vec(num_envs=64), with the kernels in numba's disk cache (warm) and with an empty
+    cache directory (cold: everything the step runs compiles). Alone:  python -m benchmarks.speed --only first-step
 Single-env and PPO rates are the best of `--repeats` interleaved rounds, and vector rates the best
 burst of about BURST_S seconds within --vector-seconds, so that load from other processes on a
 shared machine hits both sides of a ratio alike. Prints the ratios against the speed targets
@@ -30,10 +33,12 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import os
 import platform
 import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -60,6 +65,21 @@ TARGETS = {
     "ppo_native64_vs_subproc4": 10.0,  # PPO frames/s, native SB3 VecEnv N = 64 / SubprocVecEnv of 4, THROUGHPUT_BATCHES[0]
 }
 
+# Upper limits, not targets to reach: a new process's seconds to its first step / a Pendulum-v1 process's (first_step_times)
+FIRST_STEP_LIMITS = {
+    "first_step_single_warm_vs_pendulum": 3.0,
+    "first_step_vector64_warm_vs_pendulum": 5.0,
+    "first_step_single_cold_vs_pendulum": 20.0,
+    "first_step_vector64_cold_vs_pendulum": 20.0,
+}
+FIRST_STEP_CODE = {  # each run as `python -c`, a new process: interpreter, imports, make, reset, one step
+    "pendulum": "import gymnasium as gym; e = gym.make('Pendulum-v1'); e.reset(seed=0); e.step(e.action_space.sample())",
+    "single": "import numpy as np, gymnasium as gym, bauv_gym; e = gym.make('BAUVDive-v0'); e.reset(seed=0); e.step(np.zeros(1, np.float32))",
+    "vector64": "import numpy as np, gymnasium as gym, bauv_gym; e = gym.make_vec('BAUVDive-v0', num_envs=64); e.reset(seed=0); "
+                "e.step(np.zeros((64, 1), np.float32))",
+}
+ONLY = ("", "first-step")  # --only: every section, or the first-step rows alone
+
 # PPO throughput row: settings shared by both pipelines; the target is read at the first batch size, and
 # the second is agents.train's. n_steps is per env, so the native buffer holds 16x the samples of SubprocVecEnv's and
 # both take the same gradient steps per frame (n_epochs / batch_size), i.e. the update costs the same per frame.
@@ -81,6 +101,7 @@ class Args:
     force: bool = False  # replace an existing --out other than the default results/speed.json
     write_docs: bool = False  # write the figures table into DOCS_FILE (between its speed markers)
     docs_root: str = "."  # the repository root DOCS_FILE is under (tests point it at a copy)
+    only: str = ""  # "first-step": the time-to-first-step rows alone (a minute or two)
 
     @classmethod
     def parse(cls, argv: list[str] | None = None) -> "Args":
@@ -112,7 +133,14 @@ ARG_TYPES = {  # every numeric argument with its valid range, checked before any
     "single_steps": cli.number(1, integer=True),
     "vector_seconds": cli.number(0, low_open=True),
     "ppo_timesteps": cli.number(1, integer=True),
+    "only": lambda value: _choice(value, ONLY),
 }
+
+
+def _choice(value: str, choices: tuple[str, ...]) -> str:
+    if value not in choices:
+        raise argparse.ArgumentTypeError(f"{value!r} is not one of {choices}")
+    return value
 
 
 # ----- measurements ---------------------------------------------------------------------
@@ -358,6 +386,41 @@ def ppo_throughput(args: Args) -> dict[str, Any]:
     return {"env_id": base.env_id, "settings": settings, "batches": list(batches), "by_batch": by_batch, "torch_threads": 1}
 
 
+def _process_seconds(code: str, cache_dir: str) -> float:
+    """Wall seconds of `python -c code` with NUMBA_CACHE_DIR=cache_dir (where bauv_gym's kernels are cached)."""
+    start = time.perf_counter()
+    subprocess.run([sys.executable, "-c", code], env=dict(os.environ, NUMBA_CACHE_DIR=cache_dir), check=True, capture_output=True)
+    return time.perf_counter() - start
+
+
+def first_step_times(args: Args) -> dict[str, Any]:
+    """Seconds of a new process to its first step (FIRST_STEP_CODE), best of --repeats interleaved rounds, and their
+    ratios to the Pendulum-v1 process's. warm: a cache directory the kernels were compiled into once before the rounds;
+    cold: a new empty one for each process, so it compiles every kernel its step runs."""
+    seconds: dict[str, float] = {}
+    with tempfile.TemporaryDirectory() as root:
+        warm = os.path.join(root, "warm")
+        for name in ("single", "vector64"):
+            _process_seconds(FIRST_STEP_CODE[name], warm)
+        for round_ in range(args.repeats):  # interleaved: the same load hits every row
+            for name, code in FIRST_STEP_CODE.items():
+                caches = {"": warm} if name == "pendulum" else {" warm": warm, " cold": os.path.join(root, f"cold-{round_}-{name}")}
+                for cache, folder in caches.items():
+                    seconds[name + cache] = min(seconds.get(name + cache, math.inf), _process_seconds(code, folder))
+    pendulum = seconds["pendulum"]
+    ratios = {f"first_step_{name.replace(' ', '_')}_vs_pendulum": value / pendulum for name, value in seconds.items() if name != "pendulum"}
+    limits = {name: {"limit": limit, "measured": ratios[name], "met": ratios[name] <= limit} for name, limit in FIRST_STEP_LIMITS.items()}
+    return {"seconds": seconds, "ratios": ratios, "limits": limits, "code": FIRST_STEP_CODE, "numba_jit": accel.JIT_ENABLED}
+
+
+def _print_first_step(first: dict[str, Any]) -> None:
+    print(f"time to first step, a new process, best of the rounds (Pendulum-v1: {first['seconds']['pendulum']:.2f} s):")
+    for name, row in first["limits"].items():
+        label = name.removeprefix("first_step_").removesuffix("_vs_pendulum").replace("_", " ")
+        print(f"  {label:<16} {first['seconds'][label]:6.2f} s  {row['measured']:6.2f}x Pendulum   limit <= {row['limit']}: "
+              f"{'met' if row['met'] else 'NOT met'}")
+
+
 # ----- report -------------------------------------------------------------------------------
 def render_ms_per_frame(frames: int, seed: int) -> float:
     """Median wall ms of one rgb_array render() mid-episode, the slower of the two planes."""
@@ -383,6 +446,14 @@ def _git_commit() -> str:
         return "unknown"
 
 
+def _machine(load_start: tuple[float, float, float]) -> dict[str, Any]:
+    return {"platform": platform.platform(), "python": platform.python_version(), "cpus": os.cpu_count(),
+            "numpy": np.__version__, "gymnasium": gym.__version__, "bauv_gym": bauv_gym.__version__,
+            "numba_jit": accel.JIT_ENABLED,
+            "thread_env": {k: os.environ.get(k) for k in ("NUMBA_NUM_THREADS", "OMP_WAIT_POLICY", "OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")},
+            "load_average_start": load_start, "load_average_end": os.getloadavg()}
+
+
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     args = Args.parse(argv)
     started = time.perf_counter()
@@ -396,11 +467,21 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         print(f"[{name}: {sections[name]:.0f} s]", flush=True)
         return result
 
+    if args.only == "first-step":
+        first = timed("first_step", first_step_times)
+        payload = {"command": "python -m benchmarks.speed " + " ".join(sys.argv[1:] if argv is None else argv),
+                   "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "args": dataclasses.asdict(args),
+                   "git_commit": _git_commit(), "machine": _machine(load_start), "first_step": first, "section_s": sections,
+                   "wall_s": time.perf_counter() - started}
+        atomic.write_json(args.out, payload)
+        _print_first_step(first)
+        return payload
     single = timed("single_env", single_env_rates)
     vector = timed("vector_env", vector_rates)
     substeps = timed("substeps", substep_costs)
     ppo = timed("ppo", ppo_rates)
     throughput = timed("ppo_throughput", ppo_throughput)
+    first = timed("first_step", first_step_times)
     first_batch = throughput["by_batch"][str(throughput["batches"][0])]
     rates = single["steps_per_s"]
     big = "4096" if not args.quick else "64"
@@ -429,22 +510,20 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "ppo_native64_vs_subproc4": first_batch["native_vs_subproc"],
         "ppo_native64_vs_subproc4_cpu": first_batch["native_vs_subproc_cpu"],  # SubprocVecEnv's CPU s per frame / native's
         "render_ms_per_frame": render_ms_per_frame(10 if args.quick else 100, args.seed),
+        **first["ratios"],
     }
     payload = {
         "command": "python -m benchmarks.speed " + " ".join(sys.argv[1:] if argv is None else argv),
         "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         "args": dataclasses.asdict(args),
         "git_commit": _git_commit(),
-        "machine": {"platform": platform.platform(), "python": platform.python_version(), "cpus": os.cpu_count(),
-                    "numpy": np.__version__, "gymnasium": gym.__version__, "bauv_gym": bauv_gym.__version__,
-                    "numba_jit": accel.JIT_ENABLED,
-                    "thread_env": {k: os.environ.get(k) for k in ("NUMBA_NUM_THREADS", "OMP_WAIT_POLICY", "OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")},
-                    "load_average_start": load_start, "load_average_end": os.getloadavg()},
+        "machine": _machine(load_start),
         "single_env": single,
         "vector_env": vector,
         "substeps": substeps,
         "ppo": ppo,
         "ppo_throughput": throughput,
+        "first_step": first,
         "ratios": ratios,
         "targets": {name: {"target": target, "measured": ratios[name], "met": ratios[name] >= target} for name, target in TARGETS.items()},
         "section_s": sections,
@@ -579,6 +658,7 @@ def _print_report(p: dict[str, Any], big: str) -> None:
         print(f"  batch {batch:<5} native {native['frames_per_s']:>9,.0f} frames/s ({native['cpu_us_per_frame']:,.0f} us CPU/frame), "
               f"SubprocVecEnv {subproc['frames_per_s']:>7,.0f} ({subproc['cpu_us_per_frame']:,.0f}): "
               f"{r['native_vs_subproc']:.1f}x frames/s, {r['native_vs_subproc_cpu']:.1f}x CPU per frame")
+    _print_first_step(p["first_step"])
     print("ratios and targets:")
     for name, value in p["ratios"].items():
         if value is None:

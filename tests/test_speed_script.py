@@ -100,3 +100,25 @@ def test_linear_bounds_prints_the_parts_of_a_linear_step(capsys):
     assert len(results) == 6 and all(math.isfinite(v) and v > 0 for v in results.values())
     assert results["plant update alone (vector_hold_update)"] < results["step kernel alone"]
     assert "ns of CPU per vehicle" in capsys.readouterr().out
+
+
+def test_speed_only_first_step_writes_the_start_up_rows(tmp_path):
+    """--only first-step: the four time-to-first-step rows alone, each a new process against a Pendulum-v1 process, with
+    their upper limits (met: at most the limit)."""
+    from benchmarks.speed import FIRST_STEP_LIMITS
+
+    out = tmp_path / "first-step.json"
+    env = dict(os.environ, BAUV_GYM_DISABLE_JIT="1")  # the rows' mechanics on the numpy path: no compilation in a smoke test
+    result = subprocess.run([sys.executable, "-m", "benchmarks.speed", "--only", "first-step", "--quick", "--out", str(out)],
+                            cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "time to first step" in result.stdout
+    first = json.loads(out.read_text())["first_step"]
+    assert set(first["limits"]) == set(FIRST_STEP_LIMITS) and first["numba_jit"] is False
+    assert set(first["seconds"]) == {"pendulum", "single warm", "single cold", "vector64 warm", "vector64 cold"}
+    for name, row in first["limits"].items():
+        assert row["limit"] == FIRST_STEP_LIMITS[name] and row["measured"] == first["ratios"][name] > 0
+        assert row["met"] == (row["measured"] <= row["limit"])
+    bad = subprocess.run([sys.executable, "-m", "benchmarks.speed", "--only", "everything", "--out", str(tmp_path / "x.json")],
+                         cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "--only" in bad.stderr
