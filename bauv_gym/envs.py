@@ -28,7 +28,6 @@ from .params import (
     NUM_FOURIER,
     DivePlant,
     Environment,
-    FinCoefficients,
     YawCoefficients,
     YawPlant,
     dive_coefficients,

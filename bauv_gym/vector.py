@@ -34,7 +34,7 @@ from .disturbances import LOAD_FIELDS, DisturbanceDraw, disturbance_load, draw_v
 from .envs import BAUVDiveEnv, BAUVEnv, BAUVYawEnv, checked_actions
 from .fins import fourier_basis
 from .ordered import matmul
-from .integrate import BIAS_ANGLE, DISTURBANCE_FORCE, DISTURBANCE_MOMENT, N_STAGE_INPUTS, N_WORK
+from .integrate import BIAS_ANGLE, N_STAGE_INPUTS, N_WORK
 from .realism import Generators, StageSettings
 from .sensors import NOISE_BLOCK_STEPS, noise_block
 from .stepping import CHUNK, INFO_ROWS, TERMINATED, TRUNCATED, step_info

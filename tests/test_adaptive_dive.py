@@ -87,7 +87,7 @@ def test_sylvester_guard_keeps_the_previous_stabilizer():
     ctrl = make_controller("adaptive-dive", _env())
     with pytest.raises(np.linalg.LinAlgError):  # N = 0: N and Q_m P share every root
         solve_pole_placement(ArxModel(KNOWN.a, np.zeros(4), 0.0), np.poly(THESIS_F_STAR_ROOTS))
-    for k in range(ORDER):
+    for _ in range(ORDER):
         ctrl.update(0.0, 0.0)
     before = ctrl.stabilizer
     ctrl.identifier.theta[:ORDER] = 0.0

@@ -152,7 +152,7 @@ def test_the_vector_env_warns_for_its_largest_target():
     # seed 1: targets (0.236, -4.77, -8.29) m; seed 3: (-8.29, 8.86, 6.10) m: the warning names the largest |target|
     for seed, named in ((1, "-8.28702"), (3, "8.86112")):
         env = BAUVDiveVectorEnv(num_envs=3, target_range=(-10.0, 10.0))
-        messages = _warnings_of(lambda: env.reset(seed=seed))
+        messages = _warnings_of(lambda env=env, seed=seed: env.reset(seed=seed))
         assert len(messages) == 1 and messages[0].startswith(f"the filter reference to {named} m asks for a depth rate")
 
 

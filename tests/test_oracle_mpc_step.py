@@ -251,7 +251,7 @@ def test_at_the_margins_of_the_limits_the_checks_add_the_free_moves_to_the_orbit
     minus that return would leave it). Neither needs OSQP; the moves are the LQR loop's first ones."""
     mpc, obs_dim = controller()
     design = mpc.nominal_design
-    qp, H, M, z_env = design.qp, design.qp.horizon, mpc.max_bias_angle, mpc.envelope[2]
+    H, M, z_env = design.qp.horizon, mpc.max_bias_angle, mpc.envelope[2]
     base_x, base_u = design.orbit.base_x, design.orbit.base_u
     e = np.array([0.0, 0.0, 1.0, 0.0])
     f = (design.free[0] @ e)[:H]  # the free moves per m of z offset

@@ -70,7 +70,7 @@ def test_speed_quick_writes_json(tmp_path):
     assert ratios["ppo_native64_vs_subproc4"] == throughput["by_batch"]["32"]["native_vs_subproc"]
     assert payload["targets"]["ppo_native64_vs_subproc4"]["target"] == 10.0
     assert ratios["single_nonlinear_vs_pendulum"] == single["BAUVDive-v0"] / single["Pendulum-v1"]
-    for name, target in payload["targets"].items():
+    for target in payload["targets"].values():
         assert target["met"] == (target["measured"] >= target["target"])
     # --write-docs: the same table structure as the committed docs, stamped with this run
     # (the throughput row, last, is new: committed tables written before it lack it until the next --write-docs)

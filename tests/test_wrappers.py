@@ -153,7 +153,9 @@ def test_log_reward_is_steep_at_small_errors():
     p = env.get_wrapper_attr("reward_params")
     dt = env.unwrapped.control_period
     assert p.cost_floor == pytest.approx((0.01 / 0.5) ** 2)
-    steady = lambda error: -((error / 0.5) ** 2) * 8 * dt  # the env reward of 8 steps at a constant error, effort 0
+    def steady(error):  # the env reward of 8 steps at a constant error, effort 0
+        return -((error / 0.5) ** 2) * 8 * dt
+
     assert learner_reward(0.0, 8, False, p) == 1.0
     assert learner_reward(-COST_CAP * 8 * dt, 8, False, p) == pytest.approx(0.0)  # the cap maps to 0, as "sqrt"
     # an error of one tolerance: c = c_0, so g = 10 log 2 / log(1 + 100 / 4e-4) = 0.5577...
