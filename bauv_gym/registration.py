@@ -35,7 +35,8 @@ for _env_id, _plane, _kwargs in (
         register(id=_env_id, entry_point="bauv_gym.wrappers:make_rl_env", kwargs={"plane": _plane, **_kwargs})
 
 # Residual RL (bauv_gym.residual): the agent's action corrects servo k = 0's bias angle by at most
-# correction_limit; the nominal ids' base has the thesis weights, the realistic ids' the realistic-tuned design
+# correction_limit; the nominal ids' base has the thesis weights, the realistic ids' the realistic-tuned design.
+# The entry point lives with the controllers (a string: gymnasium imports baselines on make, not here)
 for _env_id, _plane, _kwargs in (
     ("BAUVDiveResidualRL-v0", "dive", {"base_design": "thesis"}),
     ("BAUVYawResidualRL-v0", "yaw", {"base_design": "thesis"}),
@@ -43,4 +44,4 @@ for _env_id, _plane, _kwargs in (
     ("BAUVYawRealisticResidualRL-v0", "yaw", {"realism": "realistic", "base_design": "tuned-realistic"}),
 ):
     if _env_id not in registry:
-        register(id=_env_id, entry_point="bauv_gym.residual:make_residual_env", kwargs={"plane": _plane, **_kwargs})
+        register(id=_env_id, entry_point="baselines.residual_envs:make_residual_env", kwargs={"plane": _plane, **_kwargs})

@@ -1,6 +1,6 @@
 """Residual RL: the agent adds a bounded correction to a classical controller's bias angle.
 
-Every control step the base controller (servo k = 0 by default, baselines/servo.py) computes its
+Every control step the base controller (servo k = 0 for the registered ids) computes its
 bias angle beta_base from the raw observation, exactly as it would alone on the raw env, and the
 bias angle applied is
 
@@ -13,12 +13,11 @@ features plus beta_base / `base_scale` (`observe_base`), the bias angle the base
 the next control step: the agent sees the base's internal-model state through it. The learner
 reward, the action repeat and the info keys are the RL view's.
 
-Base designs (`base_design`): ``"thesis"`` (k = 0 with the thesis weights: on the nominal and
-held-out tracks it never fails), ``"tuned-nominal"`` / ``"tuned-realistic"`` (the validation-tuned
-k = 0 rows of baselines/tuned.py), or a dict of servo design arguments (k = 0 unless it names k). The realistic ids use
-``"tuned-realistic"``: the thesis weights fail 93 % of the realistic dive episodes (the rate-limited
-actuator cannot follow their fin-frequency swing), the tuned design 1 %. The nominal ids use
-``"thesis"``. The base runs its anti-windup (where its design has one) on its own command, not on
+The base controller comes from the settings' `base_factory(env, base_design)`, designed on the
+single raw env: this package knows no controller, so whoever registers or makes a residual env names
+one. The registered residual ids take theirs from baselines.residual_envs (servo k = 0, with the
+base designs it lists): gymnasium imports that entry point's module on make, `import bauv_gym`
+does not. The base runs its anti-windup (where its design has one) on its own command, not on
 the corrected one.
 
 The base is run batched (:meth:`baselines.base.Controller.batch`) by both the single-env wrapper
@@ -30,7 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 from gymnasium import spaces
@@ -45,7 +44,6 @@ from .wrappers import FEATURE_CLIP, RLConfig, RLWrapper, _ENV_CLASSES, checked_a
 # leaves the base's episodes in the envelope (docs/rl.md, residual RL).
 CORRECTION_LIMITS = {"dive": 0.05, "yaw": 0.05}
 BASE_SCALE = 0.3  # rad: the base's bias angle is observed as beta_base / BASE_SCALE (clipped to +-10)
-BASE_DESIGNS = ("thesis", "tuned-nominal", "tuned-realistic")
 
 
 @dataclass(frozen=True)
@@ -53,7 +51,8 @@ class ResidualConfig(RLConfig):
     """The RL view's settings (`bias_limit` only scales the applied-angle feature here) plus the residual's."""
 
     correction_limit: float = 0.05  # rad, see CORRECTION_LIMITS
-    base_design: Any = "thesis"  # one of BASE_DESIGNS, or a dict of servo design arguments
+    base_design: Any = None  # what `base_factory` designs (the registered ids: baselines.residual_envs.BASE_DESIGNS)
+    base_factory: Callable[[BAUVEnv, Any], Any] | None = None  # (raw env, base_design) -> the base controller
     observe_base: bool = True  # append beta_base / base_scale to the features
     base_scale: float = BASE_SCALE
 
@@ -63,9 +62,9 @@ class ResidualConfig(RLConfig):
         base_scale = _positive_angle("base_scale", self.base_scale)
         if not isinstance(self.observe_base, (bool, np.bool_)):
             raise ValueError(f"observe_base={self.observe_base!r} is not valid; it must be True or False")
-        if not isinstance(self.base_design, dict) and self.base_design not in BASE_DESIGNS:
-            raise ValueError(f"base_design={self.base_design!r} is not valid; choose one of {BASE_DESIGNS} or a dict of "
-                             "servo design arguments")
+        if not callable(self.base_factory):  # base_design's own checks are the factory's
+            raise ValueError(f"base_factory={self.base_factory!r} is not valid; the residual view needs a callable "
+                             "(raw env, base_design) -> base controller (the registered ids: baselines.residual_envs)")
         return replace(out, correction_limit=correction_limit, observe_base=bool(self.observe_base), base_scale=base_scale)
 
 
@@ -80,17 +79,6 @@ def _positive_angle(name: str, value: Any, high: float = math.inf) -> float:
     if number == 0:
         raise ValueError(text)
     return number
-
-
-def base_design_arguments(base_design: Any, plane: str) -> dict[str, Any]:
-    """The servo design arguments of a `base_design` (module docstring)."""
-    if isinstance(base_design, dict):
-        return {"k": 0, **base_design}  # servo k = 0 unless the dict says otherwise
-    if base_design == "thesis":
-        return {"k": 0}  # servo k = 0 defaults to the thesis weights (baselines/servo.py)
-    from baselines.tuned import tuned_design
-
-    return tuned_design("servo k=0", plane, base_design.removeprefix("tuned-"))
 
 
 def residual_angle(base_beta, action, correction_limit: float, max_bias_angle: float) -> np.ndarray:
@@ -116,10 +104,8 @@ def residual_observation_space(spec, config: ResidualConfig) -> spaces.Box:
 
 
 def base_controller(env: BAUVEnv, config: ResidualConfig):
-    """The base controller (baselines.servo.ServoRegulator) of `config.base_design`, designed on the single raw env `env`."""
-    from baselines import make_controller
-
-    return make_controller("servo", env, **base_design_arguments(config.base_design, env.spec_plane.name))
+    """The base controller of `config.base_design`, designed by `config.base_factory` on the single raw env `env`."""
+    return config.base_factory(env, config.base_design)
 
 
 class BaseController:
@@ -184,23 +170,40 @@ class ResidualWrapper(RLWrapper):
         self.base.advance(np.asarray(obs)[None])
 
 
-def residual_defaults(plane: str, base_design: Any = "thesis") -> ResidualConfig:
-    """The settings of the residual ids: the RL view's defaults, CORRECTION_LIMITS, `base_design`."""
-    return ResidualConfig(**vars(plane_defaults(plane)), correction_limit=CORRECTION_LIMITS[plane], base_design=base_design)
+def residual_defaults(plane: str, base_design: Any = None, base_factory: Callable | None = None) -> ResidualConfig:
+    """The settings of the residual ids: the RL view's defaults, CORRECTION_LIMITS, the base's design and factory."""
+    return ResidualConfig(**vars(plane_defaults(plane)), correction_limit=CORRECTION_LIMITS[plane], base_design=base_design,
+                          base_factory=base_factory)
 
 
 def split_residual_kwargs(plane: str, kwargs: dict[str, Any]) -> tuple[ResidualConfig, dict[str, Any]]:
     """(residual settings, raw env kwargs) from the keyword arguments of a residual id."""
     fields = set(ResidualConfig.__dataclass_fields__)
-    _, env_kwargs = split_kwargs(plane, {k: v for k, v in kwargs.items() if k not in fields}, extra=fields)
+    _, env_kwargs = split_kwargs(plane, {k: v for k, v in kwargs.items() if k not in fields})
     return replace(residual_defaults(plane), **{k: v for k, v in kwargs.items() if k in fields}), env_kwargs
 
 
-def make_residual_env(plane: str = "dive", **kwargs: Any) -> ResidualWrapper:
-    """Entry point of ``BAUVDiveResidualRL-v0`` and the other residual ids: :class:`ResidualWrapper` over the raw env.
+@dataclass(frozen=True)
+class ResidualEntryPoint:
+    """Entry point of residual ids: ``entry(plane, **kwargs)`` is :class:`ResidualWrapper` over the raw env.
 
-    Keyword arguments: :class:`ResidualConfig` fields and any raw env kwarg (as ``make_rl_env``)."""
-    if plane not in _ENV_CLASSES:
-        raise ValueError(f"plane={plane!r} is not valid; choose one of {tuple(_ENV_CLASSES)}")
-    config, env_kwargs = split_residual_kwargs(plane, kwargs)
-    return ResidualWrapper(_ENV_CLASSES[plane](**env_kwargs), config)
+    Keyword arguments: :class:`ResidualConfig` fields and any raw env kwarg (as ``make_rl_env``);
+    `base_factory` and `base_design` here fill the settings that the kwargs leave out.
+    :class:`bauv_gym.sb3.BAUVVecEnv` reads the same settings through :meth:`split`."""
+
+    base_factory: Callable[[BAUVEnv, Any], Any] | None = None
+    base_design: Any = None
+
+    def split(self, plane: str, kwargs: dict[str, Any]) -> tuple[ResidualConfig, dict[str, Any]]:
+        """(residual settings, raw env kwargs) of the kwargs of an id with this entry point."""
+        return split_residual_kwargs(plane, {"base_factory": self.base_factory, "base_design": self.base_design, **kwargs})
+
+    def __call__(self, plane: str = "dive", **kwargs: Any) -> ResidualWrapper:
+        if plane not in _ENV_CLASSES:
+            raise ValueError(f"plane={plane!r} is not valid; choose one of {tuple(_ENV_CLASSES)}")
+        config, env_kwargs = self.split(plane, kwargs)
+        return ResidualWrapper(_ENV_CLASSES[plane](**env_kwargs), config)
+
+
+# a residual env of one's own base: make_residual_env("dive", base_factory=..., base_design=...)
+make_residual_env = ResidualEntryPoint()

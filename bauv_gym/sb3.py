@@ -41,10 +41,11 @@ from typing import Any, Sequence
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.envs.registration import load_env_creator
 from stable_baselines3.common.vec_env import VecMonitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
-from .residual import BaseController, base_controller, make_residual_env, residual_features, residual_observation_space, split_residual_kwargs
+from .residual import BaseController, ResidualEntryPoint, base_controller, residual_features, residual_observation_space
 from .vector import RESET_MASK, BAUVDiveVectorEnv, BAUVVectorEnv, BAUVYawVectorEnv
 from .wrappers import (
     RLConfig,
@@ -72,18 +73,24 @@ _PER_VEHICLE = {
 _EPISODE_ATTRS = ("np_random", "np_random_seed", "applied_bias_angle", "_x", "_step_index", "_true_plant", "_true_fins",
                   "_loads", "_actuator", "_noise", "_current", "_clipped_actions", "_episode_realism", "_has_reset")
 
-_RESIDUAL_ENTRY_POINTS = ("bauv_gym.residual:make_residual_env", make_residual_env)
+
+def residual_entry_point(env_id: str) -> ResidualEntryPoint | None:
+    """The entry point of a residual RL id (bauv_gym.residual), else None. Loaded as gym.make loads it: the
+    registered ids' lives with the base controllers (baselines.residual_envs), which this package does not import."""
+    entry = gym.spec(env_id).entry_point
+    creator = load_env_creator(entry) if isinstance(entry, str) else entry
+    return creator if isinstance(creator, ResidualEntryPoint) else None
 
 
 def is_residual_id(env_id: str) -> bool:
     """Whether `env_id` is a residual RL id (bauv_gym.residual)."""
-    return gym.spec(env_id).entry_point in _RESIDUAL_ENTRY_POINTS
+    return residual_entry_point(env_id) is not None
 
 
 def rl_id_kwargs(env_id: str, kwargs: dict[str, Any]) -> tuple[str, dict[str, Any]]:
     """(plane, merged kwargs) of a registered ``*RL-v0`` id called with `kwargs`."""
     spec = gym.spec(env_id)
-    if spec.entry_point not in ("bauv_gym.wrappers:make_rl_env", make_rl_env, *_RESIDUAL_ENTRY_POINTS):
+    if spec.entry_point not in ("bauv_gym.wrappers:make_rl_env", make_rl_env) and not is_residual_id(env_id):
         raise ValueError(f"env_id={env_id!r} is not an RL id of bauv_gym (its entry point is {spec.entry_point!r}); "
                          "use BAUVDiveRL-v0, BAUVYawRL-v0 or a realistic variant")
     merged = {**spec.kwargs, **kwargs}
@@ -100,8 +107,8 @@ class BAUVVecEnv(VecEnv):
 
     def __init__(self, env_id: str = "BAUVDiveRL-v0", num_envs: int = 64, seed: int | None = None, **kwargs: Any):
         plane, merged = rl_id_kwargs(env_id, kwargs)
-        residual = is_residual_id(env_id)
-        config, env_kwargs = (split_residual_kwargs if residual else split_kwargs)(plane, merged)
+        residual = residual_entry_point(env_id)
+        config, env_kwargs = (residual.split if residual else split_kwargs)(plane, merged)
         self.vector_env: BAUVVectorEnv = _VECTOR_CLASSES[plane](num_envs=num_envs, **env_kwargs)
         template = self.vector_env.template
         self.env_id = env_id

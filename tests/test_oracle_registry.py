@@ -85,11 +85,11 @@ ENV_IDS = {  # id -> (entry point, vector entry point or None, kwargs)
     "BAUVDiveFinPeriodRL-v0": ("bauv_gym.wrappers:make_rl_env", None,
                       {"plane": "dive", "repeat": 16, "observe_position": False, "reward_offset": 0.0, "terminal_reward": -100.0,
                        "reward_kind": "log", "reward_tolerance": 0.02}),
-    "BAUVDiveResidualRL-v0": ("bauv_gym.residual:make_residual_env", None, {"plane": "dive", "base_design": "thesis"}),
-    "BAUVYawResidualRL-v0": ("bauv_gym.residual:make_residual_env", None, {"plane": "yaw", "base_design": "thesis"}),
-    "BAUVDiveRealisticResidualRL-v0": ("bauv_gym.residual:make_residual_env", None,
+    "BAUVDiveResidualRL-v0": ("baselines.residual_envs:make_residual_env", None, {"plane": "dive", "base_design": "thesis"}),
+    "BAUVYawResidualRL-v0": ("baselines.residual_envs:make_residual_env", None, {"plane": "yaw", "base_design": "thesis"}),
+    "BAUVDiveRealisticResidualRL-v0": ("baselines.residual_envs:make_residual_env", None,
                                        {"plane": "dive", "realism": "realistic", "base_design": "tuned-realistic"}),
-    "BAUVYawRealisticResidualRL-v0": ("bauv_gym.residual:make_residual_env", None,
+    "BAUVYawRealisticResidualRL-v0": ("baselines.residual_envs:make_residual_env", None,
                                       {"plane": "yaw", "realism": "realistic", "base_design": "tuned-realistic"}),
 }
 

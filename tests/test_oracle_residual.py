@@ -8,8 +8,8 @@ import pytest
 from test_oracle_vector import numpy_kernels  # noqa: F401  (autouse: the numpy kernels, no compile)
 
 from bauv_gym.envs import BAUVDiveEnv
-from bauv_gym.residual import (ResidualWrapper, base_design_arguments, make_residual_env, residual_angle,
-                               residual_defaults, residual_features, residual_observation_space)
+from baselines.residual_envs import base_design_arguments, make_residual_env, residual_defaults
+from bauv_gym.residual import ResidualWrapper, residual_angle, residual_features, residual_observation_space
 from dataclasses import replace
 
 from bauv_gym.wrappers import FEATURE_CLIP, plane_defaults
@@ -51,9 +51,12 @@ def test_base_designs_and_defaults():
 def test_the_settings_messages():
     env = BAUVDiveEnv()
     with pytest.raises(ValueError) as err:
-        replace(DIVE, base_design="tuned").checked(env)
+        ResidualWrapper(BAUVDiveEnv(observation="state"), replace(DIVE, base_design="tuned"))
     assert str(err.value) == ("base_design='tuned' is not valid; choose one of ('thesis', 'tuned-nominal', 'tuned-realistic') "
                               "or a dict of servo design arguments")
+    with pytest.raises(ValueError) as err:  # bauv_gym knows no controller: a residual view without a base is refused
+        replace(DIVE, base_factory=None).checked(env)
+    assert str(err.value).startswith("base_factory=None is not valid; the residual view needs a callable")
     checked = replace(DIVE, observe_base=np.True_).checked(env)
     assert checked.observe_base is True  # a NumPy bool taken as the bool it is
     with pytest.raises(ValueError) as err:

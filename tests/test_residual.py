@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 import bauv_gym  # noqa: F401
-from bauv_gym.residual import ResidualConfig, base_design_arguments, residual_angle
+from baselines.residual_envs import base_design_arguments
+from bauv_gym.residual import ResidualConfig, residual_angle
 
 RESIDUAL_IDS = ("BAUVDiveResidualRL-v0", "BAUVYawResidualRL-v0", "BAUVDiveRealisticResidualRL-v0", "BAUVYawRealisticResidualRL-v0")
 
