@@ -29,7 +29,7 @@ import time
 
 import numpy as np
 
-from benchmarks import atomic, cli
+from . import atomic, cli
 
 from .tune import _assignment
 

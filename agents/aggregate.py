@@ -128,7 +128,7 @@ def markdown(rows: list[dict[str, Any]]) -> str:
 
 
 def write_summary(root: str, reps: int = 2000) -> list[dict[str, Any]]:
-    from benchmarks import atomic
+    from . import atomic
 
     rows = aggregate(load_trials(root), reps=reps)
     atomic.write_json(os.path.join(root, "summary.json"), {"rows": rows})

@@ -15,7 +15,7 @@ import os
 import sys
 
 from bauv_gym.plotting_style import policy_styles
-from benchmarks import atomic
+from . import atomic
 
 
 def save_return_curve(steps, mean_return, png: str, title: str, ylabel: str, band=None) -> None:

@@ -26,7 +26,7 @@ def main(argv: list[str] | None = None) -> int:
     import gymnasium as gym
 
     import bauv_gym  # noqa: F401
-    from benchmarks import cli
+    from . import cli
     from bauv_gym.evaluation import episode_metrics, run_episode
 
     from .policy import PPOPolicy
@@ -90,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
         means[key] = float(np.nanmean(vals)) if np.isfinite(vals).any() else float("nan")
         print(f"{key}: mean {means[key]:.4g}, std {np.nanstd(vals):.4g}")
     if args.json:
-        from benchmarks import atomic
+        from . import atomic
 
         atomic.write_json(args.json, {"model": args.model_path, "seeds": [args.seed + i for i in range(args.episodes)],
                                       "fin_frequency": float(base.fin_frequency), "episodes": rows, "mean": means})

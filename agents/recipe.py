@@ -41,7 +41,7 @@ import sys
 import time
 from typing import Any
 
-from benchmarks import atomic, cli
+from . import atomic, cli
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from benchmarks import atomic, cli
+from . import atomic, cli
 
 PIPELINES = ("native", "dummy", "subproc")
 

@@ -34,7 +34,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from benchmarks import atomic, cli
+from . import atomic, cli
 
 
 @dataclass

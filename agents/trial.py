@@ -6,7 +6,7 @@ vector env (`bauv_gym.sb3.make_vec_env`, vehicle i seeded `seed + i`; with `nomi
 `n_stack`, agents.realistic's mix of nominal and realistic vehicles and frame stack), then scores the model with
 the benchmark's evaluator on the raw env under the id (`agents.sb3_policy.SB3Policy`), on the
 validation seeds `eval_seed, eval_seed + 1, ...` (500-519 by default: disjoint from every
-benchmark track, benchmarks/tracks.py). It writes into `folder`:
+benchmark track, agents/tracks.py). It writes into `folder`:
 
 - `model.zip` (the SB3 model) and `trial.json` (the spec, wall time, steps, git-free: no absolute
   paths), which `agents.evaluate model.zip` reads for the env id; with `normalize_reward`,
@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from benchmarks import atomic
+from . import atomic
 
 
 @dataclass(frozen=True)
@@ -40,7 +40,7 @@ class TrialSpec:
     hyperparams: dict[str, Any] = field(default_factory=dict)  # keyword arguments of the SB3 algorithm
     env_kwargs: dict[str, Any] = field(default_factory=dict)  # of the RL id (RL settings and raw env kwargs)
     eval_episodes: int = 20
-    eval_seed: int = 500  # validation seeds eval_seed + i (benchmarks/tracks.py AGENT_VALIDATION_SEEDS)
+    eval_seed: int = 500  # validation seeds eval_seed + i (agents/tracks.py AGENT_VALIDATION_SEEDS)
     eval_fin_uncertainty: float | None = 0.0  # 0: nominal episodes (fin scale 1); None: the env's randomisation
     curve_points: int = 20
     n_stack: int = 1  # > 1: SB3's VecFrameStack over the last n_stack observations (agents.realistic)

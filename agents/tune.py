@@ -27,7 +27,7 @@ import itertools
 import os
 from typing import Any
 
-from benchmarks import cli
+from . import cli
 
 from .sb3_policy import ALGORITHMS
 from .trial import TrialSpec, check_spec, init_model_path

@@ -5,12 +5,12 @@
 
 Every `--agent NAME=FOLDER` is a multi-seed agent: each `seed<k>/model.zip` under FOLDER (an
 agents.tune settings folder, or a shipped model's `seeds/`) runs as agents.seeds.RLViewPolicy.
-Every `--classical LABEL` is a row of benchmarks.compare (its tuned design for the track, as
-there). All of them run the same episodes: seeds `VALIDATION_SEED + START + i` of
-benchmarks.splits (fin 6 Hz for even i, 8 Hz for odd, set point, fin scale and every realism draw
+Every `--classical LABEL` is a row of the comparison's policy table (agents.policy_table: its
+tuned design for the track, as benchmarks.compare runs it). All of them run the same episodes:
+seeds `VALIDATION_SEED + START + i` of agents.splits (fin 6 Hz for even i, 8 Hz for odd, set point, fin scale and every realism draw
 from the seed), i < --episodes, START = --start (5000 by default: past the episodes
 benchmarks.tune_classical screens and confirms its designs on, so no row was chosen on them),
-disjoint from every comparison track and training seed (benchmarks.splits.check_disjoint, run
+disjoint from every comparison track and training seed (agents.splits.check_disjoint, run
 first). Conditions: `realistic` (`realism="realistic"`) and `nominal` (the thesis env).
 
 Per agent: each seed's score (agents.trial.episode_summary: mean return, reached and failed
@@ -29,7 +29,8 @@ from typing import Any
 import numpy as np
 
 from bauv_gym.evaluation import bootstrap_ci
-from benchmarks import atomic, cli
+
+from . import atomic, cli
 
 CONDITIONS = {"realistic": {"realism": "realistic"}, "nominal": {}}
 PLANE_IDS = {"dive": "BAUVDive-v0", "yaw": "BAUVYaw-v0"}
@@ -47,10 +48,11 @@ def seed_folders(folder: str) -> dict[int, str]:
 
 
 def classical_maker(label: str, plane: str, condition: str):
-    """(maker(env), observation mode) of benchmarks.compare's row `label`, designed as compare designs it on the track."""
+    """(maker(env), observation mode) of the policy table's row `label`, designed as benchmarks.compare designs it on the track."""
     from baselines import make_controller
     from baselines.tuned import tuned_design
-    from benchmarks.compare import POLICIES, TUNED_FOR, observation_mode
+
+    from .policy_table import POLICIES, TUNED_FOR, observation_mode
 
     specs = {p.label: p for p in POLICIES}
     if label not in specs:
@@ -70,8 +72,7 @@ def bootstrap_mean(values, reps: int = 2000, seed: int = 0) -> tuple[float, floa
 
 
 def validate(plane: str, agents: dict[str, str], classical: list[str], episodes: int, start: int = START) -> dict[str, Any]:
-    from benchmarks import splits
-
+    from . import splits
     from .seeds import RLViewPolicy, over_seeds
     from .trial import episode_summary
 

@@ -103,7 +103,7 @@ DEFAULT_DESIGN = {
 # the rate weight where the env declares sensor noise (`realism.noise_std`): at 2 the noise-driven moves
 # hit the rate limit on most steps (OSQP on 60-100 % of them) and most realistic dive episodes are lost;
 # 4: the fewest failures, then the best return, of 2 / 4 / 8 / 16 on the validation split
-# (benchmarks.splits, seeds 930000-930005 per plane; docs/controllers.md, "MPC")
+# (agents.splits, seeds 930000-930005 per plane; docs/controllers.md, "MPC")
 QUIET_RATE_WEIGHT, NOISY_RATE_WEIGHT = 2.0, 4.0
 DESIGN_CACHE = 64  # designs kept per controller (the oracle: one per true plant and load; fixed cases repeat)
 def actuator_limits(base) -> tuple[float, int, float]:

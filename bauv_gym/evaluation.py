@@ -53,7 +53,7 @@ class Trajectory:
         return self.beta if self.applied_beta is None else self.applied_beta
 
     def save(self, path: str) -> None:
-        """.npz with every array field. Not atomic by itself: callers write into `benchmarks.atomic` folders."""
+        """.npz with every array field. Not atomic by itself: callers write into `agents.atomic` folders."""
         arrays = {f.name: np.asarray(getattr(self, f.name)) for f in fields(self)
                   if f.name != "fin_scale" and getattr(self, f.name) is not None}
         arrays["fin_scale"] = np.asarray(self.fin_scale, dtype=float)

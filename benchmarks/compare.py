@@ -4,7 +4,7 @@
     python -m benchmarks.compare --track held-out --out results/compare-held-out --force
     python -m benchmarks.compare --write-docs                          # also docs/results/compare.md + summary.md
 
-Tracks (benchmarks/tracks.py): nominal (the conditions PPO trained on; the pre-v2 cases plus more
+Tracks (agents/tracks.py): nominal (the conditions PPO trained on; the pre-v2 cases plus more
 draws), held-out (fin 5/7/10 Hz, fin scale 0.6/1.4, per-coefficient extremes, start offsets,
 edge and small set points, fin set sec6.4; seeds disjoint from training and validation) and
 realistic (`realism="realistic"`). Every policy runs the same cases, seeds and draws within a
@@ -43,87 +43,20 @@ import multiprocessing as mp  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
-from dataclasses import dataclass  # noqa: E402
 
 import numpy as np  # noqa: E402
 
 from bauv_gym.evaluation import effort_metrics, episode_metrics, run_episode  # noqa: E402
 
-from . import atomic, cli, tracks  # noqa: E402
+from agents import atomic, cli, tracks  # noqa: E402
+from agents.policy_table import (POLICIES, POLICY_ORDER, SEED_AGENT_TRAINING, SEED_AGENTS, TUNED_FOR,  # noqa: E402
+                                 PolicySpec, design_of, observation_mode)
+from agents.tracks import ENV_IDS, TRACKS  # noqa: E402
+
 from .compare_report import (DOCS_PATH, FIGURES_DIR, SUMMARY_PATH, aggregate, markdown, plots_for,  # noqa: E402
                              seed_aggregate, summary_section, write_summary_section)
-from .tracks import ENV_IDS, TRACKS  # noqa: E402
-
-# agents.train's staged PPO (agents/recipes/{dive,yaw}.json) over 5 training seeds on the RL ids with its agent view
-# (agents/recipes/{dive,yaw}-seeds.json) under --models
-MODEL_DIRS = {"BAUVDive-v0": "dive", "BAUVYaw-v0": "yaw"}
-# multi-seed agents (agents/recipes/{dive,yaw}-rl.json, stock PPO on the RL ids over 5 training seeds) under --models
-SEED_MODEL_DIRS = {"BAUVDive-v0": "dive-rl", "BAUVYaw-v0": "yaw-rl"}
-# PPO trained for the realistic track (agents/recipes/yaw-rl-realistic.json: nominal and realistic vehicles, 6 / 8 Hz,
-# frame stack; 5 seeds; yaw only); each multi-seed agent's controller -> its folders under --models
-SEED_AGENTS = {"ppo": MODEL_DIRS, "ppo-rl": SEED_MODEL_DIRS, "ppo-rl-realistic": {"BAUVYaw-v0": "yaw-rl-realistic"}}
-SEED_AGENT_TRAINING = {"ppo": "agents.train's staged PPO on the RL id's agent view", "ppo-rl": "stock PPO on the RL id",
-                       "ppo-rl-realistic": "PPO on the realistic RL id's mix"}  # the observes column
-
-
-@dataclass(frozen=True)
-class PolicySpec:
-    label: str
-    controller: str  # baselines name, or a multi-seed agent (SEED_AGENTS)
-    design: tuple[tuple[str, object], ...] = ()
-    env_ids: tuple[str, ...] = ENV_IDS
-    default: bool = True  # in the run unless --policies names others
-    upper_bound: bool = False  # an oracle: shown next to the others, never ranked
-    tuned_row: str | None = None  # baselines.tuned row: the design tuned for the track (TUNED_FOR), on top of `design`
-    reference: bool = False  # thesis (or default) settings of a controller that has a tuned row: shown, ranked through its tuned row
-    # (track, k): on that track only the first k cases of each env configuration (a documented subset, for cost)
-    subset: tuple[tuple[str, int], ...] = ()
-    # a multi-seed agent (SEED_AGENTS): every training seed runs every case; the tables show the shipped
-    # (median) seed's episodes and the IQM over seeds (compare_report.seed_aggregate). train_seed: one seed's job
-    seeds: bool = False
-    train_seed: int | None = None
-
-    @property
-    def ranked(self) -> bool:
-        return not (self.upper_bound or self.reference)
-
-
-POLICIES = (
-    PolicySpec("zero", "zero"),
-    PolicySpec("adaptive-yaw (ch3)", "adaptive-yaw", env_ids=("BAUVYaw-v0",), reference=True),
-    PolicySpec("servo k=0 (ch4/5)", "servo", (("k", 0),), reference=True),
-    PolicySpec("servo k=2 (ch4/5)", "servo", (("k", 2),), reference=True),
-    PolicySpec("adaptive-dive (ch6)", "adaptive-dive", env_ids=("BAUVDive-v0",), reference=True),
-    PolicySpec("adaptive-dive tuned", "adaptive-dive", env_ids=("BAUVDive-v0",), tuned_row="adaptive-dive"),
-    PolicySpec("adaptive-yaw tuned", "adaptive-yaw", env_ids=("BAUVYaw-v0",), tuned_row="adaptive-yaw"),
-    PolicySpec("servo k=0 tuned", "servo", tuned_row="servo k=0"),
-    PolicySpec("servo k=2 tuned", "servo", tuned_row="servo k=2"),
-    PolicySpec("ppo", "ppo", seeds=True),
-    PolicySpec("ppo-rl", "ppo-rl", seeds=True),
-    PolicySpec("ppo-rl realistic", "ppo-rl-realistic", env_ids=("BAUVYaw-v0",), seeds=True),
-    # realistic track: OSQP runs on most steps (the rate limit binds under sensor noise), 2-4 s of controller
-    # CPU an episode (python -m benchmarks.mpc_check --cost --per-group 2 --tracks realistic, at 98f4e33),
-    # so there the MPCs run a subset: the first 10 cases of each fin frequency, 20 per plane
-    PolicySpec("mpc", "mpc", subset=(("realistic", 10),), reference=True),
-    PolicySpec("mpc tuned", "mpc", tuned_row="mpc", subset=(("realistic", 10),)),
-    PolicySpec("mpc-oracle (true plant; upper bound)", "mpc-oracle", upper_bound=True, subset=(("realistic", 10),)),
-)
-POLICY_ORDER = [p.label for p in POLICIES]
-# the tuned rows run the design tuned on the validation split of this track's conditions; held-out
-# conditions were never tuned on, so there the nominal design shows how the tuning generalises
-TUNED_FOR = {"nominal": "nominal", "held-out": "nominal", "realistic": "realistic"}
 
 _POLICY_CACHE: dict = {}
-
-
-def design_of(spec: PolicySpec, case: tracks.Case) -> dict:
-    """The design arguments of `spec` on `case`'s plane and track (baselines.tuned for the tuned rows)."""
-    design = dict(spec.design)
-    if spec.tuned_row is not None:
-        from baselines.tuned import tuned_design
-
-        design.update(tuned_design(spec.tuned_row, tracks.PLANE[case.env_id], TUNED_FOR[case.track]))
-    return design
 
 
 def make_policy(spec: PolicySpec, env, case: tracks.Case, models_dir: str):
@@ -142,14 +75,6 @@ def make_policy(spec: PolicySpec, env, case: tracks.Case, models_dir: str):
 
             _POLICY_CACHE[key] = make_controller(spec.controller, env, **design_of(spec, case))
     return _POLICY_CACHE[key]
-
-
-def observation_mode(spec: PolicySpec) -> str:
-    if spec.controller in SEED_AGENTS:
-        return "state"
-    from baselines import controller_class
-
-    return controller_class(spec.controller).observation_mode
 
 
 def _make_env(case: tracks.Case, mode: str, num_envs: int | None = None):
@@ -313,7 +238,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--realistic-episodes", type=cli.number(1, integer=True), default=None,
                         help=f"realistic: episodes per plane (default {FULL['realistic_episodes']})")
     parser.add_argument("--seed", type=cli.number(0, 2**31 - 1, integer=True), default=tracks.NOMINAL_SEED,
-                        help="nominal track's base seed (held-out and realistic seeds are fixed in benchmarks/tracks.py)")
+                        help="nominal track's base seed (held-out and realistic seeds are fixed in agents/tracks.py)")
     parser.add_argument("--bootstrap", type=cli.number(100, integer=True), default=None,
                         help="bootstrap resamples per CI (default 2000)")
     parser.add_argument("--workers", type=cli.number(1, integer=True), default=min(2, os.cpu_count() or 1))

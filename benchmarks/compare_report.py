@@ -12,8 +12,10 @@ from bauv_gym import realism
 from bauv_gym.evaluation import bootstrap_ci, cvar_worst, summarize, wilson_interval
 from bauv_gym.plotting_style import REFERENCE_STYLE, policy_styles
 
-from . import atomic, docs_section, tracks
-from .tracks import ENV_IDS, TRACKS
+from agents import atomic, tracks
+from agents.tracks import ENV_IDS, TRACKS
+
+from . import docs_section
 
 DOCS_PATH = "docs/results/compare.md"  # --write-docs: the full tables, the whole file
 SUMMARY_PATH = "docs/results/summary.md"  # --write-docs: the summary section, between its markers
@@ -42,7 +44,7 @@ TRACK_TEXT = {
     "nominal": "the conditions PPO trained on: fin 6 and 8 Hz, fin scale 0.75 / 1.0 / 1.25 at the fixed set point "
                "(2 m, 25 deg) and random draws of set point and fin scale (U[0.75, 1.25]), start at rest, ideal "
                "actuator and sensors (the pre-v2 cases plus more draws)",
-    "held-out": "conditions no agent trains on (benchmarks/tracks.py), each with the other factors drawn from the seed "
+    "held-out": "conditions no agent trains on (agents/tracks.py), each with the other factors drawn from the seed "
                 "at 8 Hz: fin 5 / 7 / 10 Hz; fin scale 0.6 and 1.4; per-coefficient fin scales at 0.75 or 1.25; "
                 "start offsets (dive +-0.5 m depth or +-5 deg pitch; yaw +-5 deg heading or +-0.1 rad/s yaw rate); "
                 "set points at the edges of the target range (+-3 m, +-45 deg) and small ones (+-0.1 m, +-1 deg); "

@@ -6,7 +6,7 @@ import os
 import re
 import time
 
-from benchmarks import atomic
+from agents import atomic
 
 
 def wall_and_load(started: float, load_start: float) -> str:

@@ -14,7 +14,7 @@ the last 10 s or more, without leaving the envelope). With 20 episodes a level, 
 miss. A level that fails is not retried, so the margin assumes the failure rate grows with the
 level (">" marks a policy that passed every level; "none": it misses the 95 % already without delay
 or noise, the column "reached, no delay or noise"). Every level runs the same seeds (the margins
-split of benchmarks/splits.py, disjoint from the tracks, the tuning and training), fin 6 / 8 Hz
+split of agents/splits.py, disjoint from the tracks, the tuning and training), fin 6 / 8 Hz
 alternating, set point and fin scale drawn from the seed.
 """
 
@@ -30,7 +30,7 @@ import sys
 import time
 import warnings
 
-from . import cli, splits
+from agents import cli, splits
 
 DELAY_STEPS = (0, 1, 2, 3, 4, 6, 8, 12, 16, 24, 32)
 NOISE_LEVELS = {  # std of the measured output

@@ -146,9 +146,9 @@ def servo_facts() -> list[str]:
 
 
 def realistic_draw() -> str:
-    """The disturbance benchmarks.tracks' first realistic dive episode draws (seed REALISTIC_SEED, the first realistic fin
+    """The disturbance agents.tracks' first realistic dive episode draws (seed REALISTIC_SEED, the first realistic fin
     frequency, as benchmarks.mpc_check builds it): the episode docs/controllers.md's MPC section names as still lost."""
-    from benchmarks.tracks import REALISTIC_FIN_FREQUENCIES, REALISTIC_SEED
+    from agents.tracks import REALISTIC_FIN_FREQUENCIES, REALISTIC_SEED
 
     f = REALISTIC_FIN_FREQUENCIES[0]
     env = gym.make("BAUVDive-v0", observation="state", fin_frequency=f, episode_duration=60.0, realism="realistic").unwrapped

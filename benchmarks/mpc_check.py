@@ -17,7 +17,7 @@ unconstrained optimum was feasible), the per-step QP time (CPU median / p99 over
 episode) and the controller's CPU time per episode (its `act` and `reset`, not the env).
 
 --cost takes the first --per-group cases of every (track, env, fin frequency, env kwargs; held-out:
-condition) group of the full benchmark (`benchmarks.tracks`, as `benchmarks.compare` runs them), runs "mpc" and
+condition) group of the full benchmark (`agents.tracks`, as `benchmarks.compare` runs them), runs "mpc" and
 "mpc-oracle" on them batched (with --design's arguments) and prints, per (track, plane, policy),
 the measured CPU per episode (controller, and controller + env), the QP statistics, failures, mean
 return and the CPU times the track's episode count. Batches of
@@ -45,7 +45,7 @@ import numpy as np  # noqa: E402
 
 import bauv_gym  # noqa: F401, E402  (registration)
 from bauv_gym.evaluation import episode_metrics, run_episodes  # noqa: E402
-from benchmarks import atomic, cli, tracks  # noqa: E402
+from agents import atomic, cli, tracks  # noqa: E402
 
 TABLE_CASES = [({"target": None, "fin_scale": s}, 0) for s in tracks.FIXED_SCALES] + [(None, 1), (None, 2)]
 POLICIES = [("servo k=2", "servo", {"k": 2}), ("mpc", "mpc", {}), ("mpc-oracle (upper bound)", "mpc-oracle", {}),
@@ -147,9 +147,9 @@ COST_TRACKS = (*tracks.TRACKS, "validation")  # validation: the realistic preset
 
 
 def validation_cases(episodes: int) -> list[tracks.Case]:
-    """The realistic preset on `benchmarks.splits`' validation seeds (disjoint from every track): episode i
+    """The realistic preset on `agents.splits`' validation seeds (disjoint from every track): episode i
     at seed VALIDATION_SEED + i, 6 Hz (i even) or 8 Hz (i odd), as the classical tuning scores designs."""
-    from benchmarks import splits
+    from agents import splits
 
     extra = (("realism", "realistic"),)
     return [tracks.Case("validation", env_id, splits.FIN_FREQUENCIES[i % len(splits.FIN_FREQUENCIES)], f"draw {i}",
@@ -201,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="--cost: episodes taken from each (track, env, fin frequency, env kwargs) group, 1-100")
     parser.add_argument("--tracks", default=",".join(tracks.TRACKS),
                         help=f"--cost: comma-separated subset of {COST_TRACKS} (validation: the realistic preset on "
-                             "benchmarks.splits' validation seeds, for choosing design arguments off the tracks)")
+                             "agents.splits' validation seeds, for choosing design arguments off the tracks)")
     parser.add_argument("--design", default="{}",
                         help="--cost: design arguments for both policies, a JSON object (e.g. '{\"rate_weight\": 2}')")
     parser.add_argument("--duration", type=cli.number(1.0, 600.0), default=60.0,

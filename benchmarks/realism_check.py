@@ -34,7 +34,8 @@ import numpy as np
 
 import bauv_gym  # noqa: F401  (registration)
 from bauv_gym.evaluation import episode_metrics, run_episode
-from benchmarks import atomic, cli, docs_section
+from agents import atomic, cli
+from benchmarks import docs_section
 
 SEED_BASE = 880_000  # far from the training and validation seeds of agents/train.py
 POLICIES = {  # label: (controller name, design kwargs, planes)

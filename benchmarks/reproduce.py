@@ -36,7 +36,8 @@ from baselines import controller_class, controller_names, make_controller
 from baselines.servo import THESIS_DESIGN as SERVO_THESIS
 from baselines.servo import design_servo, periodic_loop_radius
 from baselines.adaptive_yaw import THESIS_DESIGN as YAW_THESIS
-from benchmarks import atomic, cli, docs_section
+from agents import atomic, cli
+from benchmarks import docs_section
 from bauv_gym.evaluation import Trajectory, run_episode, settling_time
 
 EPISODE_S = 60.0  # the thesis figures span 60 s (ch. 3-5); ch. 6 uses the same

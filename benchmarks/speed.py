@@ -48,7 +48,8 @@ import numpy as np
 
 import bauv_gym
 from bauv_gym import accel
-from benchmarks import atomic, cli, docs_section
+from agents import atomic, cli
+from benchmarks import docs_section
 
 TARGETS = {
     "single_nonlinear_vs_pendulum": 1.0,  # BAUVDive-v0 steps/s / Pendulum-v1 steps/s

@@ -26,14 +26,14 @@ candidate sees the same seeds; a stage's candidates run side by side on vector e
 
 The score is the benchmark's own return (the env reward summed over the episode), on the nominal
 track's conditions (`realism="thesis"`) or on `realism="realistic"`. Designs that the controller
-refuses (no stabilising LQR gain) cost no episode and score -inf. Validation seeds: benchmarks/splits.py
+refuses (no stabilising LQR gain) cost no episode and score -inf. Validation seeds: agents/splits.py
 (`check_disjoint` is asserted before any episode). Episodes and control steps spent are counted
 and written. `--write-module` merges the run's (row, plane, track) keys into baselines/tuned.py
 and keeps every other key as it was (benchmarks/tuned_module.py), so one row can be (re)tuned alone.
 
 Engine: one Ray Tune run (benchmarks/tune_ray.py) on a local instance of --num-cpus CPUs (default
 --workers) or the cluster at --address, the Ray start shared with the agents' sweeps
-(`benchmarks.cli.start_ray`, agents/tune.py). Each stage's candidates are cut into --workers
+(`agents.cli.start_ray`, agents/tune.py). Each stage's candidates are cut into --workers
 slices, one Ray Tune trial each; the searches of the first four rows run in the order above on one
 random stream (--seed), each MPC search on its own (`stream`: the same alone or after the others), so the candidates, scores and winners are those of `--workers 0` (everything in this process, no
 Ray needed) whatever the slicing or the trials' order (tests/test_tune_classical.py).
@@ -56,9 +56,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from agents import atomic, cli, splits
 from baselines import controller_class, make_controller
 
-from . import atomic, cli, splits, tuned_module
+from . import tuned_module
 
 # baselines/tuned.py: its path, its text for some results, and the merge of a run's winners into it
 MODULE_PATH, module_text, write_module = tuned_module.MODULE_PATH, tuned_module.module_text, tuned_module.write

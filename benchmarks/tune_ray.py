@@ -104,7 +104,7 @@ def run(searches: Iterator[tuple[tuple, Iterator]], args, done: Callable[[tuple,
     script's, with workers, address, num_cpus, object_store_mb and episode_duration."""
     import ray
 
-    from . import cli
+    from agents import cli
 
     if not args.address and args.num_cpus is None:
         args.num_cpus = args.workers

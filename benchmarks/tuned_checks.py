@@ -8,7 +8,7 @@ anti-windup: 20 episodes at 8 Hz, start depth +0.5 m (even i) / -0.5 m (odd i), 
 track's start-offset condition, on validation-split seeds `VALIDATION_SEED + 100 + i` (unused by
 the tuning's 48); and k = 2 on a 2 m step with the fin limited to 20 deg (seed 1, fin scale 1: the
 case tests/test_anti_windup.py checks), each with and without anti-windup. --write-docs writes the
-table of all three, below the command, commit, date, wall time and load. preview: the realistic track's cases (benchmarks/tracks.py, seeds REALISTIC_SEED
+table of all three, below the command, commit, date, wall time and load. preview: the realistic track's cases (agents/tracks.py, seeds REALISTIC_SEED
 + i, fin 6 / 8 Hz alternating); run once after the tuning, nothing is selected on it, and the
 benchmark's own rows (benchmarks.compare, once the tuned rows are wired in) are the authority.
 """
@@ -29,7 +29,9 @@ import numpy as np
 from baselines import controller_class, make_controller
 from bauv_gym.evaluation import episode_metrics, run_episode, run_episodes
 
-from . import docs_section, splits, tracks
+from agents import splits, tracks
+
+from . import docs_section
 
 AW_EPISODES = 20
 START_DEPTH = 0.5  # m

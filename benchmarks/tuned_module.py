@@ -14,7 +14,7 @@ import os
 import re
 import runpy
 
-from . import atomic
+from agents import atomic
 
 MODULE_PATH = "baselines/tuned.py"
 _OLD_HEADER = re.compile(r"\n    (python -m benchmarks\.tune_classical[^\n]*)\n\n\(([^)]*)\)")
@@ -95,7 +95,7 @@ def text(module: dict) -> str:
 Keys: (benchmark row, plane, track); values: the design arguments of the row's controller
 (`ROW_CONTROLLER`), to pass as `make_controller(ROW_CONTROLLER[row], env, **design)`.
 `VALIDATION`: each winner's mean return, reached-5 % and failure fractions on the validation
-episodes it was chosen on (benchmarks/splits.py seeds, disjoint from every benchmark track), the
+episodes it was chosen on (agents/splits.py seeds, disjoint from every benchmark track), the
 package default's mean return on the same episodes, the episodes the search spent and (runs since
 the MPC row) the control steps it simulated. The defaults of every controller stay the
 thesis-faithful ones; these are opt-in rows.

@@ -135,7 +135,8 @@ def test_evaluate_command(trained, capsys, monkeypatch):
 def test_compare_writes_table_csv_json_and_plots(tmp_path):
     from test_compare_seeds import write_seed_folder
 
-    from benchmarks.compare import MODEL_DIRS, main
+    from agents.policy_table import MODEL_DIRS
+    from benchmarks.compare import main
 
     models = tmp_path / "models"
     for env_id, sub in MODEL_DIRS.items():  # the `ppo` row is a multi-seed agent (agents/recipes/*-seeds.json): one seed here

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from benchmarks import splits, tuned_checks
+from agents import splits
+from benchmarks import tuned_checks
 
 STAMP = (r"`python -m benchmarks\.tuned_checks anti-windup --write-docs`, commit [0-9a-f]{7,}, \d{4}-\d\d-\d\d \d\d:\d\d UTC, "
          r"\d+ s wall, load average [\d.]+ at the start and [\d.]+ at the end \(\d+ cores\):")

@@ -119,7 +119,8 @@ def test_rl_view_policy_acts_as_sb3_policy_alone_and_in_a_batch(tmp_path):
 def test_a_tiny_benchmark_run_scores_every_seed(tmp_path):
     """benchmarks.compare with a multi-seed agent: every seed runs every case, compare.json holds the IQM over
     seeds per track and plane, compare.md its table; the per-episode row is the shipped seed's."""
-    from benchmarks.compare import SEED_MODEL_DIRS, main
+    from agents.policy_table import SEED_MODEL_DIRS
+    from benchmarks.compare import main
 
     models = tmp_path / "models"
     write_seed_folder(str(models / SEED_MODEL_DIRS["BAUVYaw-v0"]), seeds=(0, 1, 2), shipped=1)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from bauv_gym.evaluation import Trajectory, bootstrap_ci, cvar_worst, effort_metrics, summarize, wilson_interval
-from benchmarks import tracks
+from agents import tracks
 
 
 # ----- case lists --------------------------------------------------------------------------------
@@ -223,15 +223,15 @@ def test_docs_written_by_a_quick_run_have_the_committed_structure(tmp_path, monk
 
 def test_tuned_rows_run_the_design_tuned_for_the_track():
     """nominal and held-out run the nominal-tuned design, realistic the realistic one (baselines/tuned.py)."""
+    from agents import policy_table
     from baselines.tuned import TUNED
-    from benchmarks import compare
 
-    spec = next(p for p in compare.POLICIES if p.label == "servo k=2 tuned")
+    spec = next(p for p in policy_table.POLICIES if p.label == "servo k=2 tuned")
     case = {t: next(c for c in cases if c.env_id == "BAUVYaw-v0") for t, cases in
             (("nominal", tracks.nominal_cases(1, (8.0,))), ("held-out", tracks.held_out_cases(1)),
              ("realistic", tracks.realistic_cases(2)))}
-    assert compare.design_of(spec, case["nominal"]) == TUNED[("servo k=2", "yaw", "nominal")]
-    assert compare.design_of(spec, case["held-out"]) == TUNED[("servo k=2", "yaw", "nominal")]
-    assert compare.design_of(spec, case["realistic"]) == TUNED[("servo k=2", "yaw", "realistic")]
-    thesis = next(p for p in compare.POLICIES if p.label == "servo k=2 (ch4/5)")
-    assert compare.design_of(thesis, case["realistic"]) == {"k": 2} and not thesis.ranked
+    assert policy_table.design_of(spec, case["nominal"]) == TUNED[("servo k=2", "yaw", "nominal")]
+    assert policy_table.design_of(spec, case["held-out"]) == TUNED[("servo k=2", "yaw", "nominal")]
+    assert policy_table.design_of(spec, case["realistic"]) == TUNED[("servo k=2", "yaw", "realistic")]
+    thesis = next(p for p in policy_table.POLICIES if p.label == "servo k=2 (ch4/5)")
+    assert policy_table.design_of(thesis, case["realistic"]) == {"k": 2} and not thesis.ranked

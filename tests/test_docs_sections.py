@@ -11,7 +11,8 @@ import re
 
 import pytest
 
-from benchmarks import margins, splits
+from agents import splits
+from benchmarks import margins
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LEVEL = {"dive": r"(none|> ?)?[\d.e-]+ m|none", "yaw": r"(none|> ?)?[\d.e-]+ deg|none"}

@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from benchmarks import atomic
+from agents import atomic
 
 UNWRITABLE = "/proc/bauv_gym_out"  # /proc takes no new entries, even for root (who passes os.access)
 

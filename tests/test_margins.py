@@ -1,4 +1,4 @@
-"""benchmarks.splits, benchmarks.margins and benchmarks.tune_classical: seed splits disjoint, batched
+"""agents.splits, benchmarks.margins and benchmarks.tune_classical: seed splits disjoint, batched
 side-by-side designs == each alone, the margin logic, and tiny script runs."""
 
 import json
@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from baselines import make_controller
-from benchmarks import margins, splits, tracks, tune_classical
+from agents import splits, tracks
+from benchmarks import margins, tune_classical
 
 SHORT = {"episode_duration": 12.0}
 

@@ -7,7 +7,7 @@ import pytest
 import bauv_gym  # noqa: F401
 from baselines import controller_class, make_controller
 from baselines.tuned import ROW_CONTROLLER, TUNED, VALIDATION, tuned_design
-from benchmarks import splits
+from agents import splits
 
 
 @pytest.mark.parametrize("key", sorted(TUNED), ids=lambda key: "-".join(key))
@@ -28,14 +28,15 @@ def test_unknown_row_names_what_is_tuned():
 
 
 def test_the_mpc_tuned_row_is_what_the_benchmark_builds():
-    from benchmarks import compare, tracks
+    from agents import policy_table, tracks
+    from benchmarks import compare
 
     assert {(p, t) for (r, p, t) in TUNED if r == "mpc"} == {(p, t) for p in splits.PLANES for t in splits.TRACK_KWARGS}
-    spec = compare.PolicySpec("mpc tuned", "mpc", tuned_row="mpc")
+    spec = policy_table.PolicySpec("mpc tuned", "mpc", tuned_row="mpc")
     cases = [c for c in tracks.nominal_cases(1, (8.0,)) if c.name == "scale 1.0"] + tracks.realistic_cases(1)
     for case in cases:
-        design = TUNED[("mpc", tracks.PLANE[case.env_id], compare.TUNED_FOR[case.track])]
-        assert compare.design_of(spec, case) == design
+        design = TUNED[("mpc", tracks.PLANE[case.env_id], policy_table.TUNED_FOR[case.track])]
+        assert policy_table.design_of(spec, case) == design
         env = gym.make(case.env_id, fin_frequency=case.fin_frequency, observation="state", **dict(case.env_kwargs))
         built = compare.make_policy(spec, env, case, "agents/models")
         assert built.name == "mpc"

@@ -1,4 +1,5 @@
-"""Argument checks shared by the command-line scripts (benchmarks.*, agents.*).
+"""Argument checks shared by the command-line scripts (agents.*, benchmarks.*); here, in the lower of
+the two packages, so that agents imports nothing of benchmarks.
 
 Every check runs before any work and ends in `parser.error` (exit status 2, one line naming the
 bad value and the valid range), so a typo never costs a run or an earlier result.

@@ -3,7 +3,7 @@
 - validation (`VALIDATION_SEED + i`): what `benchmarks.tune_classical` scores designs on;
 - margins (`MARGINS_SEED + i`): what `benchmarks.margins` measures delay and noise margins on.
 
-Both are disjoint from each other, from every comparison track's seeds (benchmarks/tracks.py:
+Both are disjoint from each other, from every comparison track's seeds (agents/tracks.py:
 nominal, held-out, realistic) and from the agents' training and validation seeds
 (`check_disjoint`). Episode i runs at fin frequency 6 Hz (i even) or 8 Hz (i odd), like the
 realistic track; set point, fin scale and (on the realistic preset) every realism draw come from
