@@ -271,6 +271,12 @@ class Tuner:
         return results
 
 
+def rows_of_request(request: dict) -> list[list[dict] | None]:
+    """One Ray Tune trial's rows (benchmarks.tune_ray, handed this function: it imports nothing of this module)."""
+    tuner = Tuner(*request["key"], episode_duration=request["episode_duration"])
+    return tuner.rows_of(request["designs"], request["seeds"])
+
+
 LOCAL_GENERATIONS = 2  # the local candidates are drawn in this many batches, each around the best so far
 
 
@@ -373,9 +379,11 @@ def main(argv: list[str] | None = None) -> int:
             t0 = time.time()
             done(key, run_local(search(tuner, args, stream_), tuner.rows_of), time.time() - t0)
     else:
+        from . import tune_classical as importable  # under `python -m` this module is __main__, which no Ray worker can import
         from . import tune_ray
 
-        tune_ray.run(((key, search(tuner, args, stream_)) for key, tuner, stream_ in zip(keys, tuners, rngs)), args, done)
+        tune_ray.run(((key, search(tuner, args, stream_)) for key, tuner, stream_ in zip(keys, tuners, rngs)), args, done,
+                     importable.rows_of_request)
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     stamp = f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC, git {commit}, {time.time() - started:.0f} s"
     atomic.write_json(args.out, {"command": command, "stamp": stamp, "args": vars(args), "results": results,

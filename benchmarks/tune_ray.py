@@ -26,13 +26,9 @@ QUIET = {"RAY_AIR_NEW_OUTPUT": "0"}  # verbose=0 prints no progress table then
 ONE_THREAD = {"NUMBA_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
-def evaluate_slice(config: dict) -> None:
-    """One Ray Tune trial: the per-episode rows of a slice of one stage's designs."""
-    from .tune_classical import Tuner
-
-    request = json.loads(config["request"])
-    tuner = Tuner(*request["key"], episode_duration=request["episode_duration"])
-    tune.report({"rows": json.dumps(tuner.rows_of(request["designs"], request["seeds"]))})  # a string: no logger parses it
+def evaluate_slice(config: dict, evaluate: Callable[[dict], list]) -> None:
+    """One Ray Tune trial: `evaluate(request)`, the per-episode rows of a slice of one stage's designs."""
+    tune.report({"rows": json.dumps(evaluate(json.loads(config["request"])))})  # a string: no logger parses it
 
 
 class StageSearcher(Searcher):
@@ -99,9 +95,12 @@ class StageSearcher(Searcher):
         self.answers[index] = json.loads(result["rows"])  # floats round-trip exactly (repr), NaN included
 
 
-def run(searches: Iterator[tuple[tuple, Iterator]], args, done: Callable[[tuple, dict, float], None]) -> None:
+def run(searches: Iterator[tuple[tuple, Iterator]], args, done: Callable[[tuple, dict, float], None],
+        evaluate: Callable[[dict], list]) -> None:
     """Every search of `searches` ((key, generator) pairs, taken in order) on Ray Tune; `args`: the
-    script's, with workers, address, num_cpus, object_store_mb and episode_duration."""
+    script's, with workers, address, num_cpus, object_store_mb and episode_duration. `evaluate`: a
+    trial's request (key, designs, seeds, episode_duration) -> its rows, a module-level function
+    (Ray pickles it by name), handed in so that this back end does not import the tuning."""
     import ray
 
     from agents import cli
@@ -115,7 +114,7 @@ def run(searches: Iterator[tuple[tuple, Iterator]], args, done: Callable[[tuple,
     try:
         with tempfile.TemporaryDirectory(prefix="tune_classical_ray_") as storage:
             tuner = tune.Tuner(
-                tune.with_resources(evaluate_slice, {"cpu": 1}),
+                tune.with_resources(tune.with_parameters(evaluate_slice, evaluate=evaluate), {"cpu": 1}),
                 tune_config=tune.TuneConfig(search_alg=searcher, num_samples=-1, max_concurrent_trials=args.workers,
                                             reuse_actors=True),
                 run_config=tune.RunConfig(name="tune_classical", storage_path=storage, verbose=0),
