@@ -15,6 +15,7 @@ import os
 import sys
 
 from bauv_gym.plotting_style import policy_styles
+
 from . import atomic
 
 
