@@ -46,6 +46,7 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+from bauv_gym.envs import MAX_FIN_RIPPLE_SCALE  # noqa: E402
 from bauv_gym.evaluation import effort_metrics, episode_metrics, run_episode  # noqa: E402
 
 from agents import atomic, cli, tracks  # noqa: E402
@@ -250,6 +251,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--models", default="agents/models", help="folder of the multi-seed agents (dive/, yaw/, dive-rl/, yaw-rl/, yaw-rl-realistic/)")
     parser.add_argument("--episode-duration", type=cli.number(0, low_open=True), default=None,
                         help="seconds, > 0 (default: the env's 60 s)")
+    parser.add_argument("--fin-ripple-scale", type=cli.number(0, MAX_FIN_RIPPLE_SCALE), default=1.0,
+                        help=f"the fin load's harmonics times this, in [0, {MAX_FIN_RIPPLE_SCALE:g}] (the env keyword fin_ripple_scale; "
+                             "default 1: as printed in the thesis)")
     parser.add_argument("--write-docs", action="store_true",
                         help=f"also write {DOCS_PATH} and {SUMMARY_PATH}'s section (between its markers) from this run")
     args = parser.parse_args(argv)
@@ -268,7 +272,7 @@ def _check_env_settings(parser: argparse.ArgumentParser, args: argparse.Namespac
 
     import bauv_gym  # noqa: F401
 
-    kwargs = {} if args.episode_duration is None else {"episode_duration": args.episode_duration}
+    kwargs = env_kwargs_of(args)
     for env_id in ENV_IDS:
         for f in args.fin_frequencies:
             try:
@@ -279,8 +283,16 @@ def _check_env_settings(parser: argparse.ArgumentParser, args: argparse.Namespac
                              + f": {err}")
 
 
+def env_kwargs_of(args: argparse.Namespace) -> dict[str, float]:
+    """The env keywords every case of this run adds to its track's; the defaults add none (so their cases stay as they are)."""
+    kwargs = {} if args.episode_duration is None else {"episode_duration": args.episode_duration}
+    if args.fin_ripple_scale != 1.0:
+        kwargs["fin_ripple_scale"] = args.fin_ripple_scale
+    return kwargs
+
+
 def build_cases(args: argparse.Namespace) -> list[tracks.Case]:
-    env_kwargs = {} if args.episode_duration is None else {"episode_duration": args.episode_duration}
+    env_kwargs = env_kwargs_of(args)
     chosen = TRACKS if args.track == "all" else (args.track,)
     cases: list[tracks.Case] = []
     if "nominal" in chosen:
@@ -345,7 +357,7 @@ def main(argv: list[str] | None = None) -> int:
                 "command": command.strip(), "track": args.track, "quick": args.quick, "draws": args.draws,
                 "fin_frequencies": args.fin_frequencies, "held_out_per_condition": args.held_out_per_condition,
                 "realistic_episodes": args.realistic_episodes, "seed": args.seed, "episode_duration": args.episode_duration,
-                "env_kwargs": {} if args.episode_duration is None else {"episode_duration": args.episode_duration},
+                "env_kwargs": env_kwargs_of(args), "fin_ripple_scale": args.fin_ripple_scale,
                 "bootstrap_resamples": args.bootstrap, "models": args.models, "workers": args.workers, "driver": args.driver,
                 "seeds": {t: sorted({c.seed for c in cases if c.track == t}) for t in TRACKS},
                 "policies": [dataclasses.asdict(s) for s in specs], "wall_time_s": wall, "episodes": len(rows),

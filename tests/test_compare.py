@@ -27,3 +27,29 @@ def test_non_finite_values_become_null_with_a_note():
     assert "null" in out["notes"]["why_null"]
     assert "notes" not in _strict_load(strict_json_text({"a": [1.0, 2]}))  # nothing to note
     assert math.isnan(json.loads(json.dumps({"x": float("nan")}))["x"])  # the negative control: json.dumps writes NaN
+
+
+def test_fin_ripple_scale_reaches_every_case_and_the_settings():
+    import argparse
+
+    from benchmarks.compare import build_cases, env_kwargs_of
+
+    default = argparse.Namespace(episode_duration=None, fin_ripple_scale=1.0)
+    assert env_kwargs_of(default) == {}  # the default adds nothing: its cases (and their seeds' records) stay as they were
+    half = argparse.Namespace(episode_duration=2.0, fin_ripple_scale=0.5)
+    assert env_kwargs_of(half) == {"episode_duration": 2.0, "fin_ripple_scale": 0.5}
+    args = argparse.Namespace(**vars(half), track="all", draws=2, fin_frequencies=[8.0], seed=0, held_out_per_condition=1,
+                              realistic_episodes=2, models="agents/models")
+    cases = build_cases(args)
+    assert {c.track for c in cases} == {"nominal", "held-out", "realistic"}
+    assert all(dict(c.env_kwargs)["fin_ripple_scale"] == 0.5 for c in cases)
+
+
+def test_fin_ripple_scale_out_of_range_is_refused(capsys):
+    import pytest
+
+    from benchmarks.compare import main
+
+    with pytest.raises(SystemExit) as stop:
+        main(["--fin-ripple-scale", "5", "--out", "unused-out"])
+    assert stop.value.code == 2 and "--fin-ripple-scale" in capsys.readouterr().err
