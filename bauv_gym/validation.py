@@ -9,7 +9,8 @@ import numpy as np
 
 
 def checked_number(name: str, value: Any, low: float = -math.inf, high: float = math.inf, allow_inf: bool = False, unit: str = "") -> float:
-    """`value` as a float in [low, high] (NaN, bools (NumPy's too), non-numbers and, unless allowed, infinities refused).
+    """`value` as a float in [low, high] (NaN, bools (NumPy's too), strings, non-numbers and, unless allowed, infinities
+    refused: a quoted number is not converted, as the envs' own keyword checks refuse it).
 
     The ValueError names the argument, the value and the valid range.
     """
@@ -25,7 +26,7 @@ def checked_number(name: str, value: Any, low: float = -math.inf, high: float = 
     suffix = f" ({unit}{', inf = none' if allow_inf else ''})" if unit else ""
     shown = value.item() if isinstance(value, np.generic) else value  # 1.5, not numpy 2's np.float64(1.5)
     text = f"{name}={shown!r} is not valid; it must be {valid}{suffix}"
-    if isinstance(value, (bool, np.bool_)):
+    if isinstance(value, (bool, np.bool_, str, bytes)):
         raise ValueError(text)
     try:
         number = float(value)

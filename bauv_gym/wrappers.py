@@ -192,9 +192,15 @@ class RLConfig:
     reward_tolerance: float | None = None  # output units, "log" only: the error whose cost rate is c_0, in [1e-6, 1] e_s; None: 2 % of e_s
 
     def checked(self, env: BAUVEnv) -> "RLConfig":
+        for name in ("bias_limit", "repeat", "reward_scale", "reward_offset", "terminal_reward"):  # a number, not a bool or a string
+            value = getattr(self, name)
+            if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+                raise ValueError(f"{name}={value!r} is not valid; it must be a number")
+        if self.observe_applied is not None and not isinstance(self.observe_applied, (bool, np.bool_)):
+            raise ValueError(f"observe_applied={self.observe_applied!r} is not valid; it must be None, True or False")
         if not 0 < self.bias_limit <= env.max_bias_angle:
             raise ValueError(f"bias_limit={self.bias_limit!r} is not valid; it must lie in (0, {env.max_bias_angle}] rad")
-        if int(self.repeat) != self.repeat or self.repeat < 1:
+        if not math.isfinite(self.repeat) or int(self.repeat) != self.repeat or self.repeat < 1:
             raise ValueError(f"repeat={self.repeat!r} is not valid; it must be an integer >= 1")
         if self.reward_kind not in REWARD_KINDS:
             raise ValueError(f"reward_kind={self.reward_kind!r} is not valid; choose one of {REWARD_KINDS}")

@@ -55,7 +55,7 @@ def test_bools_and_non_numbers_get_the_same_message():
     refuses("e=True is not valid; it must be a finite number", "e", True)
     refuses("e='fast' is not valid; it must be a finite number", "e", "fast")
     refuses("e=None is not valid; it must be a finite number", "e", None)
-    assert checked_number("e", "2.5") == 2.5  # anything float() reads is a number
+    refuses("e='2.5' is not valid; it must be a finite number", "e", "2.5")  # a quoted number is not converted
 
 
 def test_numpy_bools_are_refused_and_numpy_scalars_print_as_plain_numbers():
