@@ -6,6 +6,15 @@ import bauv_gym  # noqa: F401  (registers the envs)
 
 ENV_IDS = ("BAUVDive-v0", "BAUVYaw-v0")
 
+try:  # hypothesis profiles for tests/test_properties.py: "default" (make test), "long" (--hypothesis-profile=long)
+    from hypothesis import settings as _hypothesis_settings
+
+    _hypothesis_settings.register_profile("default", max_examples=4, deadline=None)
+    _hypothesis_settings.register_profile("long", max_examples=300, deadline=None)
+    _hypothesis_settings.load_profile("default")  # the plugin's --hypothesis-profile, read after this file, overrides it
+except ImportError:  # the test extra brings hypothesis; without it test_properties.py skips
+    pass
+
 # `make test` runs `pytest -n auto --dist loadgroup` (pytest-xdist): each test file stays on one
 # worker (its module fixtures and numba compiles are built once), and the files that start a local
 # Ray instance share one worker, so two Ray clusters never start side by side on one machine.
