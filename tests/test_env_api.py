@@ -182,7 +182,7 @@ def test_non_commensurate_control_period_matches_table_path():
         np.testing.assert_allclose(fly.state, table.state, rtol=0, atol=1e-12)
         assert r_f == pytest.approx(r_t, rel=1e-9, abs=1e-15)
 
-    from test_oracle_physics import SEC_3_3_FINS, _fin_by_hand, dive_rhs_by_hand
+    from helpers import SEC_3_3_FINS, _fin_by_hand, dive_rhs_by_hand
     from bauv_gym.params import DiveHull
     import scipy.integrate
 

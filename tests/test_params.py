@@ -1,9 +1,8 @@
-"""Oracle: every thesis constant in bauv_gym.params against a transcription typed here from the thesis.
+"""bauv_gym.params: every thesis constant against a transcription typed here from the thesis.
 
-Source: S. Ramasamy, MSc thesis, UNLV 2009. The numbers below were typed from the thesis text
-(App. I.1, App. I.2, sec. 3.3, 4.6, 5.3, 6.4), not copied from params.py, so one mistyped digit
-in either place fails. Comparisons are exact (==): a printed decimal is the same float whichever
-way it is typed.
+Source: S. Ramasamy, MSc thesis, UNLV 2009. The numbers below (and the fin vectors in tests/helpers.py) were typed from the
+thesis text (App. I.1, App. I.2, sec. 3.3, 4.6, 5.3, 6.4), not copied from params.py, so one mistyped digit in either place
+fails. Comparisons are exact (==): a printed decimal is the same float whichever way it is typed.
 """
 
 import dataclasses
@@ -11,6 +10,9 @@ import dataclasses
 import pytest
 
 from bauv_gym import params
+
+from helpers import SEC_3_3_FINS, SEC_6_4_FINS
+
 
 # ----- App. I.1 (repeated in sec. 4.6 and 6.4): dive-plane vehicle, ref. [6] ---------------------
 APP_I_1_VEHICLE = {
@@ -44,21 +46,7 @@ APP_I_2 = {
     "n_v": -4.9587,  # N_v
 }
 
-# ----- Fin Fourier coefficients, M = 4, order (c0, s1, c1, s2, c2, s3, c3, s4, c4) ---------------
-# Sec. 3.3 (the same four vectors are printed again in sec. 4.6 and sec. 5.3).
-SEC_3_3_FINS = {
-    "f_a": (0, -40.0893, -43.6632, -0.3885, 0.6215, 6.2154, -10.1777, -0.1554, 0.6992),
-    "f_b": (68.9975, 0.4451, -16.4704, 64.1009, -19.5864, -0.8903, -2.2257, 2.2257, 4.8966),
-    "m_a": (0, 0.6037, 0.4895, 0, -0.0054, 0, -0.0925, 0, -0.0054),
-    "m_b": (-0.4986, -0.3739, -0.0935, -0.2493, 0.1246, 0.0312, -0.0312, 0.0935, 0),
-}
-# Sec. 6.4 (chapter 6 dive set).
-SEC_6_4_FINS = {
-    "f_a": (0, -6.8175, -8.2597, -0.1748, 0.1311, -0.3496, -4.0643, 0, 0),
-    "f_b": (74.3671, -11.0173, -26.0410, -38.5607, -21.0331, -3.2551, 2.2535, 5.5087, 2.2535),
-    "m_a": (0, 0.0803, 0.1193, 0.0023, 0, 0, -0.0138, 0.0023, 0),
-    "m_b": (-0.6178, -0.3681, 0.2235, -0.1840, -0.0263, -0.0526, -0.0131, 0.0131, 0.0263),
-}
+# ----- Fin Fourier coefficients, M = 4: SEC_3_3_FINS and SEC_6_4_FINS, typed from the thesis into tests/helpers.py ---------
 
 # ----- fin moment arm d_cg per chapter (m) --------------------------------------------------------
 THESIS_D_CG = {
