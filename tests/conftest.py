@@ -58,3 +58,15 @@ def tune_in_process(monkeypatch):
     monkeypatch.chdir(agents.recipe.REPO)
     monkeypatch.setattr(agents.tune, "fit", fit_one_by_one)
     monkeypatch.setattr(agents.recipe, "_execute", execute)
+
+
+@pytest.fixture
+def numpy_kernels(monkeypatch):
+    """The numpy path for every env of a test, with numba installed too: the few-step checks of the envs' bookkeeping
+    use it (`@pytest.mark.usefixtures("numpy_kernels")`), and tests/test_vector.py checks the compiled kernels against
+    the numpy ones (so no compile is repeated for them)."""
+    from bauv_gym import accel, envs, vector
+
+    monkeypatch.setattr(vector, "vector_step_kernel", lambda derivatives: accel.vector_step_kernel(derivatives, jit=False))
+    use_kernels = envs.BAUVEnv._use_kernels
+    monkeypatch.setattr(envs.BAUVEnv, "_use_kernels", lambda self, jit=None: use_kernels(self, False if jit is None else jit))

@@ -11,9 +11,10 @@ import math
 import numpy as np
 import pytest
 
-from test_oracle_vector import numpy_kernels  # noqa: F401  (autouse: the numpy kernels, no compile; tests/test_vector.py checks the compiled ones)
 
 from bauv_gym.envs import MAX_EPISODE_STEPS, BAUVDiveEnv, BAUVYawEnv
+
+pytestmark = pytest.mark.usefixtures("numpy_kernels")
 
 
 def message(cls=BAUVDiveEnv, **kwargs) -> str:

@@ -11,11 +11,12 @@ import math
 import numpy as np
 import pytest
 
-from test_oracle_vector import numpy_kernels  # noqa: F401  (autouse: the numpy kernels, no compile)
 
 from bauv_gym.envs import BAUVDiveEnv, BAUVYawEnv
 from bauv_gym.integrate import BIAS_ANGLE
 from bauv_gym.vector import BAUVDiveVectorEnv
+
+pytestmark = pytest.mark.usefixtures("numpy_kernels")
 
 
 def reset_message(options, cls=BAUVDiveEnv) -> str:

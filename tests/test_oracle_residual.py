@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from test_oracle_vector import numpy_kernels  # noqa: F401  (autouse: the numpy kernels, no compile)
 
 from bauv_gym.envs import BAUVDiveEnv
 from baselines.residual_envs import base_design_arguments, make_residual_env, residual_defaults
@@ -13,6 +12,8 @@ from bauv_gym.residual import ResidualWrapper, residual_angle, residual_features
 from dataclasses import replace
 
 from bauv_gym.wrappers import FEATURE_CLIP, plane_defaults
+
+pytestmark = pytest.mark.usefixtures("numpy_kernels")
 
 DIVE = residual_defaults("dive")
 
