@@ -11,6 +11,7 @@ from gymnasium.utils.env_checker import check_env
 import bauv_gym  # noqa: F401  (registers the ids)
 from bauv_gym import render
 from bauv_gym.render import HEIGHT, PIXELS_PER_METRE, WIDTH, draw_frame
+from bauv_gym.envs import BAUVDiveEnv, BAUVYawEnv
 
 IDS = ["BAUVDive-v0", "BAUVYaw-v0"]
 DIVE_CENTRE = (WIDTH * 0.55, HEIGHT / 2)  # where the dive view puts the vehicle at z = 0
@@ -125,3 +126,25 @@ def test_a_frame_takes_well_under_20_ms():
         env.render()
         times.append(time.perf_counter() - start)
     assert np.median(times) < 0.020
+
+
+# ----- render: what it hands the drawing function (render.py itself only draws and is not mutated) -----
+@pytest.mark.parametrize("cls, plane", [(BAUVDiveEnv, "dive"), (BAUVYawEnv, "yaw")])
+@pytest.mark.usefixtures("numpy_kernels")
+def test_render_draws_the_state_reference_applied_angle_and_history_of_the_plane(monkeypatch, cls, plane):
+    from bauv_gym import render
+
+    calls = []
+    monkeypatch.setattr(render, "draw_frame", lambda *args: calls.append(args) or "picture")
+    env = cls(render_mode="rgb_array", actuator_delay_steps=1)
+    env.reset(seed=0, options={"target": 0.1})
+    infos = [env.step(np.array([a], dtype=np.float32))[4] for a in (0.25, 0.5)]
+    assert env.render() == "picture"
+    # one call: the plane's name, the true state, r(t), the applied angle (one step late), t, the (t, true y, r, applied
+    # angle) rows so far and the forward speed
+    (args,) = calls
+    assert args[0] == plane and np.array_equal(args[1], env.state) and args[2] == infos[1]["reference"]
+    assert args[3] == 0.25 == infos[1]["applied_bias_angle"] and args[4] == 2 / 128 == infos[1]["time"]
+    assert args[5] == [(i["time"], i["true_output"], i["reference"], i["applied_bias_angle"]) for i in infos]
+    assert args[6] == env._coefficients.speed == 0.8
+    assert cls().render() is None and len(calls) == 1  # no render_mode: nothing drawn

@@ -669,3 +669,30 @@ def test_no_noise_block_is_drawn_without_noise():
         single.step(np.zeros(1, dtype=np.float32))
         env.step(np.zeros((1, 1)))
     assert env.reset()[1]["target"][0] == single.reset()[1]["target"]
+
+
+# ----- the vector env's messages and warnings name plain numbers, as the single env's -----
+def _warnings_of(reset):
+    import warnings
+
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        reset()
+    return [str(w.message) for w in record]
+
+
+@pytest.mark.usefixtures("numpy_kernels")
+def test_the_vector_env_names_a_plain_number_too():
+    env = BAUVDiveVectorEnv(num_envs=2)
+    with pytest.raises(ValueError) as err:
+        env.reset(seed=0, options={"target": np.float64(-101.0)})
+    assert str(err.value) == "target: z=-101.0 leaves the safe envelope |z| <= 100.0"
+
+
+@pytest.mark.usefixtures("numpy_kernels")
+def test_the_vector_env_warns_for_its_largest_target():
+    # seed 1: targets (0.236, -4.77, -8.29) m; seed 3: (-8.29, 8.86, 6.10) m: the warning names the largest |target|
+    for seed, named in ((1, "-8.28702"), (3, "8.86112")):
+        env = BAUVDiveVectorEnv(num_envs=3, target_range=(-10.0, 10.0))
+        messages = _warnings_of(lambda env=env, seed=seed: env.reset(seed=seed))
+        assert len(messages) == 1 and messages[0].startswith(f"the filter reference to {named} m asks for a depth rate")
