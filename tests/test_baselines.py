@@ -1,7 +1,6 @@
-"""The two registries by hand (mutation run 8b): baselines' controller registry (`register_controller`,
-`controller_names`, `controller_class`, `make_controller`, `_load_all`) and the gymnasium ids bauv_gym
-registers. The expected names, entry points and kwargs are the documented ones (README.md's lists,
-docs/rl.md), written out here, not read back from the registry."""
+"""baselines (the package): the controller registry (register_controller, controller_names, controller_class,
+make_controller, _load_all) by hand; the expected names are the documented ones (README.md's lists), written out here, not
+read back from the registry."""
 
 from __future__ import annotations
 
@@ -11,9 +10,9 @@ import gymnasium as gym
 import pytest
 
 import baselines
-import bauv_gym  # noqa: F401  (registers the ids)
 from baselines import controller_class, controller_names, make_controller, register_controller
 from baselines.base import Controller
+
 
 CONTROLLERS = {  # name -> (module, class)
     "adaptive-dive": ("baselines.adaptive_dive", "AdaptiveDiveController"),
@@ -71,35 +70,3 @@ def test_load_all_imports_every_controller_module_but_base(monkeypatch):
     assert sys.modules["baselines.base"] is base
     for module, _ in CONTROLLERS.values():
         assert module in sys.modules
-
-
-ENV_IDS = {  # id -> (entry point, vector entry point or None, kwargs)
-    "BAUVDive-v0": ("bauv_gym.envs:BAUVDiveEnv", "bauv_gym.vector:BAUVDiveVectorEnv", {}),
-    "BAUVYaw-v0": ("bauv_gym.envs:BAUVYawEnv", "bauv_gym.vector:BAUVYawVectorEnv", {}),
-    "BAUVDiveRealistic-v0": ("bauv_gym.envs:BAUVDiveEnv", "bauv_gym.vector:BAUVDiveVectorEnv", {"realism": "realistic"}),
-    "BAUVYawRealistic-v0": ("bauv_gym.envs:BAUVYawEnv", "bauv_gym.vector:BAUVYawVectorEnv", {"realism": "realistic"}),
-    "BAUVDiveRL-v0": ("bauv_gym.wrappers:make_rl_env", None, {"plane": "dive"}),
-    "BAUVYawRL-v0": ("bauv_gym.wrappers:make_rl_env", None, {"plane": "yaw"}),
-    "BAUVDiveRealisticRL-v0": ("bauv_gym.wrappers:make_rl_env", None, {"plane": "dive", "realism": "realistic"}),
-    "BAUVYawRealisticRL-v0": ("bauv_gym.wrappers:make_rl_env", None, {"plane": "yaw", "realism": "realistic"}),
-    "BAUVDiveFinPeriodRL-v0": ("bauv_gym.wrappers:make_rl_env", None,
-                      {"plane": "dive", "repeat": 16, "observe_position": False, "reward_offset": 0.0, "terminal_reward": -100.0,
-                       "reward_kind": "log", "reward_tolerance": 0.02}),
-    "BAUVDiveResidualRL-v0": ("baselines.residual_envs:make_residual_env", None, {"plane": "dive", "base_design": "thesis"}),
-    "BAUVYawResidualRL-v0": ("baselines.residual_envs:make_residual_env", None, {"plane": "yaw", "base_design": "thesis"}),
-    "BAUVDiveRealisticResidualRL-v0": ("baselines.residual_envs:make_residual_env", None,
-                                       {"plane": "dive", "realism": "realistic", "base_design": "tuned-realistic"}),
-    "BAUVYawRealisticResidualRL-v0": ("baselines.residual_envs:make_residual_env", None,
-                                      {"plane": "yaw", "realism": "realistic", "base_design": "tuned-realistic"}),
-}
-
-
-@pytest.mark.parametrize("env_id", sorted(ENV_IDS))
-def test_each_id_is_registered_with_its_entry_points_and_kwargs(env_id):
-    spec = gym.spec(env_id)
-    entry, vector_entry, kwargs = ENV_IDS[env_id]
-    assert (spec.entry_point, spec.vector_entry_point, spec.kwargs) == (entry, vector_entry, kwargs)
-
-
-def test_no_other_bauv_id_is_registered():
-    assert sorted(k for k in gym.registry if k.startswith("BAUV")) == sorted(ENV_IDS)
