@@ -137,9 +137,12 @@ def run_episodes(vector_env, policy, seeds: list[int], options: list[dict | None
 
 
 def _settings(env) -> dict[str, Any]:
-    """The Trajectory fields of the env's settings (a single raw env or the vector env's template)."""
-    return {"plane": env.spec_plane.name, "control_period": float(env.control_period),
-            "episode_duration": float(env.episode_duration)}
+    """The Trajectory fields of the env's settings (a single raw env or the vector env's template); None where an env
+    that runs the protocol does not carry one (episode_metrics then asks for it)."""
+    plane = getattr(getattr(env, "spec_plane", None), "name", None)
+    period, duration = getattr(env, "control_period", None), getattr(env, "episode_duration", None)
+    return {"plane": plane, "control_period": None if period is None else float(period),
+            "episode_duration": None if duration is None else float(duration)}
 
 
 def _reset_each(vector_env, seeds: list[int], options: list[dict | None]):
