@@ -94,3 +94,10 @@ def g_c_step_closed_form(t, omega=4.95, zeta=0.707, l1=0.14, l2=3.5):
     p = complex(-zeta * omega, omega * math.sqrt(1 - zeta**2))
     C = k / (p * (p + l1) * (p + l2) * (p - p.conjugate()))
     return 1 + A * np.exp(-l1 * t) + B * np.exp(-l2 * t) + 2 * np.real(C * np.exp(p * t))
+
+
+def _scalar_model(steps=2, a=1.0, b=(1.0, 1.0), d=(0.0, 0.0), T=0.5):
+    from baselines._periodic_lq import PeriodicModel
+
+    return PeriodicModel(np.full((steps, 1, 1), a), np.array(b, dtype=float).reshape(steps, 1),
+                         np.array(d, dtype=float).reshape(steps, 1), np.array([1.0]), T)

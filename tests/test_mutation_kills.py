@@ -10,6 +10,7 @@ import pytest
 
 from bauv_gym.evaluation import (NAN_INTERVAL, Trajectory, bootstrap_ci, cvar_worst, effort_metrics, episode_metrics,
                                  is_complete, run_episode, settling_time, summarize, wilson_interval)
+from helpers import _scalar_model
 
 T = 0.5  # s, control period
 
@@ -1451,13 +1452,6 @@ def test_adaptive_dive_run_episode_defaults_are_the_sec_6_4_case():
 GOLDEN = (1.0 + math.sqrt(5.0)) / 2.0  # p^2 - p - 1 = 0: the DARE of a = b = q = r = 1
 
 
-def _scalar_model(steps=2, a=1.0, b=(1.0, 1.0), d=(0.0, 0.0), T=0.5):
-    from baselines._periodic_lq import PeriodicModel
-
-    return PeriodicModel(np.full((steps, 1, 1), a), np.array(b, dtype=float).reshape(steps, 1),
-                         np.array(d, dtype=float).reshape(steps, 1), np.array([1.0]), T)
-
-
 def test_steps_per_fin_period_and_the_two_weights():
     from baselines._periodic_lq import effort_weight, output_weight, steps_per_fin_period
 
@@ -1725,208 +1719,6 @@ def test_known_load_of_a_wave_and_a_current_against_an_rk4_integration(plane):
     np.testing.assert_allclose(off[3], _rk4_load(A, lambda t: forcing(t, wave=False), 3 * T, T), rtol=1e-9, atol=1e-15)
 
 
-# ----- baselines/_mpc_qp.py (run 4) -----
-def _horizon_cost(model, Q, r, P_end, p0, dx0, du):
-    """sum_k dx_k' Q dx_k + r du_k^2 + dx_N' P_end dx_N along dx_{k+1} = A[p] dx_k + B[p] du_k (p = p0 + k mod P)."""
-    steps = model.B.shape[0]
-    x, cost = np.array(dx0, dtype=float), 0.0
-    for k, u in enumerate(du):
-        p = (p0 + k) % steps
-        cost += x @ Q @ x + r * u * u
-        x = model.A[p] @ x + model.B[p] * u
-    return cost + x @ P_end @ x
-
-
-def _states_along(model, p0, dx0, du):
-    steps = model.B.shape[0]
-    xs, x = [np.array(dx0, dtype=float)], np.array(dx0, dtype=float)
-    for k, u in enumerate(du):
-        x = model.A[(p0 + k) % steps] @ x + model.B[(p0 + k) % steps] * u
-        xs.append(x)
-    return np.array(xs)
-
-
-def _brute_force_qp(model, Q, r, P_end, p0, dx0, rows):
-    """The exact minimiser of the horizon cost over du subject to lo <= a . du + c <= hi for each (a, c, lo, hi) in
-    `rows`, by trying every set of active bounds (the convex QP's optimum is one of these candidates)."""
-    import itertools
-
-    N = len(rows[0][0])
-    basis = np.eye(N)
-    c0 = _horizon_cost(model, Q, r, P_end, p0, dx0, np.zeros(N))
-    # the cost is quadratic in du: read H and f off exact evaluations (J(e_i), J(e_i + e_j), J(0))
-    single = [_horizon_cost(model, Q, r, P_end, p0, dx0, e) for e in basis]
-    H = np.array([[(_horizon_cost(model, Q, r, P_end, p0, dx0, basis[i] + basis[j]) - single[i] - single[j] + c0) / 2
-                   for j in range(N)] for i in range(N)])
-    f = np.array([(single[i] - c0 - H[i, i]) / 2 for i in range(N)])  # J = du'H du + 2 f'du + c0
-    best, best_cost = None, math.inf
-    for active in itertools.product((None, 0, 1), repeat=len(rows)):
-        A_eq = [row[0] for row, a in zip(rows, active) if a is not None]
-        b_eq = [(row[2] if a == 0 else row[3]) - row[1] for row, a in zip(rows, active) if a is not None]
-        k = len(A_eq)
-        kkt = np.zeros((N + k, N + k))
-        kkt[:N, :N] = 2 * H
-        if k:
-            kkt[:N, N:], kkt[N:, :N] = np.array(A_eq).T, np.array(A_eq)
-        rhs = np.concatenate([-2 * f, b_eq])
-        try:
-            du = np.linalg.solve(kkt, rhs)[:N]
-        except np.linalg.LinAlgError:
-            continue
-        if all(lo - 1e-12 <= a @ du + c <= hi + 1e-12 for a, c, lo, hi in rows):
-            cost = du @ H @ du + 2 * f @ du
-            if cost < best_cost - 1e-15:
-                best, best_cost = du, cost
-    return best
-
-
-def _linear_rows_of_state(model, p0, dx0, N, k, index):
-    """(a, c) with dx_k[index] = a . du + c."""
-    c = _states_along(model, p0, dx0, np.zeros(N))[k][index]
-    a = np.array([_states_along(model, p0, dx0, e)[k][index] - c for e in np.eye(N)])
-    return a, c
-
-
-@pytest.mark.parametrize("prestabilised", [True, False])
-def test_condensed_qp_moves_are_the_constrained_optimum(prestabilised, monkeypatch):
-    """The QP (bounds on the moves; the soft envelope binding, or not) against an exact active-set search on
-    the uncondensed horizon cost, for a scalar periodic plant with b alternating 1, 0.5, from both start phases.
-    The iteration budget is raised so that OSQP converges: the optimum is what is checked here."""
-    pytest.importorskip("osqp")
-    from baselines import _mpc_qp
-    from baselines._periodic_lq import periodic_gains, periodic_riccati
-
-    monkeypatch.setattr(_mpc_qp, "ITERATION_BUDGET", 5000)
-    model = _scalar_model(a=1.05, b=(1.0, 0.5))
-    Q, r, N, limit = np.eye(1), 0.5, 3, 0.4
-    P = periodic_riccati(model, Q, r)
-    K = periodic_gains(model, P, r)
-    # (start phase, dx0, orbit moves, orbit state at k = N, envelope, does the envelope bind)
-    for p0, dx0, u_orbit, x_end, e_max, binds in ((0, 1.0, [0.1, -0.1, 0.0], 0.2, 0.25, True),
-                                                   (1, -0.6, [0.0, 0.05, 0.1], -0.3, 5.0, False)):
-        qp = _mpc_qp.CondensedQP(model, P, K, Q, r, N, limit, None, np.array([e_max]), N, 1e-10, prestabilised=prestabilised)
-        x_orbit = np.zeros((N + 1, 1))
-        x_orbit[N, 0] = x_end
-        rows = [(e, u_orbit[k], -limit, limit) for k, e in enumerate(np.eye(N))]  # |u_orbit + du| <= limit
-        a, c = _linear_rows_of_state(model, p0, [dx0], N, N, 0)
-        rows.append((a / e_max, (c + x_end) / e_max, -1.0, 1.0))  # |x_orbit + dx| <= e_max at k = N
-        expected = _brute_force_qp(model, Q, r, P[(p0 + N) % 2], p0, [dx0], rows)
-        du, ok = qp.solve(p0, np.array([dx0]), x_orbit, np.array(u_orbit), None)
-        assert ok
-        np.testing.assert_allclose(du, expected, atol=1e-6)
-        assert np.max(np.abs(np.array(u_orbit) + du)) == pytest.approx(limit, abs=1e-6)  # a move bound binds
-        assert (abs(a @ du + c + x_end) == pytest.approx(e_max, abs=1e-6)) == binds
-        # warm-started from its own answer, the same point gives the same moves; the warm starts' shapes
-        again, ok = qp.solve(p0, np.array([dx0]), x_orbit, np.array(u_orbit), (qp.last_v.copy(), qp.last_y.copy()))
-        np.testing.assert_allclose(again, expected, atol=1e-6)
-        for warm in (qp.shifted_warm_start(), qp.free_warm_start(du)):
-            assert warm[0].shape == (N + 1,) and warm[1].shape == (qp.n_rows,)
-
-
-def test_condensed_qp_warm_starts_by_hand():
-    pytest.importorskip("osqp")
-    from baselines._mpc_qp import SLACK_LINEAR, CondensedQP
-    from baselines._periodic_lq import periodic_gains, periodic_riccati
-
-    model = _scalar_model()
-    P = periodic_riccati(model, np.eye(1), 1.0)
-    K = periodic_gains(model, P, 1.0)
-    for prestabilised in (True, False):
-        qp = CondensedQP(model, P, K, np.eye(1), 1.0, 3, 0.5, None, np.array([1.0]), 3, 1e-8, prestabilised=prestabilised)
-        x, y = qp.free_warm_start(np.array([0.1, 0.2, 0.3]))
-        # prestabilised moves: v = 0 is the free optimum; plain: the free moves; the slack 0; only the slack row's dual set
-        np.testing.assert_array_equal(x, [0.0, 0.0, 0.0, 0.0] if prestabilised else [0.1, 0.2, 0.3, 0.0])
-        np.testing.assert_array_equal(y, [0.0] * (qp.n_rows - 1) + [-SLACK_LINEAR])
-    qp.last_v = np.array([1.0, 2.0, 3.0, 9.0])
-    qp.last_y = np.arange(qp.n_rows, dtype=float)
-    x, y = qp.shifted_warm_start()
-    np.testing.assert_array_equal(x, [2.0, 3.0, 0.0, 9.0])  # moves shift one step on, the new last move 0, the slack kept
-    # the 3 move rows shift (the last keeps its own), the envelope and slack rows keep theirs
-    np.testing.assert_array_equal(y, [1.0, 2.0, 2.0] + list(range(3, qp.n_rows)))
-
-
-def test_condensed_qp_with_an_angle_limit_is_the_constrained_optimum():
-    """The rate-augmented plant ([x; beta], input dbeta) with |beta_k| <= angle_limit on the angle rows."""
-    pytest.importorskip("osqp")
-    from baselines._mpc_qp import CondensedQP
-    from baselines._periodic_lq import periodic_gains, periodic_riccati, rate_augmented
-
-    model = rate_augmented(_scalar_model(a=1.05, b=(1.0, 0.5)))
-    Q, r, N = np.diag([1.0, 0.0]), 0.5, 3
-    P = periodic_riccati(model, Q, r)
-    K = periodic_gains(model, P, r)
-    rate, angle = 0.5, 0.35
-    qp = CondensedQP(model, P, K, Q, r, N, rate, angle, np.array([50.0]), N, 1e-10)
-    x_orbit = np.zeros((N + 1, 2))
-    x_orbit[1:, 1] = 0.05  # the orbit's own angle along the horizon
-    _check_the_angle_limit_binds(qp, model, Q, r, P, np.array([1.0, 0.1]), x_orbit, rate, angle)
-
-
-def _check_the_angle_limit_binds(qp, model, Q, r, P, dx0, x_orbit, rate, angle):
-    """qp.solve from phase 1 equals the brute-force optimum with |dbeta| <= rate and |beta| <= angle on
-    the angle rows (the last state, offset by the orbit's angle x_orbit[1, -1]), and the angle limit binds."""
-    N, p0, index, offset = len(x_orbit) - 1, 1, x_orbit.shape[1] - 1, x_orbit[1, -1]
-    rows = [(e, 0.0, -rate, rate) for e in np.eye(N)]
-    for k in range(1, N + 1):
-        a, c = _linear_rows_of_state(model, p0, dx0, N, k, index)
-        rows.append((a, c + offset, -angle, angle))
-    expected = _brute_force_qp(model, Q, r, P[(p0 + N) % len(P)], p0, dx0, rows)
-    du, ok = qp.solve(p0, dx0, x_orbit, np.zeros(N), None)
-    assert ok
-    np.testing.assert_allclose(du, expected, atol=1e-6)
-    angles = _states_along(model, p0, dx0, du)[1:, index] + offset
-    assert np.max(np.abs(angles)) == pytest.approx(angle, abs=1e-6)  # the angle limit binds
-
-
-@pytest.mark.parametrize("prestabilised", [True, False])
-def test_condensed_qp_trades_the_moves_off_against_a_binding_envelope(prestabilised, monkeypatch, capfd):
-    """Only the soft envelope binds (the move bounds are far away), on a plant with three phases (b = 1, 0.5, 0.8)
-    and a 2-step horizon: the optimum then depends on every move's weight and on the cost-to-go at phase p0 + 2."""
-    pytest.importorskip("osqp")
-    from baselines import _mpc_qp
-    from baselines._periodic_lq import periodic_gains, periodic_riccati
-
-    monkeypatch.setattr(_mpc_qp, "ITERATION_BUDGET", 5000)
-    model = _scalar_model(steps=3, a=1.05, b=(1.0, 0.5, 0.8), d=(0.0, 0.0, 0.0))
-    Q, r, N, limit = np.eye(1), 0.5, 2, 10.0
-    P = periodic_riccati(model, Q, r)
-    K = periodic_gains(model, P, r)
-    for p0, dx0, x_end in ((1, 1.0, 0.2), (2, -0.8, -0.1)):
-        x_orbit = np.zeros((N + 1, 1))
-        x_orbit[N, 0] = x_end
-        rows = [(e, 0.0, -limit, limit) for e in np.eye(N)]
-        a, c = _linear_rows_of_state(model, p0, [dx0], N, N, 0)
-        free = _brute_force_qp(model, Q, r, P[(p0 + N) % 3], p0, [dx0], rows)
-        e_max = 0.5 * abs(a @ free + c + x_end)  # half the unconstrained optimum's excursion: the envelope binds
-        rows.append((a / e_max, (c + x_end) / e_max, -1.0, 1.0))
-        expected = _brute_force_qp(model, Q, r, P[(p0 + N) % 3], p0, [dx0], rows)
-        qp = _mpc_qp.CondensedQP(model, P, K, Q, r, N, limit, None, np.array([e_max]), N, 1e-10, prestabilised=prestabilised)
-        qp.set_up(p0, envelope=True)  # both of the phase's solvers, before the step
-        assert set(qp.solvers) == {(p0, True), (p0, False)}
-        du, ok = qp.solve(p0, np.array([dx0]), x_orbit, np.zeros(N), None)
-        assert ok and abs(a @ du + c + x_end) == pytest.approx(e_max, abs=1e-7)
-        np.testing.assert_allclose(du, expected, atol=1e-7)
-    assert capfd.readouterr().out == ""  # OSQP set up quiet
-
-
-def test_condensed_qp_cut_short_by_the_iteration_budget_returns_its_last_iterate():
-    """The binding-envelope case of the first QP test takes about 270 ADMM iterations; within the default
-    budget of 150 the solve stops early, is reported not ok, and its moves are close to the optimum."""
-    pytest.importorskip("osqp")
-    from baselines._mpc_qp import CondensedQP
-    from baselines._periodic_lq import periodic_gains, periodic_riccati
-
-    model = _scalar_model(a=1.05, b=(1.0, 0.5))
-    Q, r, N = np.eye(1), 0.5, 3
-    P = periodic_riccati(model, Q, r)
-    qp = CondensedQP(model, P, periodic_gains(model, P, r), Q, r, N, 0.4, None, np.array([0.25]), N, 1e-10)
-    x_orbit = np.zeros((N + 1, 1))
-    x_orbit[N, 0] = 0.2
-    du, ok = qp.solve(0, np.array([1.0]), x_orbit, np.array([0.1, -0.1, 0.0]), None)
-    assert not ok and qp.last_info[0] == "maximum iterations reached" and qp.last_info[1] == 150
-    np.testing.assert_allclose(du, [-0.5, -0.3, -0.398875], atol=1e-3)
-
-
 # ----- run 5: stepping.vector_step in plain Python (the compiled kernel's source; with the JIT off nothing else runs it) -----
 _RUN5_FEATURES = {  # every realism feature on, drawn per episode (as tests/test_vector.py's ALL_FEATURES)
     "actuator_delay_steps": 3, "actuator_rate_limit": 4.0, "actuator_time_constant": 0.05, "sensor_bias_std": 0.01,
@@ -2184,7 +1976,6 @@ def test_python_vector_step_equals_batch_step_edges(env_id, n, kwargs, steps):
         assert len(currents) == steps  # a new current every step
     elif "disturbance" in kwargs:
         assert currents == {0.05}  # constant
-
 
 
 # ----- run 5: disturbances' validation -----
