@@ -696,3 +696,25 @@ def test_the_vector_env_warns_for_its_largest_target():
         env = BAUVDiveVectorEnv(num_envs=3, target_range=(-10.0, 10.0))
         messages = _warnings_of(lambda env=env, seed=seed: env.reset(seed=seed))
         assert len(messages) == 1 and messages[0].startswith(f"the filter reference to {named} m asks for a depth rate")
+
+
+# ----- bad actions, seeds and options are refused -----
+@pytest.mark.parametrize("action", [0.1, np.zeros((4, 2)), np.zeros(3), np.array(["a"] * 8), np.zeros(8, dtype=complex), np.zeros(8, dtype=bool)])
+def test_vector_actions_must_be_one_real_angle_per_env(action):
+    env = gym.make_vec("BAUVDive-v0", num_envs=8)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="actions"):
+        env.step(action)
+
+
+@pytest.mark.parametrize("seed", [1.5, "3", [0, 1], -1, True, [0, "1", 2]])
+def test_vector_seeds_must_be_integers(seed):
+    env = gym.make_vec("BAUVDive-v0", num_envs=3)
+    with pytest.raises(ValueError, match="seed"):
+        env.reset(seed=seed)
+
+
+def test_vector_options_must_be_a_dict():
+    env = gym.make_vec("BAUVDive-v0", num_envs=3)
+    with pytest.raises(ValueError, match="options"):
+        env.reset(seed=0, options="target")
