@@ -194,3 +194,19 @@ def test_servo_defaults_are_the_documented_weights():
     yaw = make_controller("servo", gym.make("BAUVYaw-v0", observation="state"))
     assert (dive.k, dive.r, dive.q_plant, dive.q_internal, dive.b) == (2, 1e-4, 1.0, 2e3, 0.5)
     assert (yaw.k, yaw.r, yaw.q_plant, yaw.q_internal, yaw.b) == (2, 1e-3, 1.0, 1e5, 0.5)
+
+
+# ----- design arguments it cannot design with are refused with a ValueError that says why -----
+SHORT = {"episode_duration": 0.25}  # the refusals come first; a silent run must still end quickly
+
+
+def _env(env_id="BAUVDive-v0", **kwargs):
+    return gym.make(env_id, **{"observation": "state", **SHORT, **kwargs})
+
+
+@pytest.mark.parametrize("design, name", [({"k": math.nan}, "k=nan"), ({"k": math.inf}, "k=inf"),
+                                          ({"q_internal": 1e300}, "q_internal=1e\\+300"),
+                                          ({"r": math.nan}, "r=nan")])
+def test_servo_design_arguments_it_cannot_design_with_are_refused(design, name):
+    with pytest.raises(ValueError, match=name + " is not valid"):
+        make_controller("servo", _env(), **design)
