@@ -67,7 +67,7 @@ speed: $(STAMP)
 	$(PY) -m benchmarks.speed --out results/speed.json
 
 # Not part of `make test`: mutmut 3 in a scratch copy (build/mutation), one core, niced; docs/testing.md.
-# Narrow it: make mutation MUTATION_ARGS="--module bauv_gym/fins.py --tests tests/test_oracle_physics.py"
+# Narrow it: make mutation MUTATION_ARGS="--module bauv_gym/fins.py --tests tests/test_fins.py"
 MUTATION_STAMP := $(VENV)/.mutation-installed
 $(MUTATION_STAMP): $(STAMP)
 	$(PY) -m pip install -e ".[mutation]"

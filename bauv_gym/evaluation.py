@@ -7,7 +7,7 @@ reproduce). Two drivers give the same `Trajectory`: `run_episode` (a single env;
 `baselines.Controller`); the metrics below take either (tests/test_batched_evaluation.py).
 
 Per-episode metrics: `episode_metrics` (tracking, settling, overshoot, effort; semantics pinned by
-tests/test_oracle_metrics.py) and `effort_metrics` (what the fin actually does: RMS bias angle and
+tests/test_evaluation.py) and `effort_metrics` (what the fin actually does: RMS bias angle and
 its rate, the swing within a fin period, the 5th/95th percentiles). Over episodes: `summarize`
 (mean and median with 95 % bootstrap CIs), `cvar_worst` and `wilson_interval` (failure rates).
 """

@@ -1,7 +1,7 @@
 """Mutation testing (mutmut 3) in a scratch copy of the tree, never in the checkout.
 
     python tests/mutation.py                                   # the [tool.mutmut] set in pyproject.toml
-    python tests/mutation.py --module bauv_gym/evaluation.py --tests tests/test_oracle_metrics.py
+    python tests/mutation.py --module bauv_gym/evaluation.py --tests tests/test_evaluation.py
 
 mutmut 3 writes its mutants into ``mutants/`` under the directory it runs in; this script copies the
 files git knows about (tracked, and untracked but not ignored) into ``--dir``, narrows that copy's

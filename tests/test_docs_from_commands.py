@@ -60,7 +60,7 @@ def _cells(row: str) -> list[str]:
 
 @pytest.fixture
 def numpy_kernels(monkeypatch):
-    """The numpy step functions (as tests/test_oracle_vector.py): a 3 s run needs no numba compile."""
+    """The numpy step functions (as tests/conftest.py's numpy_kernels fixture): a 3 s run needs no numba compile."""
     from bauv_gym import envs
 
     use_kernels = envs.BAUVEnv._use_kernels

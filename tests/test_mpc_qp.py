@@ -231,7 +231,7 @@ def _qp(prestabilised=True, envelope=5.0, eps=1e-6, horizon=3, every=3, model=No
                        prestabilised=prestabilised)
 
 
-# the first QP test's case (tests/test_mutation_kills.py): from dx0 = 1 at phase 0 the moves -0.5, -0.3 hit the bound 0.4
+# the first QP test's case (above): from dx0 = 1 at phase 0 the moves -0.5, -0.3 hit the bound 0.4
 X_ORBIT = np.array([[0.0], [0.0], [0.0], [0.2]])
 U_ORBIT = np.array([0.1, -0.1, 0.0])
 

@@ -58,7 +58,7 @@ def test_documented_scales_of_both_envs():
 @pytest.mark.parametrize("env_id, out, e_s", [("BAUVDive-v0", 2, 0.5), ("BAUVYaw-v0", 2, 0.05)])
 def test_one_env_step_reward(env_id, out, e_s):
     """First step from x(0) = 0: the reward from the state the env reached, the G_c reference
-    at T_c (independent closed form in test_oracle_physics) and the applied beta."""
+    at T_c (independent closed form in tests/helpers.py) and the applied beta."""
     from helpers import g_c_step_closed_form
 
     env = gym.make(env_id)
