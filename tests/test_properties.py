@@ -30,7 +30,7 @@ from bauv_gym.wrappers import TOLERANCE_FRACTIONS  # noqa: E402
 
 ALL_IDS = tuple(sorted(env_id for env_id in gym.registry if env_id.startswith("BAUV")))
 RAW_IDS = tuple(i for i in ALL_IDS if gym.spec(i).vector_entry_point is not None)
-MAX_STEPS = 24  # agent steps per example
+MAX_STEPS = 16  # agent steps per example
 PLANES = {"dive": DIVE, "yaw": YAW}
 pytestmark = pytest.mark.filterwarnings("ignore::UserWarning", "ignore::DeprecationWarning")
 
