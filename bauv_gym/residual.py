@@ -179,7 +179,7 @@ def residual_defaults(plane: str, base_design: Any = None, base_factory: Callabl
 def split_residual_kwargs(plane: str, kwargs: dict[str, Any]) -> tuple[ResidualConfig, dict[str, Any]]:
     """(residual settings, raw env kwargs) from the keyword arguments of a residual id."""
     fields = set(ResidualConfig.__dataclass_fields__)
-    _, env_kwargs = split_kwargs(plane, {k: v for k, v in kwargs.items() if k not in fields})
+    _, env_kwargs = split_kwargs(plane, {k: v for k, v in kwargs.items() if k not in fields}, extra=fields)
     return replace(residual_defaults(plane), **{k: v for k, v in kwargs.items() if k in fields}), env_kwargs
 
 

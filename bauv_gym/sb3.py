@@ -275,7 +275,7 @@ class BAUVVecEnv(VecEnv):
             value = getattr(self, attr_name)
         else:
             value = getattr(self.vector_env.template, attr_name)
-        return [value for _ in self._get_indices(indices)]
+        return [value for _ in indices]
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         raise AttributeError("BAUVVecEnv: the vehicles share one configuration; make a new BAUVVecEnv instead of set_attr")
