@@ -15,7 +15,7 @@ The model is `algorithm_class(algo)("MlpPolicy", venv, seed=seed)`: nothing but 
 Training runs on the native SB3 VecEnv (bauv_gym.sb3.make_vec_env); evaluation on the raw env of
 `gym.make(env_id, fin_uncertainty=0)` with seeds from --eval-seed, deterministic actions, through
 the benchmark's evaluator (`bauv_gym.evaluation.run_episode` / `episode_metrics`: "reached 5 %",
-"failed", steady RMS over the last 20 s), the RL view replayed by `agents.sb3_policy.SB3Policy`.
+"failed", steady RMS over the last 20 s), the RL view replayed by `agents.load_policy`.
 """
 
 from __future__ import annotations
@@ -38,13 +38,14 @@ def evaluate(model_path: str, algo: str, env_id: str, episodes: int, seed: int, 
              **env_kwargs) -> tuple[list[dict], int]:
     """(the benchmark's metrics (bauv_gym.evaluation) of `episodes` episodes of the saved model on the
     raw env under `env_id` with the kwargs it was trained with (`trained_kwargs`) and `env_kwargs`,
-    seeds seed, seed + 1, ...; the model's training steps); the RL view replayed by agents.sb3_policy."""
+    seeds seed, seed + 1, ...; the model's training steps); the RL view replayed by agents.load_policy."""
     from bauv_gym.evaluation import episode_metrics, run_episode
 
-    from .sb3_policy import SB3Policy, TrainedEnv, make_eval_env
+    from .loader import TrainedEnv, load_policy, make_eval_env
 
-    env, config = make_eval_env(TrainedEnv(env_id, dict(trained_kwargs or {})), **env_kwargs)
-    policy = SB3Policy(env, model_path=model_path, config=config, algo=algo)
+    trained = TrainedEnv(env_id, dict(trained_kwargs or {}), algo)
+    env, _ = make_eval_env(trained, **env_kwargs)
+    policy = load_policy(model_path, env, record=trained, actor="sb3")  # model.predict, as its acceptance numbers were scored
     rows = []
     for i in range(episodes):
         traj = run_episode(env, policy, seed=seed + i)
@@ -78,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
     import bauv_gym  # noqa: F401
     from bauv_gym.sb3 import make_vec_env
 
-    from .sb3_policy import algorithm_class
+    from .loader import algorithm_class
 
     torch.set_num_threads(1)
     with tempfile.TemporaryDirectory() as scratch:

@@ -8,7 +8,7 @@
 The env id: a model of agents.train from its train.json, of RL Zoo from `<run>/<env_id>/args.yml`
 (with the run's env kwargs and observation statistics), of agents.tune from its trial.json, else
 --env-id (which must agree with a record if there is one). The algorithm is read from the zip
-(--algo to say it). Episodes run on the raw env under that id (agents/sb3_policy.py applies the RL
+(--algo to say it). Episodes run on the raw env under that id (agents.load_policy replays the RL
 view the model was trained with), seeds --seed, --seed + 1, ...; every metric is the raw env's,
 as in benchmarks.compare.
 """
@@ -29,8 +29,8 @@ def main(argv: list[str] | None = None) -> int:
     from . import cli
     from bauv_gym.evaluation import episode_metrics, run_episode
 
-    from .policy import PPOPolicy
-    from .sb3_policy import ALGORITHMS, SB3Policy, make_eval_env, trained_env
+    from . import loader
+    from .loader import ALGORITHMS, make_eval_env, trained_env
 
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("model_path", help="an SB3 model zip (agents.train, RL Zoo, agents.tune, or any with --env-id)")
@@ -49,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
     given = {"fin_frequency": args.fin_frequency, "fin_uncertainty": args.fin_uncertainty}
     overrides = {k: v for k, v in given.items() if v is not None}  # the rest: as the model's run recorded them
     settings = os.path.join(os.path.dirname(args.model_path), "train.json")
-    if os.path.isfile(settings):  # agents.train's model: its own agent view (agents/policy.py)
+    if os.path.isfile(settings):  # agents.train's model: its own agent view, run by the float64 actor
         try:
             with open(settings) as fh:
                 env_id = json.load(fh)["args"]["env_id"]
@@ -58,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.env_id is not None and args.env_id != env_id:
             parser.error(f"--env-id {args.env_id!r} differs from {env_id!r}, which {settings!r} records")
         env = gym.make(env_id, observation="state", **overrides)
-        policy = PPOPolicy(env, model_path=args.model_path)
+        policy = loader.load_policy(args.model_path, env, actor="numpy")
     else:
         try:
             trained = trained_env(args.model_path, args.env_id)
@@ -71,9 +71,9 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"--env-id {trained.env_id!r} is not registered; BAUV ids: "
                          f"{sorted(k for k in gym.registry if k.startswith('BAUV'))}")
         try:
-            env, config = make_eval_env(trained, **overrides)
-            policy = SB3Policy(env, model_path=args.model_path, config=config, algo=args.algo or trained.algo,
-                               vecnormalize=trained.vecnormalize, n_stack=trained.n_stack)
+            env, _ = make_eval_env(trained, **overrides)
+            # model.predict: the numbers agents.trial's evaluation.json records
+            policy = loader.load_policy(args.model_path, env, record=trained, algo=args.algo, actor="sb3")
         except ValueError as err:
             parser.error(str(err))
     base = env.unwrapped

@@ -13,7 +13,7 @@ agents.trial trains on:
   nominal share within each.
 - `n_stack` > 1: SB3's ``VecFrameStack`` over the last `n_stack` agent-step observations (oldest
   first, zeros before the episode's first), for the noisy, delayed output. `FrameStack` replays it
-  at evaluation (agents.sb3_policy.SB3Policy, agents.seeds.RLViewPolicy).
+  at evaluation (agents.load_policy).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""A multi-seed agent in benchmarks.compare: every training seed's model as a batched controller,
+"""A multi-seed agent in benchmarks.compare: every training seed's model (each run by agents.load_policy),
 and the seeds' scores summarised by their interquartile mean with rliable's CI (agents.aggregate).
 
 A multi-seed agent is the folder an agents.tune recipe installs (`agents/recipes/*-rl.json`,
@@ -14,14 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from baselines.base import Controller
-
 from .aggregate import METRICS, iqm_interval, median_seed
-from .sb3_policy import ViewReplay, residual_design
-from .policy import NumpyActor
 from .trial import episode_summary
-
-_LOADED: dict[str, tuple] = {}  # model path -> (actor, RL view settings, trained plane); one load per process
 
 
 def seed_zips(root: str) -> dict[int, str]:
@@ -47,70 +41,6 @@ def shipped_seed(folder: str) -> int:
     """The training seed of the folder's own model (the median seed agents.recipe ships)."""
     with open(os.path.join(folder, "trial.json")) as fh:
         return int(json.load(fh)["spec"]["seed"])
-
-
-class RLViewPolicy(Controller):
-    """A PPO / A2C MlpPolicy model trained on an RL id (an agents.tune trial, whose `trial.json` names
-    the id), run on the raw env through the RL view it was trained with, as agents.sb3_policy.SB3Policy
-    does (the error integral after every control step, the features, one action every `repeat`
-    steps, the bias angle), but vectorised over a batch of episodes and with the float64 actor of
-    agents.policy (NumpyActor): an episode gets the same actions alone or in a batch
-    (tests/test_compare_seeds.py checks it against SB3Policy)."""
-
-    name = "ppo-rl"
-    planes = ("dive", "yaw")
-    observation_mode = "state"
-    observes = "the RL view of bauv_gym.wrappers (error, its integral, plant state, reference, fin phase)"
-    vectorised = True
-
-    def __init__(self, env, model_path: str):
-        self._env = env  # a residual view's base controller is designed on it (in _design)
-        super().__init__(env, model_path=model_path)
-
-    def _design(self, model_path: str) -> None:
-        from bauv_gym.wrappers import feature_size, feature_spec
-
-        if model_path not in _LOADED:
-            _LOADED[model_path] = _load(model_path)
-        self.actor, self.config, trained_plane, self.n_stack = _LOADED[model_path]
-        if trained_plane != self.plane:
-            raise ValueError(f"model_path={model_path!r} was trained on the {trained_plane} plane; this env is {self.plane}")
-        self.spec = feature_spec(self.plane, self.config)
-        if self.config.applied_scale is not None and self.layout.applied_bias_angle is None:
-            raise ValueError(f"{model_path!r} observes the actuator's applied angle (a realistic RL id); this env has an "
-                             "ideal actuator and does not observe it")
-        expected = self.actor.layers[0][0].shape[0]
-        size = feature_size(self.spec, self.config.applied_scale) + bool(getattr(self.config, "observe_base", False))
-        if size * self.n_stack != expected:
-            raise ValueError(f"{model_path!r} expects {expected} features; its RL view gives {size} x {self.n_stack} frames")
-        self.model_path = model_path
-        self._residual = residual_design(self._env, self.config)  # residual ids: the view's base controller
-
-    def _reset(self) -> None:
-        self._replay = ViewReplay(self.config, self.spec, self.control_period, self.n_stack, self._residual, self.batch_shape)
-
-    def _act(self, obs: np.ndarray):
-        """obs (obs_dim,), or (obs_dim, n) in a batch -> bias angle(s) (rad)."""
-        # float32, as the wrapper sees the raw env's observation; (n, obs_dim)
-        beta = self._replay.step(np.asarray(obs, dtype=np.float32).T, self.actor)
-        return beta if self.batch_shape else float(beta)
-
-
-def _load(model_path: str) -> tuple:
-    from .sb3_policy import algorithm_class, algorithm_of, make_eval_env, trained_env
-
-    if not os.path.isfile(model_path):
-        raise ValueError(f"model_path={model_path!r} does not exist")
-    trained = trained_env(model_path)
-    if trained is None:
-        raise ValueError(f"{model_path!r}: no trial.json beside it names the RL id it was trained on")
-    raw, config = make_eval_env(trained)
-    if config is None:
-        raise ValueError(f"{model_path!r} was trained on {trained.env_id!r}, a raw id; RLViewPolicy runs RL-id models")
-    model = algorithm_class(trained.algo or algorithm_of(model_path)).load(model_path, device="cpu")
-    plane = raw.spec_plane.name
-    raw.close()
-    return NumpyActor.of(model), config, plane, trained.n_stack
 
 
 def over_seeds(episodes_by_seed: dict[int, list[dict[str, Any]]], reps: int = 2000) -> dict[str, Any]:

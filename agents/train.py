@@ -45,7 +45,7 @@ class Args:
     n_envs: int = 2
     subproc: bool = True  # SubprocVecEnv (one process per env) instead of DummyVecEnv
     out: str = "agents/models/dive"
-    # agent view (agents/features.py, agents/wrappers.py)
+    # agent view (agents/wrappers.py; replayed at evaluation by agents.load_policy)
     repeat: int = 4  # env steps per agent step: 32 Hz decisions at the default 8 Hz fin rate
     bias_limit: float = 0.35  # rad, |beta| the agent can command
     reward_scale: float = 0.1

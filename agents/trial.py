@@ -4,7 +4,7 @@
 Ray too. It trains stock SB3 (`spec.hyperparams` override the algorithm's defaults) on the native
 vector env (`bauv_gym.sb3.make_vec_env`, vehicle i seeded `seed + i`; with `nominal_share` and
 `n_stack`, agents.realistic's mix of nominal and realistic vehicles and frame stack), then scores the model with
-the benchmark's evaluator on the raw env under the id (`agents.sb3_policy.SB3Policy`), on the
+the benchmark's evaluator on the raw env under the id (`agents.load_policy`, model.predict), on the
 validation seeds `eval_seed, eval_seed + 1, ...` (500-519 by default: disjoint from every
 benchmark track, agents/tracks.py). It writes into `folder`:
 
@@ -33,7 +33,7 @@ from . import atomic
 @dataclass(frozen=True)
 class TrialSpec:
     env_id: str = "BAUVDiveRL-v0"
-    algo: str = "ppo"  # agents.sb3_policy.ALGORITHMS
+    algo: str = "ppo"  # agents.loader.ALGORITHMS
     seed: int = 0
     total_timesteps: int = 200_000
     n_envs: int = 4
@@ -49,7 +49,7 @@ class TrialSpec:
     init_model: str | None = None
     fin_frequencies: tuple[float, ...] = ()  # training vehicles split equally over these (agents.realistic); (): the env's
     # SB3's VecNormalize on rewards only (gamma: the model's), as agents.train; the statistics are saved beside the
-    # model (vecnormalize.pkl). Observations are not normalised, so evaluation (SB3Policy, RLViewPolicy) needs no statistics.
+    # model (vecnormalize.pkl). Observations are not normalised, so evaluation (agents.load_policy) needs no statistics.
     # A continued trial (init_model) starts fresh statistics, as agents.train --init-model does: a stage may change the reward.
     normalize_reward: bool = False
 
@@ -62,7 +62,7 @@ def check_spec(spec: TrialSpec) -> None:
 
     import bauv_gym  # noqa: F401
 
-    from .sb3_policy import algorithm_class
+    from .loader import algorithm_class
 
     if spec.env_id not in gym.registry or not spec.env_id.startswith("BAUV"):
         raise ValueError(f"env_id={spec.env_id!r} is not a BAUV id; choose one of {sorted(k for k in gym.registry if k.startswith('BAUV'))}")
@@ -129,11 +129,12 @@ def evaluate_model(model_path: str, spec: TrialSpec) -> dict[str, Any]:
     """Per-episode metrics of the saved model on the raw env under `spec.env_id`, and their summary."""
     from bauv_gym.evaluation import episode_metrics, run_episode
 
-    from .sb3_policy import SB3Policy, TrainedEnv, make_eval_env
+    from .loader import TrainedEnv, load_policy, make_eval_env
 
     overrides = {} if spec.eval_fin_uncertainty is None else {"fin_uncertainty": spec.eval_fin_uncertainty}
-    env, config = make_eval_env(TrainedEnv(spec.env_id, dict(spec.env_kwargs)), **overrides)
-    policy = SB3Policy(env, model_path=model_path, config=config, algo=spec.algo, n_stack=spec.n_stack)
+    trained = TrainedEnv(spec.env_id, dict(spec.env_kwargs), spec.algo, n_stack=spec.n_stack)
+    env, _ = make_eval_env(trained, **overrides)
+    policy = load_policy(model_path, env, record=trained, actor="sb3")
     seeds = [spec.eval_seed + i for i in range(spec.eval_episodes)]
     rows = []
     for seed in seeds:
@@ -161,7 +162,7 @@ def run_trial(spec: TrialSpec, folder: str) -> dict[str, Any]:
     import torch
 
     from .realistic import training_env
-    from .sb3_policy import algorithm_class, policy_name
+    from .loader import algorithm_class, policy_name
 
     check_spec(spec)
     os.makedirs(folder, exist_ok=True)

@@ -29,7 +29,7 @@ from typing import Any
 
 from . import cli
 
-from .sb3_policy import ALGORITHMS
+from .loader import ALGORITHMS
 from .trial import TrialSpec, check_spec, init_model_path
 
 

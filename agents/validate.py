@@ -4,7 +4,7 @@
         --agent ppo-rl=agents/models/dive-rl/seeds --classical "servo k=2 tuned" --episodes 40 --json out.json
 
 Every `--agent NAME=FOLDER` is a multi-seed agent: each `seed<k>/model.zip` under FOLDER (an
-agents.tune settings folder, or a shipped model's `seeds/`) runs as agents.seeds.RLViewPolicy.
+agents.tune settings folder, or a shipped model's `seeds/`) runs as agents.load_policy runs it (the float64 actor).
 Every `--classical LABEL` is a row of the comparison's policy table (agents.policy_table: its
 tuned design for the track, as benchmarks.compare runs it). All of them run the same episodes:
 seeds `VALIDATION_SEED + START + i` of agents.splits (fin 6 Hz for even i, 8 Hz for odd, set point, fin scale and every realism draw
@@ -73,7 +73,8 @@ def bootstrap_mean(values, reps: int = 2000, seed: int = 0) -> tuple[float, floa
 
 def validate(plane: str, agents: dict[str, str], classical: list[str], episodes: int, start: int = START) -> dict[str, Any]:
     from . import splits
-    from .seeds import RLViewPolicy, over_seeds
+    from .loader import load_policy
+    from .seeds import over_seeds
     from .trial import episode_summary
 
     splits.check_disjoint()
@@ -86,12 +87,12 @@ def validate(plane: str, agents: dict[str, str], classical: list[str], episodes:
         for name, folder in agents.items():
             for k, path in seed_folders(folder).items():
                 names.append((name, k))
-                makers.append(lambda env, path=path: RLViewPolicy(env, model_path=path))
+                makers.append(lambda env, path=path: load_policy(path, env))
         rows = splits.evaluate_many(makers, env_id, seeds, splits.VALIDATION_SEED, kwargs, "state")
         by_agent: dict[str, dict[int, list]] = {}
         for (name, k), r in zip(names, rows):
             if r is None:  # a model that observes the applied angle, on the nominal env's ideal actuator
-                results[name] = {"kind": "agent", "folder": agents[name], "not_run": "RLViewPolicy refused this env"}
+                results[name] = {"kind": "agent", "folder": agents[name], "not_run": "agents.load_policy refused this env"}
                 continue
             by_agent.setdefault(name, {})[k] = r
         for name, episodes_by_seed in by_agent.items():

@@ -65,12 +65,13 @@ def make_policy(spec: PolicySpec, env, case: tracks.Case, models_dir: str):
     key = (spec, case.env_id, case.fin_frequency, case.env_kwargs, TUNED_FOR[case.track] if spec.tuned_row else None)
     if key not in _POLICY_CACHE:
         if spec.controller in SEED_AGENTS:
-            from agents.seeds import RLViewPolicy, seed_models
+            from agents import load_policy
+            from agents.seeds import seed_models
 
             models = seed_models(os.path.join(models_dir, SEED_AGENTS[spec.controller][case.env_id]))
             if spec.train_seed not in models:
                 raise ValueError(f"training seed {spec.train_seed} is not among {sorted(models)}")
-            _POLICY_CACHE[key] = RLViewPolicy(env, model_path=models[spec.train_seed])
+            _POLICY_CACHE[key] = load_policy(models[spec.train_seed], env)
         else:
             from baselines import make_controller
 

@@ -69,9 +69,9 @@ def policies(plane: str) -> dict:
 
 
 def _ppo(env, plane: str):
-    from agents.seeds import RLViewPolicy  # the shipped (median) seed of benchmarks.compare's `ppo` row, as it runs it
+    from agents import load_policy  # the shipped (median) seed of benchmarks.compare's `ppo` row, as it runs it
 
-    return RLViewPolicy(env, model_path=MODELS[plane])
+    return load_policy(MODELS[plane], env)
 
 
 def sweep(plane: str, kwarg: str, levels: tuple, makers: dict, seeds: list[int], episode_duration: float = 60.0) -> dict:

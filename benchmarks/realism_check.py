@@ -78,9 +78,9 @@ def ablation_parts(plane: str) -> dict[str, dict]:
 def _policy(label: str, env, models_dir: str):
     name, design, _ = POLICIES[label]
     if name == "ppo":
-        from agents.seeds import RLViewPolicy  # the shipped (median) seed of benchmarks.compare's `ppo` row
+        from agents import load_policy  # the shipped (median) seed of benchmarks.compare's `ppo` row
 
-        return RLViewPolicy(env, model_path=os.path.join(models_dir, env.unwrapped.spec_plane.name, "model.zip"))
+        return load_policy(os.path.join(models_dir, env.unwrapped.spec_plane.name, "model.zip"), env)
     from baselines import make_controller
 
     return make_controller(name, env, **design)

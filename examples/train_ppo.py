@@ -1,6 +1,6 @@
 """Train stock PPO on BAUVDiveRL-v0 for about a minute, then score it on the raw env with the project's evaluator.
 
-Needs the `rl` extra. The model sees the RL view (scaled features, action repeat); SB3Policy replays that view on the
+Needs the `rl` extra. The model sees the RL view (scaled features, action repeat); agents.load_policy replays that view on the
 raw env, so the score is the raw env's return, seeds and draws, as for every baseline in `make benchmark`.
 """
 
@@ -10,7 +10,8 @@ import os
 from stable_baselines3 import PPO
 
 import bauv_gym  # noqa: F401  (registers the ids)
-from agents.sb3_policy import SB3Policy, TrainedEnv, make_eval_env
+from agents import load_policy
+from agents.loader import TrainedEnv, make_eval_env
 from bauv_gym.evaluation import episode_metrics, run_episode
 from bauv_gym.sb3 import make_vec_env
 
@@ -27,8 +28,9 @@ if __name__ == "__main__":
     os.makedirs(args.out, exist_ok=True)
     path = os.path.join(args.out, "model.zip")
     model.save(path)
-    env, config = make_eval_env(TrainedEnv("BAUVDiveRL-v0"))  # the raw env under the id, and the RL view's settings
-    policy = SB3Policy(env, model_path=path, config=config)
+    trained = TrainedEnv("BAUVDiveRL-v0")  # a bare zip: say which id it was trained on
+    env, _ = make_eval_env(trained)  # the raw env under the id
+    policy = load_policy(path, env, record=trained)
     for seed in range(1000, 1000 + args.episodes):
         m = episode_metrics(run_episode(env, policy, seed=seed), "dive", env.control_period, env.episode_duration)
         print(f"seed {seed}: return {m['return']:.2f}, steady RMS error {m['rms_error_steady']:.4g} m, failed {bool(m['failed'])}")

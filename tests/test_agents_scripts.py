@@ -43,11 +43,11 @@ def test_training_writes_model_record_curve_and_logs(trained):
 
 def test_ppo_policy_matches_training_wrapper(trained):
     """The evaluation policy sees the training wrapper's features bit for bit and acts as SB3's
-    predict does (to float32 precision: the policy runs the network in float64, agents/policy.py)."""
+    predict does (to float32 precision: the policy runs the network in float64, agents.loader.NumpyActor)."""
     import gymnasium as gym
     from stable_baselines3 import PPO
 
-    from agents.policy import PPOPolicy
+    from agents import load_policy
     from agents.train import Args, make_agent_env
     from bauv_gym.wrappers import bias_angle
 
@@ -57,7 +57,7 @@ def test_ppo_policy_matches_training_wrapper(trained):
     wrapped = make_agent_env("BAUVDive-v0", args, 8.0)
     feats, _ = wrapped.reset(seed=4)
     raw = gym.make("BAUVDive-v0", observation="state", episode_duration=2.0)
-    policy = PPOPolicy(raw, model_path=path)
+    policy = load_policy(path, raw)
     obs, _ = raw.reset(seed=4)
     policy.reset()
     for _ in range(10):
@@ -66,7 +66,7 @@ def test_ppo_policy_matches_training_wrapper(trained):
         for i in range(args.repeat):
             beta = policy.act(obs)
             if i == 0:
-                np.testing.assert_array_equal(policy.features.vector(obs), feats)
+                np.testing.assert_array_equal(policy._replay.features(np.asarray(obs, dtype=np.float32)), feats)
                 np.testing.assert_allclose(beta, beta_sb3, rtol=0, atol=1e-6)
             obs, *_ = raw.step(np.array([beta_sb3]))  # both envs take SB3's action: the same episode
         feats, *_ = wrapped.step(a)
@@ -104,7 +104,7 @@ def test_evaluate_command(trained, capsys, monkeypatch):
     episode failed), for the tiny PPO model and for a policy that completes its episodes."""
     import gymnasium as gym
 
-    import agents.policy
+    import agents.loader
     from agents.evaluate import main
     from baselines import make_controller
 
@@ -113,7 +113,7 @@ def test_evaluate_command(trained, capsys, monkeypatch):
     rows = _episode_lines(capsys.readouterr().out)
     assert len(rows) == 2
     env = gym.make("BAUVYaw-v0", observation="state")
-    policy = agents.policy.PPOPolicy(env, model_path=path)
+    policy = agents.loader.load_policy(path, env)
     for seed, (ret, steady, failed) in enumerate(rows):
         exp_ret, exp_steady, exp_failed = _rollout(env, policy, seed)
         assert ret == pytest.approx(exp_ret, rel=1e-3) and failed == exp_failed
@@ -122,7 +122,7 @@ def test_evaluate_command(trained, capsys, monkeypatch):
             assert steady == pytest.approx(exp_steady, rel=1e-3)
 
     # the tiny model fails its 60 s episodes; the servoregulator completes them, so the steady RMS is a number
-    monkeypatch.setattr(agents.policy, "PPOPolicy", lambda env, model_path: make_controller("servo", env))
+    monkeypatch.setattr(agents.loader, "load_policy", lambda path, env, **_: make_controller("servo", env))
     assert main([path, "--episodes", "1", "--seed", "3"]) == 0
     out = capsys.readouterr().out
     (ret, steady, failed), = _episode_lines(out)

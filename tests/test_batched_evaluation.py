@@ -26,14 +26,14 @@ MODELS = {"BAUVDive-v0": "agents/models/dive/model.zip", "BAUVYaw-v0": "agents/m
 
 def _policy(name: str, env, design: dict):
     if name == "ppo":
-        from agents.seeds import RLViewPolicy
+        from agents import load_policy
 
-        return RLViewPolicy(env, model_path=MODELS[env.unwrapped.spec.id])
+        return load_policy(MODELS[env.unwrapped.spec.id], env)
     return make_controller(name, env, **design)
 
 
 def _agents_train_model(folder) -> str:
-    """An untrained PPO of agents.train's agent view with the train.json fields agents.policy.PPOPolicy reads."""
+    """An untrained PPO of agents.train's agent view with the train.json fields agents.load_policy reads."""
     import json
 
     from stable_baselines3 import PPO
@@ -108,20 +108,20 @@ def test_batch_policy_checks_its_input(tmp_path):
         batch.act(np.zeros((2, 9)))
     with pytest.raises(ValueError, match="n=0"):
         make_controller("servo", env, k=0).batch(0)
-    from agents.policy import PPOPolicy
+    from agents import load_policy
 
     with pytest.raises(ValueError, match="n=0"):
-        PPOPolicy(env, model_path=_agents_train_model(tmp_path)).batch(0)  # its own batch class, the same check
+        load_policy(_agents_train_model(tmp_path), env).batch(0)  # a vectorised batch, the same check
     with pytest.raises(ValueError, match="3 seeds and 3 options for a vector env of num_envs=2"):
         run_episodes(gym.make_vec("BAUVDive-v0", num_envs=2, observation="state"), make_controller("servo", env, k=0),
                      [1, 2, 3], [None] * 3)
 
 
 def test_numpy_actor_matches_sb3_predict():
-    """The float64 network of PPOPolicy and RLViewPolicy gives SB3's deterministic action to float32 precision."""
+    """The float64 network of agents.load_policy gives SB3's deterministic action to float32 precision."""
     from stable_baselines3 import PPO
 
-    from agents.policy import NumpyActor
+    from agents.loader import NumpyActor
 
     model = PPO.load(MODELS["BAUVDive-v0"], device="cpu")
     actor = NumpyActor.of(model)

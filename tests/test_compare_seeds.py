@@ -1,5 +1,5 @@
 """benchmarks.compare's multi-seed rows: every training seed's model as a batched controller
-(agents.seeds.RLViewPolicy), and the IQM over seeds with agents.aggregate's interval."""
+(agents.load_policy), and the IQM over seeds with agents.aggregate's interval."""
 
 import json
 import math
@@ -85,18 +85,20 @@ def write_seed_folder(folder, seeds=(0, 1, 2), shipped=1, env_id="BAUVYawRL-v0")
         dst.write(src.read())
 
 
-def test_rl_view_policy_acts_as_sb3_policy_alone_and_in_a_batch(tmp_path):
-    """RLViewPolicy (vectorised, float64 actor) gives SB3Policy's bias angles (model.predict on the RL view),
+def test_the_float64_actor_acts_as_model_predict_alone_and_in_a_batch(tmp_path):
+    """load_policy's float64 actor (vectorised) gives model.predict's bias angles on the RL view (actor="sb3"),
     episode for episode, alone and in a batch."""
-    from agents.sb3_policy import SB3Policy, TrainedEnv, make_eval_env
-    from agents.seeds import RLViewPolicy, seed_models
+    from agents import load_policy
+    from agents.loader import TrainedEnv, make_eval_env
+    from agents.seeds import seed_models
     from bauv_gym.evaluation import run_episode, run_episodes
 
     write_seed_folder(str(tmp_path), seeds=(0,), shipped=0)
     path = seed_models(str(tmp_path))[0]
-    env, config = make_eval_env(TrainedEnv("BAUVYawRL-v0"), episode_duration=1.0)
-    reference = SB3Policy(env, model_path=path, config=config)
-    ours = RLViewPolicy(_policy_env(), model_path=path)
+    env, _ = make_eval_env(TrainedEnv("BAUVYawRL-v0"), episode_duration=1.0)
+    reference = load_policy(path, env, actor="sb3")
+    ours = load_policy(path, _policy_env(), actor="numpy")
+    assert ours.vectorised and not reference.vectorised
     seeds = [3, 4, 5]
     expected = [run_episode(env, reference, seed=s).fin_angle for s in seeds]
     alone = [run_episode(_policy_env(), ours, seed=s).fin_angle for s in seeds]
@@ -111,7 +113,7 @@ def test_rl_view_policy_acts_as_sb3_policy_alone_and_in_a_batch(tmp_path):
     with pytest.raises(ValueError, match="trained on the yaw plane"):
         import gymnasium as gym
 
-        RLViewPolicy(gym.make("BAUVDive-v0", observation="state"), model_path=path)
+        load_policy(path, gym.make("BAUVDive-v0", observation="state"))
     with pytest.raises(ValueError, match="no seeds/seed<k>/model.zip"):
         seed_models(str(tmp_path / "nothing"))
 

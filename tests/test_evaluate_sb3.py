@@ -16,7 +16,7 @@ def _train(algo: str, env_id: str, path, steps: int = 128, **kwargs):
     import gymnasium as gym
 
     import bauv_gym  # noqa: F401
-    from agents.sb3_policy import algorithm_class, policy_name
+    from agents.loader import algorithm_class, policy_name
 
     on_policy = {"n_steps": 64, "batch_size": 32, "n_epochs": 2}
     extra = {"ppo": on_policy, "ppo_lstm": on_policy, "a2c": {"n_steps": 8}}.get(algo, {"learning_starts": 10})
@@ -43,19 +43,21 @@ def _rl_view_rollout(model, env, seed: int) -> tuple[float, int]:
                                                   ("ppo_lstm", "BAUVDiveRL-v0", {}),
                                                   ("sac", "BAUVDiveRL-v0", {"observe_position": False})])
 def test_sb3_policy_on_the_raw_env_replays_the_rl_view(tmp_path, algo, env_id, kwargs):
-    """Same seed: the raw env's return and episode length under SB3Policy equal those of the RL id
+    """Same seed: the raw env's return and episode length under agents.load_policy equal those of the RL id
     driven by model.predict (features, error integral, repeat, applied angle on the realistic id,
     the LSTM state of RecurrentPPO, the shift-invariant features)."""
     if algo == "ppo_lstm":
         pytest.importorskip("sb3_contrib")
-    from agents.sb3_policy import SB3Policy, TrainedEnv, algorithm_of, make_eval_env
+    from agents import load_policy
+    from agents.loader import TrainedEnv, algorithm_of, make_eval_env
     from bauv_gym.evaluation import run_episode
 
     path = tmp_path / f"{algo}.zip"
     model, env = _train(algo, env_id, path, **kwargs)
     assert algorithm_of(str(path)) == algo
-    raw, config = make_eval_env(TrainedEnv(env_id, dict(SHORT, **kwargs)))
-    policy = SB3Policy(raw, model_path=str(path), config=config)
+    trained = TrainedEnv(env_id, dict(SHORT, **kwargs))
+    raw, config = make_eval_env(trained)
+    policy = load_policy(str(path), raw, record=trained, actor="sb3")
     for seed in (3, 4):
         expected, steps = _rl_view_rollout(model, env, seed)
         traj = run_episode(raw, policy, seed=seed)
@@ -65,14 +67,16 @@ def test_sb3_policy_on_the_raw_env_replays_the_rl_view(tmp_path, algo, env_id, k
 
 
 def test_a_model_of_a_raw_id_acts_on_the_raw_observation(tmp_path):
-    """No RL view: SB3Policy passes the raw observation through and commands the bias angle itself."""
-    from agents.sb3_policy import SB3Policy, TrainedEnv, make_eval_env
+    """No RL view: agents.load_policy passes the raw observation through and commands the bias angle itself,
+    with model.predict and with the float64 actor."""
+    from agents import load_policy
+    from agents.loader import TrainedEnv, make_eval_env
     from bauv_gym.evaluation import run_episode
 
     model, env = _train("ppo", "BAUVYaw-v0", tmp_path / "raw.zip", steps=64)
     raw, config = make_eval_env(TrainedEnv("BAUVYaw-v0", dict(SHORT)))
     assert config is None and raw.observation_mode == "output"
-    policy = SB3Policy(raw, model_path=str(tmp_path / "raw.zip"))
+    policy = load_policy(str(tmp_path / "raw.zip"), raw, actor="sb3")
     obs, _ = env.reset(seed=2)
     total, betas = 0.0, []
     while True:
@@ -85,10 +89,12 @@ def test_a_model_of_a_raw_id_acts_on_the_raw_observation(tmp_path):
     traj = run_episode(raw, policy, seed=2)
     assert traj.episode_return == pytest.approx(total, rel=1e-9)
     assert np.allclose(traj.beta[1:], betas)
+    float64 = run_episode(raw, load_policy(str(tmp_path / "raw.zip"), raw, actor="numpy"), seed=2)
+    np.testing.assert_allclose(float64.beta, traj.beta, rtol=0, atol=1e-6)
 
 
 def test_algorithm_is_read_from_the_zip(tmp_path):
-    from agents.sb3_policy import algorithm_of
+    from agents.loader import algorithm_of
 
     for algo in ("a2c", "td3"):
         _train(algo, "BAUVYawRL-v0", tmp_path / f"{algo}.zip", steps=16)
@@ -104,9 +110,10 @@ def _episode_returns(out: str) -> list[float]:
 
 def test_evaluate_command_scores_any_zip(tmp_path, capsys):
     """--env-id for a bare zip; a trial.json record gives the id and env kwargs; the printed returns
-    and the --json record are the raw env's under SB3Policy."""
+    and the --json record are the raw env's under agents.load_policy."""
     from agents.evaluate import main
-    from agents.sb3_policy import SB3Policy, TrainedEnv, make_eval_env
+    from agents import load_policy
+    from agents.loader import TrainedEnv, make_eval_env
     from bauv_gym.evaluation import run_episode
 
     run = tmp_path / "run"
@@ -133,7 +140,7 @@ def test_evaluate_command_scores_any_zip(tmp_path, capsys):
     printed = _episode_returns(capsys.readouterr().out)
     raw, config = make_eval_env(TrainedEnv("BAUVYawRL-v0", dict(SHORT)), fin_frequency=8.0)
     assert raw.episode_duration == 2.0  # the record's env kwargs applied
-    policy = SB3Policy(raw, model_path=str(run / "model.zip"), config=config)
+    policy = load_policy(str(run / "model.zip"), raw, actor="sb3")
     expected = [run_episode(raw, policy, seed=s).episode_return for s in (7, 8)]
     assert printed == pytest.approx(expected, rel=1e-3)
     saved = json.loads(record.read_text())
@@ -147,16 +154,19 @@ def test_evaluate_command_scores_any_zip(tmp_path, capsys):
 
 
 def test_observation_shape_mismatch_is_an_error(tmp_path):
-    from agents.sb3_policy import SB3Policy, TrainedEnv, make_eval_env
+    from agents import load_policy
+    from agents.loader import TrainedEnv, make_eval_env
 
     _train("sac", "BAUVYawRL-v0", tmp_path / "yaw.zip", steps=16)
-    raw, config = make_eval_env(TrainedEnv("BAUVDiveRL-v0"))  # 9 features; the yaw model expects 8
+    raw, _ = make_eval_env(TrainedEnv("BAUVDiveRL-v0"))  # 9 features; the yaw model expects 8
     with pytest.raises(ValueError, match="expects observations of shape"):
-        SB3Policy(raw, model_path=str(tmp_path / "yaw.zip"), config=config)
+        load_policy(str(tmp_path / "yaw.zip"), raw, record=TrainedEnv("BAUVDiveRL-v0"))
+    with pytest.raises(ValueError, match="actor='nope' is not valid"):
+        load_policy(str(tmp_path / "yaw.zip"), raw, actor="nope")
 
 
 def test_a_raw_id_model_with_normalised_observations_sees_them_normalised(tmp_path):
-    """A raw-id model trained under VecNormalize(norm_obs=True): SB3Policy feeds it the observation
+    """A raw-id model trained under VecNormalize(norm_obs=True): agents.load_policy feeds it the observation
     normalised with the saved statistics, as training did (the same actions as predict on
     VecNormalize.normalize_obs of the raw observation)."""
     import gymnasium as gym
@@ -164,7 +174,8 @@ def test_a_raw_id_model_with_normalised_observations_sees_them_normalised(tmp_pa
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     import bauv_gym  # noqa: F401
-    from agents.sb3_policy import SB3Policy, TrainedEnv, make_eval_env
+    from agents import load_policy
+    from agents.loader import TrainedEnv, make_eval_env
     from bauv_gym.evaluation import run_episode
 
     venv = VecNormalize(DummyVecEnv([lambda: gym.make("BAUVYaw-v0", **SHORT)]), norm_obs=True, norm_reward=False)
@@ -172,8 +183,9 @@ def test_a_raw_id_model_with_normalised_observations_sees_them_normalised(tmp_pa
     model.save(str(tmp_path / "norm.zip"))
     venv.save(str(tmp_path / "vecnormalize.pkl"))
     assert np.any(np.abs(venv.obs_rms.mean) > 1e-2)  # statistics that move the observation
-    raw, config = make_eval_env(TrainedEnv("BAUVYaw-v0", dict(SHORT)))
-    policy = SB3Policy(raw, model_path=str(tmp_path / "norm.zip"), vecnormalize=str(tmp_path / "vecnormalize.pkl"))
+    trained = TrainedEnv("BAUVYaw-v0", dict(SHORT), vecnormalize=str(tmp_path / "vecnormalize.pkl"))
+    raw, _ = make_eval_env(trained)
+    policy = load_policy(str(tmp_path / "norm.zip"), raw, record=trained, actor="sb3")
     env = gym.make("BAUVYaw-v0", **SHORT)
     obs, _ = env.reset(seed=2)
     betas = []

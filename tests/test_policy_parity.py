@@ -61,22 +61,10 @@ def _train_run(folder: str) -> str:
 
 
 def policy(path: str, env, actor: str):
-    """The runners that recorded the numbers: agents.train's runs as agents.policy.PPOPolicy, the RL-id models as
-    agents.seeds.RLViewPolicy (float64 actor) or agents.sb3_policy.SB3Policy (model.predict)."""
-    if os.path.isfile(os.path.join(os.path.dirname(path), "train.json")):
-        from agents.policy import PPOPolicy
+    """The runner under test: agents.load_policy (the record was made with the runners it replaced)."""
+    from agents import load_policy
 
-        return PPOPolicy(env, model_path=path)
-    if actor == "numpy":
-        from agents.seeds import RLViewPolicy
-
-        return RLViewPolicy(env, model_path=path)
-    from agents.sb3_policy import SB3Policy, make_eval_env, trained_env
-
-    trained = trained_env(path)
-    raw, config = make_eval_env(trained)
-    raw.close()
-    return SB3Policy(env, model_path=path, config=config, algo=trained.algo, n_stack=trained.n_stack)
+    return load_policy(path, env, actor=actor)
 
 
 def _betas(beta: np.ndarray) -> dict:

@@ -104,15 +104,15 @@ def test_frame_stack_equals_sb3s_vec_frame_stack_through_resets():
 
 
 def test_a_mixed_stacked_trial_evaluates_as_it_trained(tmp_path):
-    """agents.trial with nominal_share and n_stack records n_stack; SB3Policy on the raw env gives the
-    return of the stacked RL id under model.predict, and RLViewPolicy (benchmarks.compare's batched
-    actor) the same actions alone and in a batch; on the nominal raw env too (no applied angle)."""
+    """agents.trial with nominal_share and n_stack records n_stack; agents.load_policy on the raw env gives the
+    return of the stacked RL id under model.predict (actor="sb3"), and its float64 actor (benchmarks.compare's
+    batched one) the same actions alone and in a batch; on the nominal raw env too (no applied angle)."""
     import gymnasium as gym
     from stable_baselines3 import PPO
 
     from agents.realistic import training_env
-    from agents.seeds import RLViewPolicy
-    from agents.sb3_policy import SB3Policy, make_eval_env, trained_env
+    from agents import load_policy
+    from agents.loader import make_eval_env, trained_env
     from agents.trial import TrialSpec, run_trial
     from bauv_gym.evaluation import run_episode, run_episodes
 
@@ -125,33 +125,33 @@ def test_a_mixed_stacked_trial_evaluates_as_it_trained(tmp_path):
     assert trained.n_stack == 3 and trained.env_kwargs == kwargs
     model = PPO.load(path, device="cpu")
     raw, config = make_eval_env(trained)
-    policy = SB3Policy(raw, model_path=path, config=config, n_stack=3)
+    policy = load_policy(path, raw, actor="sb3")
     betas = _predicted_angles(model, training_env(REAL, 1, 7, kwargs, 0.0, 3), config.bias_limit)
     traj = run_episode(raw, policy, seed=7)
     np.testing.assert_allclose(traj.beta[1::config.repeat][:len(betas)], betas, atol=1e-6)  # one decision every repeat steps
     assert len(betas) == -(-(len(traj.t) - 1) // config.repeat)
-    batched = RLViewPolicy(raw, model_path=path)
+    batched = load_policy(path, raw, actor="numpy")
     alone = run_episode(raw, batched, seed=7)
     np.testing.assert_allclose(alone.beta, traj.beta, atol=1e-6)
     both = run_episodes(gym.make_vec("BAUVDiveRealistic-v0", num_envs=2, observation="state", **SHORT), batched.batch(2), [7, 8])
     np.testing.assert_array_equal(both[0].beta, alone.beta)
     nominal = gym.make("BAUVDive-v0", observation="state", **SHORT)
-    assert np.isfinite(run_episode(nominal, RLViewPolicy(nominal, model_path=path), seed=7).episode_return)
+    assert np.isfinite(run_episode(nominal, load_policy(path, nominal), seed=7).episode_return)
 
 
 def test_a_model_that_observes_the_applied_angle_refuses_the_ideal_actuator(tmp_path):
-    """RLViewPolicy of a realistic-id model (applied angle observed) on the nominal env: a ValueError,
+    """agents.load_policy of a realistic-id model (applied angle observed) on the nominal env: a ValueError,
     not a silently wrong feature."""
     import gymnasium as gym
 
-    from agents.seeds import RLViewPolicy
+    from agents import load_policy
     from agents.trial import TrialSpec, run_trial
 
     spec = TrialSpec(env_id=REAL, seed=0, total_timesteps=16, n_envs=1, env_kwargs=dict(SHORT), eval_episodes=1,
                      hyperparams={"n_steps": 16, "batch_size": 16, "n_epochs": 1})
     run_trial(spec, str(tmp_path))
     with pytest.raises(ValueError, match="applied angle"):
-        RLViewPolicy(gym.make("BAUVDive-v0", observation="state", **SHORT), model_path=str(tmp_path / "model.zip"))
+        load_policy(str(tmp_path / "model.zip"), gym.make("BAUVDive-v0", observation="state", **SHORT))
 
 
 def test_a_trial_continues_a_shipped_nominal_model_on_the_mix(tmp_path):
@@ -193,14 +193,14 @@ def test_a_sac_trial_on_the_stacked_mix_over_fin_frequencies_trains_and_replays(
     """agents.trial with algo sac on the realistic yaw mix (a quarter nominal per fin frequency, 6 and 8
     Hz, frame stack 4): the replay buffer holds all 8 vehicles, SAC does `gradient_steps` updates per
     vector step once past learning_starts (so per sample: gradient_steps / n_envs), and the saved
-    model runs on the raw realistic and nominal envs as RLViewPolicy, acting as model.predict on the
+    model runs on the raw realistic and nominal envs under agents.load_policy (float64 actor), acting as model.predict on the
     stacked RL id."""
     import gymnasium as gym
     from stable_baselines3 import SAC
 
     from agents.realistic import training_env
-    from agents.seeds import RLViewPolicy
-    from agents.sb3_policy import make_eval_env, trained_env
+    from agents import load_policy
+    from agents.loader import make_eval_env, trained_env
     from agents.trial import TrialSpec, run_trial
     from bauv_gym.evaluation import run_episode
 
@@ -219,7 +219,7 @@ def test_a_sac_trial_on_the_stacked_mix_over_fin_frequencies_trains_and_replays(
     assert model._n_updates == 2 * (64 // 8 - 16 // 8)
     raw, config = make_eval_env(trained)
     betas = _predicted_angles(model, training_env(real, 1, 7, kwargs, 0.0, 4), config.bias_limit)
-    traj = run_episode(raw, RLViewPolicy(raw, model_path=path), seed=7)
+    traj = run_episode(raw, load_policy(path, raw, actor="numpy"), seed=7)
     np.testing.assert_allclose(traj.beta[1::config.repeat][:len(betas)], betas, atol=1e-6)
     nominal = gym.make("BAUVYaw-v0", observation="state", **SHORT)
-    assert np.isfinite(run_episode(nominal, RLViewPolicy(nominal, model_path=path), seed=7).episode_return)
+    assert np.isfinite(run_episode(nominal, load_policy(path, nominal), seed=7).episode_return)

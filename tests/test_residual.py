@@ -215,16 +215,16 @@ def test_ids_spaces_and_defaults():
 
 
 def test_replays_on_the_raw_env_equal_the_residual_view(tmp_path):
-    """SB3Policy (agents.evaluate, agents.trial) and RLViewPolicy (benchmarks.compare, agents.validate;
-    alone and batched) run a residual model on the raw env as the residual id runs it: same return
+    """agents.load_policy with model.predict (agents.evaluate, agents.trial) and with the float64 actor
+    (benchmarks.compare, agents.validate; alone and batched) run a residual model on the raw env as the residual id runs it: same return
     as the id driven by model.predict, same bias angles, which differ from the base's alone."""
     pytest.importorskip("stable_baselines3")
     import json
 
     from stable_baselines3 import PPO
 
-    from agents.sb3_policy import SB3Policy, TrainedEnv, make_eval_env
-    from agents.seeds import RLViewPolicy
+    from agents import load_policy
+    from agents.loader import TrainedEnv, make_eval_env
     from bauv_gym.evaluation import run_episode, run_episodes
 
     env_id, short = "BAUVYawRealisticResidualRL-v0", {"episode_duration": 2.0}
@@ -234,8 +234,8 @@ def test_replays_on_the_raw_env_equal_the_residual_view(tmp_path):
     model.save(path)
     with open(tmp_path / "trial.json", "w") as fh:
         json.dump({"env_id": env_id, "algo": "ppo", "env_kwargs": short, "spec": {"seed": 0}}, fh)
-    raw, config = make_eval_env(TrainedEnv(env_id, dict(short)))
-    reference = SB3Policy(raw, model_path=path, config=config)
+    raw, _ = make_eval_env(TrainedEnv(env_id, dict(short)))
+    reference = load_policy(path, raw, actor="sb3")
     seeds = [3, 4]
     for seed in seeds:
         obs, _ = env.reset(seed=seed)
@@ -248,7 +248,7 @@ def test_replays_on_the_raw_env_equal_the_residual_view(tmp_path):
         assert run_episode(raw, reference, seed=seed).episode_return == pytest.approx(total, rel=1e-9, abs=1e-12)
     expected = [run_episode(raw, reference, seed=s).fin_angle for s in seeds]
     base_alone = [_base_episode("BAUVYawRealistic-v0", "tuned-realistic", "yaw", s, **short).fin_angle for s in seeds]
-    ours = RLViewPolicy(gym.make("BAUVYawRealistic-v0", observation="state", **short), model_path=path)
+    ours = load_policy(path, gym.make("BAUVYawRealistic-v0", observation="state", **short), actor="numpy")
     alone = [run_episode(gym.make("BAUVYawRealistic-v0", observation="state", **short), ours, seed=s).fin_angle for s in seeds]
     vector = gym.make_vec("BAUVYawRealistic-v0", num_envs=2, observation="state", **short)
     batched = run_episodes(vector, ours.batch(2), seeds, [None] * 2)

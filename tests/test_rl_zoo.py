@@ -20,7 +20,7 @@ def test_hyperparameter_files_cover_every_rl_id_with_valid_keys(algo):
     """Every RL id has an entry, and every key is an argument of the algorithm or one the Zoo reads."""
     import inspect
 
-    from agents.sb3_policy import algorithm_class
+    from agents.loader import algorithm_class
 
     with open(os.path.join(ZOO, f"{algo}.yml")) as fh:
         config = yaml.safe_load(fh)
@@ -53,7 +53,7 @@ def test_zoo_trains_from_the_shipped_file_and_agents_evaluate_scores_its_model(t
     assert saved["n_envs"] == 2 and saved["n_steps"] == 64 and saved["policy"] == "MlpPolicy"
 
     from agents.evaluate import main
-    from agents.sb3_policy import trained_env
+    from agents.loader import trained_env
 
     record = trained_env(str(model))
     assert (record.env_id, record.env_kwargs, record.algo) == ("BAUVDiveRL-v0", {"episode_duration": 2.0}, "ppo")

@@ -1,8 +1,8 @@
 """benchmarks.compare's `ppo` row: agents/models/{dive,yaw}, agents.train's three stages over five training seeds
-(agents/recipes/{dive,yaw}-seeds.json). Every seed's model, run as the benchmark runs it (agents.seeds.RLViewPolicy:
+(agents/recipes/{dive,yaw}-seeds.json). Every seed's model, run as the benchmark runs it (agents.load_policy:
 batched, float64 actor), acts through agents.train's agent view of the recipe's last stage (the RLConfig of
 agents.train.make_agent_env; tests/test_staged_seeds.py shows the trials trained on that view bit for bit) and scores
-the trial's own validation episodes as the trial did (its evaluation.json: agents.trial.evaluate_model, SB3Policy
+the trial's own validation episodes as the trial did (its evaluation.json: agents.trial.evaluate_model, agents.load_policy
 with model.predict, 20 nominal episodes at 8 Hz, seeds 500-519)."""
 
 from __future__ import annotations
@@ -39,12 +39,13 @@ def agent_view(recipe: str, env_id: str):
 
 
 def replay_problems(folder: str, env_id: str, view, episodes: int | None = None, change: dict | None = None) -> list[str]:
-    """How RLViewPolicy's replay of each seed under `folder` differs from the trial's record (empty: none).
+    """How agents.load_policy's replay of each seed under `folder` differs from the trial's record (empty: none).
     `change`: RLConfig fields altered before the replay (the check must see them)."""
     import gymnasium as gym
 
     import bauv_gym  # noqa: F401
-    from agents.seeds import RLViewPolicy, seed_models, shipped_seed
+    from agents import load_policy
+    from agents.seeds import seed_models, shipped_seed
     from bauv_gym.evaluation import episode_metrics, run_episodes
 
     problems = []
@@ -55,7 +56,7 @@ def replay_problems(folder: str, env_id: str, view, episodes: int | None = None,
     for seed, path in models.items():
         trial = _json(os.path.join(os.path.dirname(path), "trial.json"))
         record = _json(os.path.join(os.path.dirname(path), "evaluation.json"))
-        policy = RLViewPolicy(gym.make(env_id, observation="state"), model_path=path)
+        policy = load_policy(path, gym.make(env_id, observation="state"), actor="numpy")
         if (policy.config, policy.n_stack) != (view, 1):
             problems.append(f"seed {seed}: view {policy.config}, {policy.n_stack} frames is not agents.train's {view}")
         if change:

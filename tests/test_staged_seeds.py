@@ -1,6 +1,7 @@
 """The staged multi-seed recipes (agents/recipes/{dive,yaw}-seeds.json): agents.train's stages as agents.tune runs on the
 RL ids with the same agent view, reward normalisation in agents.trial, and the `tune_stages` runner on a tiny budget."""
 
+import dataclasses
 import json
 import os
 import pickle
@@ -36,7 +37,7 @@ def test_seed_recipes_are_the_staged_recipes_over_five_seeds(name, tmp_path):
     seeds 0-4 on one CPU, rewards normalised; the PPO it builds has the stage's hyperparameters."""
     from agents.realistic import training_env
     from agents.recipe import load_recipe, tune_stage_argv
-    from agents.sb3_policy import algorithm_class
+    from agents.loader import algorithm_class
 
     recipe = load_recipe(os.path.join(ROOT, SEED_RECIPES[name]))
     assert recipe["model"] == f"agents/models/{name}"
@@ -124,7 +125,8 @@ def test_reward_normalisation_is_saved_and_a_continued_trial_starts_fresh_statis
     """normalize_reward: the trial trains on VecNormalize (rewards only, the model's gamma) and saves its statistics
     beside the model; evaluation reads no statistics (observations are not normalised); a continued trial (init_model)
     starts fresh statistics, as agents.train --init-model does (a stage may change the learner reward)."""
-    from agents.sb3_policy import SB3Policy, make_eval_env, trained_env
+    from agents import load_policy
+    from agents.loader import make_eval_env, trained_env
     from agents.trial import check_spec, run_trial
 
     monkeypatch.setenv(NO_JIT, "1")
@@ -137,10 +139,11 @@ def test_reward_normalisation_is_saved_and_a_continued_trial_starts_fresh_statis
     with open(first / "trial.json") as fh:
         assert json.load(fh)["spec"]["normalize_reward"] is True
     trained = trained_env(str(first / "model.zip"))
-    assert trained.vecnormalize is None  # agents.evaluate / RLViewPolicy: no statistics to apply
-    env, config = make_eval_env(trained)
-    policy = SB3Policy(env, model_path=str(first / "model.zip"), config=config, vecnormalize=str(first / "vecnormalize.pkl"))
-    assert policy.obs_rms is None  # even given, reward-only statistics leave the observations alone
+    assert trained.vecnormalize is None  # agents.evaluate / agents.load_policy: no statistics to apply
+    env, _ = make_eval_env(trained)
+    given = dataclasses.replace(trained, vecnormalize=str(first / "vecnormalize.pkl"))
+    policy = load_policy(str(first / "model.zip"), env, record=given)
+    assert policy.saved.obs_rms is None  # even given, reward-only statistics leave the observations alone
     env.close()
 
     rel = os.path.relpath(str(tmp_path), ROOT)
@@ -207,12 +210,13 @@ def test_tune_stages_recipe_on_a_tiny_budget(capsys, monkeypatch, tune_in_proces
         # benchmarks.compare's multi-seed machinery reads the folder: every seed's model, the shipped seed, the RL view replay
         import gymnasium as gym
 
-        from agents.seeds import RLViewPolicy, seed_models, shipped_seed
+        from agents import load_policy
+        from agents.seeds import seed_models, shipped_seed
         from bauv_gym.evaluation import run_episode
 
         assert sorted(seed_models(model)) == [0, 1] and shipped_seed(model) == row["median_seed"]
         env = gym.make("BAUVDive-v0", observation="state", fin_frequency=8.0, episode_duration=2.0).unwrapped
-        policy = RLViewPolicy(env, model_path=seed_models(model)[0])
+        policy = load_policy(seed_models(model)[0], env)
         assert policy.config.repeat == 4 and policy.config.bias_limit == 0.1 and policy.config.applied_scale is None
         traj = run_episode(env, policy, seed=500)
         assert len(traj.t) > 10 and np.all(np.abs(traj.fin_angle) <= 0.1 + 1e-6)

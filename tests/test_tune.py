@@ -100,8 +100,9 @@ def test_iqm_and_its_bootstrap_interval(monkeypatch, with_rliable):
 
 def test_one_sac_trial_without_ray(tmp_path):
     """agents.trial on its own (what each Ray trial runs), off-policy on 2 vehicles: its evaluation
-    is the raw env's, episode for episode, under agents.sb3_policy."""
-    from agents.sb3_policy import SB3Policy, TrainedEnv, make_eval_env
+    is the raw env's, episode for episode, under agents.load_policy (model.predict)."""
+    from agents import load_policy
+    from agents.loader import TrainedEnv, make_eval_env
     from agents.trial import TrialSpec, load_trial, run_trial
     from bauv_gym.evaluation import run_episode
 
@@ -111,8 +112,8 @@ def test_one_sac_trial_without_ray(tmp_path):
     summary = run_trial(spec, str(tmp_path / "trial"))
     record = load_trial(str(tmp_path / "trial"))
     assert record["algo"] == "sac" and record["timesteps"] >= 64 and record["spec"]["hyperparams"]["batch_size"] == 16
-    raw, config = make_eval_env(TrainedEnv("BAUVDiveRL-v0", {"episode_duration": 2.0}), fin_uncertainty=0.0)
-    policy = SB3Policy(raw, model_path=str(tmp_path / "trial" / "model.zip"), config=config)
+    raw, _ = make_eval_env(TrainedEnv("BAUVDiveRL-v0", {"episode_duration": 2.0}), fin_uncertainty=0.0)
+    policy = load_policy(str(tmp_path / "trial" / "model.zip"), raw, actor="sb3")
     returns = [run_episode(raw, policy, seed=s).episode_return for s in (510, 511)]
     assert [e["return"] for e in record["evaluation"]["episodes"]] == pytest.approx(returns, rel=1e-12)
     assert summary["return"] == pytest.approx(np.mean(returns))
