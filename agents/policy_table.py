@@ -60,7 +60,7 @@ POLICIES = (
     PolicySpec("ppo-rl", "ppo-rl", seeds=True),
     PolicySpec("ppo-rl realistic", "ppo-rl-realistic", env_ids=("BAUVYaw-v0",), seeds=True),
     # realistic track: OSQP runs on most steps (the rate limit binds under sensor noise), 2-4 s of controller
-    # CPU an episode (python -m benchmarks.mpc_check --cost --per-group 2 --tracks realistic, at 98f4e33),
+    # CPU an episode (python -m benchmarks.studies.mpc_check --cost --per-group 2 --tracks realistic, at 98f4e33),
     # so there the MPCs run a subset: the first 10 cases of each fin frequency, 20 per plane
     PolicySpec("mpc", "mpc", subset=(("realistic", 10),), reference=True),
     PolicySpec("mpc tuned", "mpc", tuned_row="mpc", subset=(("realistic", 10),)),

@@ -308,7 +308,7 @@ def solve_time_table(rows: list[dict]) -> str:
               "preemption by other load on the machine) and this thread's CPU time. OSQP runs only at the steps "
               "where the unconstrained optimum breaks a constraint (share of steps shown). In this batched run the "
               "closed-form part of a step is computed once for the whole batch and shared equally among its episodes; "
-              "one vehicle alone pays all of it: 0.02-0.03 ms median on the thesis env (`python -m benchmarks.mpc_check` "
+              "one vehicle alone pays all of it: 0.02-0.03 ms median on the thesis env (`python -m benchmarks.studies.mpc_check` "
               "times the single-env controller; docs/controllers.md).\n\n"
               "| track | plane | policy | episodes | wall median | wall p99 (max) | CPU median | CPU p99 (max) | OSQP share of steps |\n"
               "|---|---|---|---|---|---|---|---|---|\n")

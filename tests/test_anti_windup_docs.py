@@ -1,4 +1,4 @@
-"""docs/controllers.md's anti-windup table is what `python -m benchmarks.tuned_checks anti-windup --write-docs` writes
+"""docs/controllers.md's anti-windup table is what `python -m benchmarks.studies.tuned_checks anti-windup --write-docs` writes
 (issue 14, sec. 3): one full run's stamp and structure; the table's cells from stand-in results; a bad flag is refused."""
 
 from __future__ import annotations
@@ -9,9 +9,9 @@ from pathlib import Path
 import pytest
 
 from agents import splits
-from benchmarks import tuned_checks
+from benchmarks.studies import tuned_checks
 
-STAMP = (r"`python -m benchmarks\.tuned_checks anti-windup --write-docs`, commit [0-9a-f]{7,}, \d{4}-\d\d-\d\d \d\d:\d\d UTC, "
+STAMP = (r"`python -m benchmarks\.studies\.tuned_checks anti-windup --write-docs`, commit [0-9a-f]{7,}, \d{4}-\d\d-\d\d \d\d:\d\d UTC, "
          r"\d+ s wall, load average [\d.]+ at the start and [\d.]+ at the end \(\d+ cores\):")
 
 

@@ -1,6 +1,6 @@
 """The tables docs/reproduce.md, docs/model.md and docs/controllers.md copy from a command are what the
 command prints today (issue 14, sec. 3). Only the cheap, deterministic ones are recomputed here (a few
-seconds): benchmarks.fidelity's ch. 3 loop table and ch. 6 zero table, benchmarks.sampled_model's poles
+seconds): benchmarks.fidelity's ch. 3 loop table and ch. 6 zero table, benchmarks.studies.sampled_model's poles
 and zeros, and the rows of baselines.adaptive_dive's table whose episodes end early; for
 benchmarks.reproduce and benchmarks.fidelity's loads table, whose full runs take minutes, a quick run
 must give the committed sections' stamps, columns, rows and headings (docs/testing.md, "Docs from the
@@ -14,7 +14,8 @@ import re
 import pytest
 
 from bauv_gym.params import FINS_SEC_6_4, DiveHull, DivePlant
-from benchmarks import fidelity, reproduce, sampled_model
+from benchmarks import fidelity, reproduce
+from benchmarks.studies import sampled_model
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

@@ -1,4 +1,4 @@
-"""docs/model.md quotes what `python -m benchmarks.model_facts` prints (issue 14, sec. 3): the
+"""docs/model.md quotes what `python -m benchmarks.studies.model_facts` prints (issue 14, sec. 3): the
 figures are recomputed here with the command's own functions and looked up in the page at the
 precision the page gives, so a change of the model that moves them fails until the page is redone."""
 
@@ -9,7 +9,7 @@ import re
 
 import pytest
 
-from benchmarks import model_facts
+from benchmarks.studies import model_facts
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -76,7 +76,7 @@ def test_the_controller_design_checks_quote_the_command():
 
 
 def test_the_servo_traps_quote_the_command():
-    """docs/controllers.md's traps 1-2 and 'why not emulate': the figures `benchmarks.model_facts` prints for them."""
+    """docs/controllers.md's traps 1-2 and 'why not emulate': the figures `benchmarks.studies.model_facts` prints for them."""
     with open(os.path.join(ROOT, "docs", "controllers.md"), encoding="utf-8") as handle:
         page = handle.read()
     amplitudes = model_facts.fin_gain_harmonics().split("(1f, 2f, ...) ")[1].split(" N/rad")[0].split(", ")

@@ -289,8 +289,8 @@ def test_known_load_is_the_exact_hold_of_a_constant_force():
 
 
 def test_mpc_check_script_tiny_run(osqp):
-    """benchmarks.mpc_check's batch runner on two 1 s episodes: metrics, QP statistics and CPU per episode."""
-    from benchmarks import mpc_check
+    """benchmarks.studies.mpc_check's batch runner on two 1 s episodes: metrics, QP statistics and CPU per episode."""
+    from benchmarks.studies import mpc_check
 
     result = mpc_check.run_group("BAUVYaw-v0", {}, "mpc-oracle", {}, [0, 1], [{"fin_scale": 1.2}, None], 1.0)
     assert result["episodes"] == 2 and len(result["metrics"]) == 2 and len(result["stats"]) == 2

@@ -5,7 +5,7 @@ import pytest
 import scipy.integrate
 import scipy.linalg
 
-from benchmarks.accuracy import CASES, rk4_vs_solve_ivp
+from benchmarks.studies.accuracy import CASES, rk4_vs_solve_ivp
 from bauv_gym.dynamics import dive_derivatives, yaw_derivatives
 from bauv_gym.fins import fin_load, fin_load_table
 from bauv_gym.integrate import held_inputs, rk4_control_step

@@ -85,12 +85,12 @@ def test_speed_quick_writes_json(tmp_path):
 
 
 def test_linear_bounds_prints_the_parts_of_a_linear_step(capsys):
-    """benchmarks.linear_bounds: every part measured, finite and positive, and the plant update alone cheaper than the
+    """benchmarks.studies.linear_bounds: every part measured, finite and positive, and the plant update alone cheaper than the
     whole kernel (its no-op clones run the same loop); bad arguments are refused before anything runs."""
     import pytest
 
     from bauv_gym import accel
-    from benchmarks import linear_bounds
+    from benchmarks.studies import linear_bounds
 
     with pytest.raises(SystemExit):
         linear_bounds.main(["--rounds", "0"])

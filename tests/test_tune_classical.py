@@ -1,5 +1,5 @@
 """benchmarks.tune_classical on Ray Tune (a 2-design search on a local instance == the in-process
-search), its search boxes, the adaptive-dive F* design options, and benchmarks.tuned_checks."""
+search), its search boxes, the adaptive-dive F* design options, and benchmarks.studies.tuned_checks."""
 
 import json
 
@@ -9,7 +9,8 @@ import pytest
 from baselines import make_controller
 from baselines.adaptive_dive import FAST_F_STAR_ROOTS, SLOW_F_STAR_ROOT, default_f_star_roots
 from agents import splits
-from benchmarks import tune_classical, tuned_checks
+from benchmarks import tune_classical
+from benchmarks.studies import tuned_checks
 
 # the default and 1 random design on 2 screening episodes, 1 local step, the best and the default on 2 more
 def tiny(row: str = "servo k=0", track: str = "nominal", seconds: str = "4") -> list[str]:

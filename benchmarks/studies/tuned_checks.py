@@ -1,8 +1,8 @@
 """Two checks behind docs/controllers.md's anti-windup, tuning and margins section (each prints one line per design).
 
-    python -m benchmarks.tuned_checks anti-windup   # k = 0 / 2 dive from a +-0.5 m start depth, with and without anti-windup
-    python -m benchmarks.tuned_checks anti-windup --write-docs   # its table, into docs/controllers.md between its markers
-    python -m benchmarks.tuned_checks preview       # the realistic-tuned rows on the benchmark's realistic track
+    python -m benchmarks.studies.tuned_checks anti-windup   # k = 0 / 2 dive from a +-0.5 m start depth, with and without anti-windup
+    python -m benchmarks.studies.tuned_checks anti-windup --write-docs   # its table, into docs/controllers.md between its markers
+    python -m benchmarks.studies.tuned_checks preview       # the realistic-tuned rows on the benchmark's realistic track
 
 anti-windup: 20 episodes at 8 Hz, start depth +0.5 m (even i) / -0.5 m (odd i), the held-out
 track's start-offset condition, on validation-split seeds `VALIDATION_SEED + 100 + i` (unused by
@@ -31,14 +31,14 @@ from bauv_gym.evaluation import episode_metrics, run_episode, run_episodes
 
 from agents import splits, tracks
 
-from . import docs_section
+from benchmarks import docs_section
 
 AW_EPISODES = 20
 START_DEPTH = 0.5  # m
 AW_DESIGNS = ({"k": 2}, {"k": 2, "anti_windup": True}, {"k": 0}, {"k": 0, "anti_windup": True})
 STEP_TARGET, STEP_LIMIT_DEG = 2.0, 20.0  # m, deg: the limited-fin step case
 DOCS_PATH = "docs/results/anti_windup.md"  # --write-docs: the table, between the markers below
-AW_BEGIN = "<!-- anti-windup:begin (written by python -m benchmarks.tuned_checks anti-windup --write-docs) -->"
+AW_BEGIN = "<!-- anti-windup:begin (written by python -m benchmarks.studies.tuned_checks anti-windup --write-docs) -->"
 AW_END = "<!-- anti-windup:end -->"
 AW_HEADER = ("| case | without | with `anti_windup=True` |", "|---|---|---|")
 AW_ROWS = (f"k = 2, {STEP_TARGET:g} m step, fin limited to {STEP_LIMIT_DEG:g} deg (seed 1)",
@@ -128,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.check == "preview":
         preview()
         return 0
-    command = shlex.join(["python", "-m", "benchmarks.tuned_checks", *(sys.argv[1:] if argv is None else argv)])
+    command = shlex.join(["python", "-m", "benchmarks.studies.tuned_checks", *(sys.argv[1:] if argv is None else argv)])
     started, load_start = time.time(), os.getloadavg()[0]
     table = anti_windup_table(limited_step(), anti_windup())
     print(table)

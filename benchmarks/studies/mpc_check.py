@@ -1,10 +1,10 @@
 """The MPC section's tables (docs/controllers.md, "MPC") and the MPC rows' cost on the benchmark tracks.
 
-    python -m benchmarks.mpc_check                         # tables: thesis env, realistic preset, +-5 N dive load
-    python -m benchmarks.mpc_check --cost --per-group 2    # CPU per episode on a sample of every track group
-    python -m benchmarks.mpc_check --cost --per-group 20 --tracks nominal
-    python -m benchmarks.mpc_check --cost --tracks realistic --design '{"rate_weight": 2}'
-    python -m benchmarks.mpc_check --cost --per-group 3 --tracks validation --design '{"rate_weight": 8}'
+    python -m benchmarks.studies.mpc_check                         # tables: thesis env, realistic preset, +-5 N dive load
+    python -m benchmarks.studies.mpc_check --cost --per-group 2    # CPU per episode on a sample of every track group
+    python -m benchmarks.studies.mpc_check --cost --per-group 20 --tracks nominal
+    python -m benchmarks.studies.mpc_check --cost --tracks realistic --design '{"rate_weight": 2}'
+    python -m benchmarks.studies.mpc_check --cost --per-group 3 --tracks validation --design '{"rate_weight": 8}'
 
 Tables: servo k=2, "mpc", "mpc-oracle" (an upper bound: the true plant and, with the realism layer,
 the true disturbance) and "mpc" with effort_scale=0.01 on the same five cases per plane: fin scales
@@ -223,7 +223,7 @@ def main(argv: list[str] | None = None) -> int:
     print(report)
     print(f"\n{wall:.0f} s wall")
     if args.out:
-        atomic.write_json(args.out, {"command": "python -m benchmarks.mpc_check " + " ".join(sys.argv[1:] if argv is None else argv),
+        atomic.write_json(args.out, {"command": "python -m benchmarks.studies.mpc_check " + " ".join(sys.argv[1:] if argv is None else argv),
                                      "wall_s": wall, "report": report})
     return 0
 

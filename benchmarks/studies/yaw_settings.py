@@ -4,7 +4,7 @@ reference output y_m of the thesis (`reference_rate=False`), with gamma = 0.01, 
 K_hat(0) at the env's 128 Hz control rate. Each run is `benchmarks.reproduce.run_case` on a case
 that differs from 3.I/ours only in the design.
 
-    python -m benchmarks.yaw_settings
+    python -m benchmarks.studies.yaw_settings
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ def _cells(runs, cell) -> str:
 
 def main() -> str:
     started = time.perf_counter()
-    lines = [f"`python -m benchmarks.yaw_settings`, {run_stamp()}", "",
+    lines = [f"`python -m benchmarks.studies.yaw_settings`, {run_stamp()}", "",
              f"adaptive yaw, 8 Hz, psi* = 25 deg, {EPISODE_S:g} s; each cell: fin scale {' / '.join(map(str, SCALES))}", ""]
     end_psi = lambda r, t: f"{math.degrees(t.output[-1]):.1f}" if t is not None else "-"  # noqa: E731
     k_hat = lambda r, t: f"{r.extra.get('k_hat_end', float('nan')):.3g}"  # noqa: E731

@@ -1,7 +1,7 @@
 """What bounds the vector env's model="linear" step: CPU time per vehicle of its parts, one thread, in one process.
 
-    python -m benchmarks.linear_bounds            # dive, N = 4096, about 1 min (numba compiles six kernels)
-    python -m benchmarks.linear_bounds --plane yaw
+    python -m benchmarks.studies.linear_bounds            # dive, N = 4096, about 1 min (numba compiles six kernels)
+    python -m benchmarks.studies.linear_bounds --plane yaw
 
 Prints ns of one thread's CPU time (time.thread_time, best of --rounds bursts, so that other processes' load counts
 less) per vehicle and step for: the env's step; its step kernel alone (stepping.vector_step on the env's own arrays,

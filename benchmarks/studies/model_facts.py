@@ -6,7 +6,7 @@ docs/controllers.md's design checks quote (ch. 3's C B and n_c zeros, ch. 6's d*
 condition on the nominal sampled model; ch. 4's f_b harmonics and servoregulator design radii and time constants;
 the disturbance of the realistic dive episode its MPC section names).
 
-    python -m benchmarks.model_facts
+    python -m benchmarks.studies.model_facts
 """
 
 from __future__ import annotations
@@ -147,7 +147,7 @@ def servo_facts() -> list[str]:
 
 def realistic_draw() -> str:
     """The disturbance agents.tracks' first realistic dive episode draws (seed REALISTIC_SEED, the first realistic fin
-    frequency, as benchmarks.mpc_check builds it): the episode docs/controllers.md's MPC section names as still lost."""
+    frequency, as benchmarks.studies.mpc_check builds it): the episode docs/controllers.md's MPC section names as still lost."""
     from agents.tracks import REALISTIC_FIN_FREQUENCIES, REALISTIC_SEED
 
     f = REALISTIC_FIN_FREQUENCIES[0]

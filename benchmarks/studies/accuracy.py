@@ -1,6 +1,6 @@
 """RK4 sub-stepping against scipy's solve_ivp over open-loop excitation.
 
-    python -m benchmarks.accuracy
+    python -m benchmarks.studies.accuracy
 """
 
 from __future__ import annotations

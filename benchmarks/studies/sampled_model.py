@@ -1,6 +1,6 @@
 """Poles and zeros of the exact sampled dive model (eq. 6.4) next to the thesis's (sec. 6.4).
 
-    python -m benchmarks.sampled_model
+    python -m benchmarks.studies.sampled_model
 """
 
 from __future__ import annotations
