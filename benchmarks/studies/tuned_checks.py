@@ -133,7 +133,7 @@ def main(argv: list[str] | None = None) -> int:
     table = anti_windup_table(limited_step(), anti_windup())
     print(table)
     if args.write_docs:
-        from .reproduce import run_stamp
+        from benchmarks.reproduce import run_stamp
 
         stamp = f"`{command}`, {run_stamp()}, {docs_section.wall_and_load(started, load_start)}:"
         docs_section.write_section(DOCS_PATH, AW_BEGIN, AW_END, f"{stamp}\n\n{table}")
