@@ -1,6 +1,6 @@
 """Budgeted tuning of the classical controllers on the validation split, on Ray Tune.
 
-    python -m benchmarks.tune_classical --num-cpus 2 --out results/tune_classical.json --write-module   # baselines/tuned.py
+    python -m benchmarks.tune_classical --num-cpus 2 --out results/tune_classical.json --write-module   # baselines/tuned_designs.json
     python -m benchmarks.tune_classical --rows mpc --workers 1 --num-cpus 1 --out results/tune_mpc.json --write-module
     python -m benchmarks.tune_classical --out results/tune_classical.json --render         # tuned.py from that JSON
     python -m benchmarks.tune_classical --rows "servo k=0" --planes dive --tracks nominal --candidates 4 4 --out results/tune-quick.json
@@ -28,8 +28,9 @@ The score is the benchmark's own return (the env reward summed over the episode)
 track's conditions (`realism="thesis"`) or on `realism="realistic"`. Designs that the controller
 refuses (no stabilising LQR gain) cost no episode and score -inf. Validation seeds: agents/splits.py
 (`check_disjoint` is asserted before any episode). Episodes and control steps spent are counted
-and written. `--write-module` merges the run's (row, plane, track) keys into baselines/tuned.py
-and keeps every other key as it was (benchmarks/tuned_module.py), so one row can be (re)tuned alone.
+and written. `--write-module` merges the run's (row, plane, track) keys into baselines/tuned_designs.json
+(with the command, its date, commit and wall time, and the search settings) and keeps every other key as it
+was (benchmarks/tuned_store.py), so one row can be (re)tuned alone.
 
 Engine: one Ray Tune run (benchmarks/tune_ray.py) on a local instance of --num-cpus CPUs (default
 --workers) or the cluster at --address, the Ray start shared with the agents' sweeps
@@ -59,10 +60,10 @@ import numpy as np
 from agents import atomic, cli, splits
 from baselines import controller_class, make_controller
 
-from . import tuned_module
+from . import tuned_store
 
-# baselines/tuned.py: its path, its text for some results, and the merge of a run's winners into it
-MODULE_PATH, module_text, write_module = tuned_module.MODULE_PATH, tuned_module.module_text, tuned_module.write
+# baselines/tuned_designs.json: its path, its text for some results, and the merge of a run's winners into it
+STORE_PATH, store_text, write_store = tuned_store.STORE_PATH, tuned_store.store_text, tuned_store.write
 
 ROWS = {  # row: (controller, the design it keeps fixed)
     "servo k=0": ("servo", {"k": 0}),
@@ -144,9 +145,9 @@ def parse_args(argv: list[str] | None = None) -> Args:
     parser.add_argument("--episode-duration", type=cli.number(1.0, 600.0), default=60.0,
                         help="seconds per episode (the benchmark's 60; shorter only for smoke tests)")
     parser.add_argument("--out", required=True, help="JSON of every candidate, the winners and the episodes spent")
-    parser.add_argument("--write-module", action="store_true", help=f"also write the winners into {MODULE_PATH}")
+    parser.add_argument("--write-module", action="store_true", help=f"also write the winners into {STORE_PATH}")
     parser.add_argument("--render", action="store_true",
-                        help=f"run nothing: write {MODULE_PATH} from the results already in --out")
+                        help=f"run nothing: write {STORE_PATH} from the results already in --out")
     parser.add_argument("--workers", type=cli.number(0, 1000, integer=True), default=2,
                         help="Ray Tune trials at once, each a slice of a stage's candidates on one CPU (local "
                              "instance: --num-cpus defaults to this); 0: no Ray, everything in this process")
@@ -197,6 +198,12 @@ def perturbed(rng: np.random.Generator, controller: str, design: dict, sigma: fl
             value = design.get(name, _log_uniform(rng, *box))  # drawn (a random number used) even when kept
             new.update({**flags, name: float(np.clip(value * 10.0 ** (sigma * rng.standard_normal()), *box))})
     return new
+
+
+def search_settings(args: Args, rows: list[str]) -> dict:
+    """What decided a run's candidates and scores besides the code (the store's record of the run)."""
+    return {"seed": args.seed, "episode_duration": args.episode_duration, "sigma": args.sigma,
+            "budgets": {row: budget(args, row) for row in dict.fromkeys(rows)}}
 
 
 def budget(args: Args, row: str) -> dict:
@@ -353,7 +360,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.render:
         with open(args.out) as fh:
             record = json.load(fh)
-        write_module(record["results"], record["command"], record["stamp"])
+        rows = [r["row"] for r in record["results"]]
+        settings = search_settings(Args(**record["args"]), rows) if "args" in record else None
+        write_store(record["results"], record["command"], record["stamp"], settings=settings)
         return 0
     splits.check_disjoint()
     rng = np.random.default_rng(args.seed)
@@ -392,7 +401,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"episodes spent: {sum(r['episodes'] for r in results)}, control steps "
           f"{sum(r['control_steps'] for r in results)}; {stamp}")
     if args.write_module:
-        write_module(results, command, stamp)
+        write_store(results, command, stamp, settings=search_settings(args, [r["row"] for r in results]))
     return 0
 
 

@@ -59,9 +59,10 @@ def test_tune_script_tiny_run_keeps_the_default_when_it_wins_and_counts_episodes
     assert result["episodes"] == 2 * (3 - refused) + 2 * finalists
     assert result["validation"]["mean_return"] >= result["default_validation"]["mean_return"]
     assert result["design"]["k"] == 0
-    namespace: dict = {}
-    exec(tune_classical.module_text([result], "python -m benchmarks.tune_classical ...", "stamp"), namespace)
-    assert namespace["tuned_design"]("servo k=0", "yaw", "nominal") == result["design"]
+    from benchmarks import tuned_store
+
+    store = tuned_store.from_data(json.loads(tune_classical.store_text([result], "python -m benchmarks.tune_classical ...", "stamp")))
+    assert store["tuned"][("servo k=0", "yaw", "nominal")] == result["design"]
 
 
 def test_policies_option_selects_rows_and_refuses_unknown_labels(capsys):

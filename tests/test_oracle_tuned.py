@@ -1,4 +1,4 @@
-"""baselines/tuned.py's look-up (mutation run 7): the design it returns and the error naming what is tuned."""
+"""baselines.tuned's look-up (mutation run 7): the design it returns and the error naming what is tuned."""
 
 from __future__ import annotations
 

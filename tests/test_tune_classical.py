@@ -127,8 +127,9 @@ def test_mpc_streams_are_per_search_and_the_budget_is_the_rows():
     assert tune_classical.budget(given, "mpc")["screen"] == tune_classical.budget(given, "servo k=2")["screen"] == 2
 
 
-def test_tiny_mpc_search_runs_end_to_end_and_merges_into_the_module(tmp_path):
-    from benchmarks import tuned_module
+def test_tiny_mpc_search_runs_end_to_end_and_merges_into_the_store(tmp_path):
+    from baselines import tuned
+    from benchmarks import tuned_store
 
     out = tmp_path / "mpc.json"
     assert tune_classical.main([*tiny("mpc", "realistic", "2"), "--workers", "0", "--out", str(out)]) == 0
@@ -138,20 +139,21 @@ def test_tiny_mpc_search_runs_end_to_end_and_merges_into_the_module(tmp_path):
     assert result["episodes"] == 2 * 3 + 2 * 2  # 3 screened, the default + 1 finalist confirmed
     # every episode is stepped to its end (2 s: 192 steps at 6 Hz, 256 at 8 Hz; one of each per 2 episodes)
     assert result["control_steps"] == result["episodes"] // 2 * (192 + 256)
-    # merged into a copy of the shipped module: the MPC key added, every other key's text and values kept
-    module = tmp_path / "tuned.py"
-    module.write_text(open(tuned_module.MODULE_PATH).read())
-    before = tuned_module.read(str(module))
-    tuned_module.write([result], "python -m benchmarks.tune_classical ...", "stamp", str(module))
-    after = tuned_module.read(str(module))
+    # merged into a copy of the shipped store: the MPC key replaced, every other key's text and values kept
+    store = tmp_path / "tuned_designs.json"
+    store.write_text(open(tuned.DESIGNS_PATH).read())
+    before = tuned_store.read(str(store))
+    settings = {"seed": 0, "budgets": {"mpc": tune_classical.budget(tune_classical.parse_args(["--out", "x"]), "mpc")}}
+    tuned_store.write([result], "python -m benchmarks.tune_classical ...", "stamp", str(store), settings=settings)
+    after = tuned_store.read(str(store))
     key = ("mpc", "yaw", "realistic")
-    assert after["tuned"][key] == result["design"] and after["runs"][after["source"][key]][1] == "stamp"
+    run = after["runs"][after["source"][key]]
+    assert after["tuned"][key] == result["design"] and (run["stamp"], run["settings"]) == ("stamp", settings)
     assert after["validation"][key]["control_steps"] == result["control_steps"]
     for name in ("tuned", "validation"):
         assert {k: v for k, v in after[name].items() if k != key} == {k: v for k, v in before[name].items() if k != key}
-    old_lines = set(open(tuned_module.MODULE_PATH).read().splitlines())
-    kept = [line for line in old_lines if line.startswith("    (") and "'mpc'" not in line]
-    assert kept and set(kept) <= set(module.read_text().splitlines())  # the other rows' lines, bit for bit
-    namespace: dict = {}
-    exec(module.read_text(), namespace)
-    assert namespace["tuned_design"](*key) == result["design"]
+    old_lines = set(open(tuned.DESIGNS_PATH).read().splitlines())
+    kept = [line for line in old_lines if line.startswith('  {"row"') and '"mpc"' not in line]
+    assert kept and set(kept) <= set(store.read_text().splitlines())  # the other rows' lines, bit for bit
+    assert list(after["tuned"]) == list(before["tuned"])  # in place: the file's order kept
+    assert tuned._load(str(store))[3][key] == result["design"]  # what baselines.tuned reads

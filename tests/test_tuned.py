@@ -1,4 +1,4 @@
-"""baselines/tuned.py (written by benchmarks.tune_classical): every tuned design builds a stabilising
+"""baselines.tuned (baselines/tuned_designs.json, written by benchmarks.tune_classical): every tuned design builds a stabilising
 controller on its plane at both benchmark fin frequencies, on its track's env, and keeps its row's k."""
 
 import gymnasium as gym

@@ -36,3 +36,12 @@ def test_every_lookup_as_before():
     with pytest.raises(KeyError) as before:
         BEFORE["tuned_design"]("servo k=9", "dive", "nominal")
     assert err.value.args == before.value.args
+
+
+def test_the_designs_ship_as_package_data():
+    import tomllib
+
+    with open(os.path.join(os.path.dirname(os.path.dirname(__file__)), "pyproject.toml"), "rb") as fh:
+        package_data = tomllib.load(fh)["tool"]["setuptools"]["package-data"]
+    assert os.path.basename(tuned.DESIGNS_PATH) in package_data["baselines"]
+    assert os.path.dirname(tuned.DESIGNS_PATH) == os.path.dirname(tuned.__file__)  # read beside the module, installed or not
