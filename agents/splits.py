@@ -1,7 +1,7 @@
 """Seed splits of the classical tuning and of the margins, and their batched scorer.
 
 - validation (`VALIDATION_SEED + i`): what `benchmarks.tune_classical` scores designs on;
-- margins (`MARGINS_SEED + i`): what `benchmarks.margins` measures delay and noise margins on.
+- margins (`MARGINS_SEED + i`): what `benchmarks.studies.margins` measures delay and noise margins on.
 
 Both are disjoint from each other, from every comparison track's seeds (agents/tracks.py:
 nominal, held-out, realistic) and from the agents' training and validation seeds

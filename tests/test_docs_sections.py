@@ -1,7 +1,7 @@
-"""docs/controllers.md's margins section is what `python -m benchmarks.margins --write-docs` writes (issue 14,
+"""docs/controllers.md's margins section is what `python -m benchmarks.studies.margins --write-docs` writes (issue 14,
 sec. 3): one full run's stamp, the command's columns, one row per policy the command lists for each plane, in
 its order, and cells of the forms its table prints. The full run takes about 20 minutes, so nothing is
-recomputed here; a policy added to (or dropped from) benchmarks.margins fails until the section is rewritten.
+recomputed here; a policy added to (or dropped from) benchmarks.studies.margins fails until the section is rewritten.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import re
 import pytest
 
 from agents import splits
-from benchmarks import margins
+from benchmarks.studies import margins
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LEVEL = {"dive": r"(none|> ?)?[\d.e-]+ m|none", "yaw": r"(none|> ?)?[\d.e-]+ deg|none"}
@@ -26,10 +26,10 @@ def _section() -> str:
 
 
 def margins_problems(section: str) -> list[str]:
-    """How the section differs from what a full `benchmarks.margins --write-docs` run writes (empty: no way)."""
+    """How the section differs from what a full `benchmarks.studies.margins --write-docs` run writes (empty: no way)."""
     lines = section.strip().splitlines()
     problems = []
-    if not re.fullmatch(r"`python -m benchmarks\.margins [^`]*--write-docs[^`]*` \(\d{4}-\d\d-\d\d \d\d:\d\d UTC, git "
+    if not re.fullmatch(r"`python -m benchmarks\.studies\.margins [^`]*--write-docs[^`]*` \(\d{4}-\d\d-\d\d \d\d:\d\d UTC, git "
                         r"[0-9a-f]{7,}, \d+ s, \d+ episodes a level\):", lines[0]) or "--policies" in lines[0] \
             or "--planes" in lines[0]:
         problems.append(f"not one full run's stamp: {lines[0][:200]}")

@@ -1,4 +1,4 @@
-"""agents.splits, benchmarks.margins and benchmarks.tune_classical: seed splits disjoint, batched
+"""agents.splits, benchmarks.studies.margins and benchmarks.tune_classical: seed splits disjoint, batched
 side-by-side designs == each alone, the margin logic, and tiny script runs."""
 
 import json
@@ -9,7 +9,8 @@ import pytest
 
 from baselines import make_controller
 from agents import splits, tracks
-from benchmarks import margins, tune_classical
+from benchmarks import tune_classical
+from benchmarks.studies import margins
 
 SHORT = {"episode_duration": 12.0}
 

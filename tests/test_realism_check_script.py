@@ -1,4 +1,4 @@
-"""benchmarks.realism_check: a tiny run writes its rows and a table per plane; bad arguments stop it first."""
+"""benchmarks.studies.realism_check: a tiny run writes its rows and a table per plane; bad arguments stop it first."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from benchmarks import realism_check
+from benchmarks.studies import realism_check
 
 
 def test_tiny_run_writes_rows_and_tables(tmp_path, capsys):
@@ -28,7 +28,7 @@ def test_bad_arguments_exit_before_any_work(argv, tmp_path):
 
 
 # --write-docs: docs/model.md's two realism_check sections are whole runs of the command (issue 14, sec. 3)
-STAMP = (r"`python -m benchmarks\.realism_check [^`]*--write-docs[^`]*`, commit [0-9a-f]{7,}( \(\+ uncommitted changes\))?, \d{4}-\d\d-\d\d \d\d:\d\d UTC: "
+STAMP = (r"`python -m benchmarks\.studies\.realism_check [^`]*--write-docs[^`]*`, commit [0-9a-f]{7,}( \(\+ uncommitted changes\))?, \d{4}-\d\d-\d\d \d\d:\d\d UTC: "
          r"\d+ episodes in \d+ s wall, load average [\d.]+ at the start and [\d.]+ at the end \(\d+ cores\)\.")
 
 

@@ -1,8 +1,8 @@
 """Every baseline and the shipped PPO agents on the thesis env and on `realism="realistic"`.
 
-    python -m benchmarks.realism_check --episodes 20 --out results/realism_check.json
-    python -m benchmarks.realism_check --ablation --episodes 5 --out results/realism_ablation.json
-    python -m benchmarks.realism_check --write-docs            # also docs/model.md, between its markers
+    python -m benchmarks.studies.realism_check --episodes 20 --out results/realism_check.json
+    python -m benchmarks.studies.realism_check --ablation --episodes 5 --out results/realism_ablation.json
+    python -m benchmarks.studies.realism_check --write-docs            # also docs/model.md, between its markers
 
 The same seeds (and hence set points, fin scales and, on the realistic env, the same actuator,
 sensor, disturbance and start-state draws) for every policy; 60 s episodes at 8 Hz. Prints one
@@ -49,9 +49,9 @@ POLICIES = {  # label: (controller name, design kwargs, planes)
 ENV_IDS = {"dive": "BAUVDive-v0", "yaw": "BAUVYaw-v0"}
 REALISMS = ("thesis", "realistic")
 DOCS_PATH = "docs/results/realism.md"  # --write-docs: each report, between its markers
-MARKERS = {False: ("<!-- realism_check:begin (written by python -m benchmarks.realism_check --write-docs) -->",
+MARKERS = {False: ("<!-- realism_check:begin (written by python -m benchmarks.studies.realism_check --write-docs) -->",
                    "<!-- realism_check:end -->"),
-           True: ("<!-- realism_check-ablation:begin (written by python -m benchmarks.realism_check --ablation --write-docs) -->",
+           True: ("<!-- realism_check-ablation:begin (written by python -m benchmarks.studies.realism_check --ablation --write-docs) -->",
                   "<!-- realism_check-ablation:end -->")}  # --ablation: the key
 
 
@@ -160,7 +160,7 @@ def main(argv: list[str] | None = None) -> int:
     jobs = [(label, plane, realism, args.episodes, args.models_dir)
             for label in labels for plane in POLICIES[label][2]
             for realism in (ablation_parts(plane) if args.ablation else REALISMS)]
-    command = shlex.join(["python", "-m", "benchmarks.realism_check", *(sys.argv[1:] if argv is None else argv)])
+    command = shlex.join(["python", "-m", "benchmarks.studies.realism_check", *(sys.argv[1:] if argv is None else argv)])
     started, clock, load_start = time.perf_counter(), time.time(), os.getloadavg()[0]
     if args.workers == 1:  # in this process
         rows = [row for job in jobs for row in run_job(job)["rows"]]

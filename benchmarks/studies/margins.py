@@ -1,8 +1,8 @@
 """Delay and noise margins of the servo regulators (thesis settings and tuned), the MPC (its default design) and the shipped PPO agents.
 
-    python -m benchmarks.margins --out results/margins.json --write-docs     # docs/controllers.md table
-    python -m benchmarks.margins --planes dive --episodes 4 --out results/margins-quick.json  # a quick look
-    python -m benchmarks.margins --policies mpc --out results/margins_mpc.json  # some rows only (not with --write-docs)
+    python -m benchmarks.studies.margins --out results/margins.json --write-docs     # docs/controllers.md table
+    python -m benchmarks.studies.margins --planes dive --episodes 4 --out results/margins-quick.json  # a quick look
+    python -m benchmarks.studies.margins --policies mpc --out results/margins_mpc.json  # some rows only (not with --write-docs)
 
 For each policy, two sweeps on the thesis env (every other realism feature off, observation="state"):
 the actuator transport delay `actuator_delay_steps` (control steps of 1/128 s at 8 Hz, 1/96 s at
@@ -153,7 +153,7 @@ def main(argv: list[str] | None = None) -> int:
     text = table(results)
     print(text)
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
-    command = "python -m benchmarks.margins " + " ".join(sys.argv[1:] if argv is None else argv)
+    command = "python -m benchmarks.studies.margins " + " ".join(sys.argv[1:] if argv is None else argv)
     stamp = f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC, git {commit}, {time.time() - started:.0f} s"
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     with open(args.out, "w") as fh:
@@ -161,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
                    "results": results}, fh, indent=1, default=str)
     print(stamp)
     if args.write_docs:
-        from .docs_section import write_section
+        from benchmarks.docs_section import write_section
 
         write_section(DOCS_PATH, BEGIN, END, f"`{command}` ({stamp}, {args.episodes} episodes a level):\n\n{text}")
         print(f"wrote {DOCS_PATH}")
