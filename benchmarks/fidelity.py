@@ -9,7 +9,8 @@ chatter: ch. 3, why K_hat(0) = 20 clips at 128 Hz: the linear sampled loop (K_ha
 loads:   fin force and moment of our runs next to the thesis's figures, split into per fin / net
          of both, the beta-independent ripple part phi.f_a and the bias part beta phi.f_b.
 zeros:   ch. 6, zeros of the sampled model (eq. 6.4) outside the unit circle against the sampling
-         phase within the fin period, and the phase the controller samples at.
+         phase within the fin period, and the phase the controller samples at; the count of unstable
+         zeros over the phases for each fin arm d_cg.
 Every table in docs/reproduce.md's "Fidelity points" is printed here; the header names the command, the
 commit, the date (UTC), the wall time and the load. With --write-docs (every section, full episodes) the
 same text replaces the section between docs/reproduce.md's fidelity markers; the prose around it is kept.
@@ -225,7 +226,35 @@ def zeros_section(phases: int = 16) -> str:
                  "the poles do not depend on the phase (A_d = expm(A T_0)). The ch. 6 controller samples at phase "
                  "j = 0: it updates beta when the env's step count is a multiple of T_0 / T_c, with the env's fin "
                  "time starting at 0 at reset, and designs on sampled_model(nominal_plant) with start_time = 0.")
+    lines += ["", zero_counts_over_d_cg(phases)]
     return "\n".join(lines) + "\n"
+
+
+ZERO_COUNT_D_CG = (-0.1, 0.0, 0.02, 0.03, 0.15, 0.3, 0.4, 0.5, 0.64)  # m; 0.02 and 0.03 sec. 6.4, 0.15 sec. 4.6, l/2 = 0.64
+
+
+def zero_counts_over_d_cg(phases: int = 16) -> str:
+    """How many of `phases` sampling phases give 0, 1, 2, ... zeros outside the unit circle, per fin arm d_cg (sec. 6.4:
+    "a single unstable zero if the fins are attached closer to the cg, but two ... if the fin distance ... exceeds a
+    critical value")."""
+    period = 1.0 / 8.0
+    table = {}
+    for d_cg in ZERO_COUNT_D_CG:
+        plant = DivePlant(hull=DiveHull(), fins=FINS_SEC_6_4, d_cg=d_cg, fin_frequency=8.0)
+        counts = []
+        for j in range(phases):
+            sm = sampled_model(plant, start_time=j * period / phases)
+            zeros = control.ss(sm.A_d, sm.B_d[:, None], sm.C[None, :], 0.0, period).zeros()
+            counts.append(int(np.sum(np.abs(zeros) > 1.0)))
+        table[d_cg] = counts
+    most = max(max(c) for c in table.values())
+    lines = [f"Zeros outside the unit circle against d_cg (phases j = 0 ... {phases - 1} as above; the count of phases "
+             "with each number of unstable zeros, and the number at the controller's phase j = 0):", "",
+             "| d_cg (m) | " + " | ".join(f"phases with {n}" for n in range(most + 1)) + " | at j = 0 |",
+             "|" + "---|" * (most + 3)]
+    for d_cg, counts in table.items():
+        lines.append(f"| {d_cg:g} | " + " | ".join(str(counts.count(n)) for n in range(most + 1)) + f" | {counts[0]} |")
+    return "\n".join(lines)
 
 
 SECTIONS = {"chatter": chatter_section, "loads": loads_section, "zeros": zeros_section}

@@ -155,6 +155,7 @@ def _thesis_cases() -> list[Case]:
 
 
 CASES = _thesis_cases()
+THESIS_TARGETS = {c.case_id: c.target for c in CASES if not c.variant}  # m or deg, the thesis's set point per case
 
 
 @dataclass
@@ -238,8 +239,12 @@ def run_case(case: Case, episode_s: float) -> tuple[Result, Trajectory | None, A
         ours_reach = settling_time(traj, REACH_BAND * abs(traj.target))
     status = "ok" if complete else f"terminated at {traj.t[-1]:.2f} s ({_worst_state(traj, base)})"
     clipped = int(np.sum(np.abs(traj.beta) >= base.max_bias_angle - 1e-12))
-    result = Result(status=status, ours_error=ours_error, error_ratio=_ratio(ours_error, fig.error), ours_bias_deg=ours_bias,
-                    bias_ratio=_ratio(ours_bias, fig.bias_deg), ours_reach_s=ours_reach, reach_ratio=_ratio(ours_reach, fig.reach_s),
+    # another set point than the thesis's (ch. 4: 2 m for 25 m): e_ss, beta_max and t_reach get no ratio; the lag-free
+    # oscillation does (it does not depend on the set point: benchmarks.studies.fidelity_readings)
+    same = case.target == _thesis_target(case)
+    result = Result(status=status, ours_error=ours_error, error_ratio=_ratio(ours_error, fig.error) if same else None,
+                    ours_bias_deg=ours_bias, bias_ratio=_ratio(ours_bias, fig.bias_deg) if same else None,
+                    ours_reach_s=ours_reach, reach_ratio=_ratio(ours_reach, fig.reach_s) if same else None,
                     clipped_steps=clipped, **blank)
     steps = 1.0 / (case.fin_frequency * base.control_period)
     whole_periods = abs(steps - round(steps)) < 1e-9  # the control period divides the fin period
@@ -254,6 +259,11 @@ def run_case(case: Case, episode_s: float) -> tuple[Result, Trajectory | None, A
     if hasattr(controller, "k_hat"):
         result.extra["k_hat_end"] = float(controller.k_hat)
     return result, traj, base
+
+
+def _thesis_target(case: Case) -> float:
+    """The set point of the thesis's own setting of `case` (its variants may run another)."""
+    return THESIS_TARGETS.get(case.case_id.split("/")[0], case.target)
 
 
 class SteadySplit(NamedTuple):
@@ -302,14 +312,15 @@ def _fmt(value: float | None, digits: int = 3) -> str:
 
 
 def markdown_table(results: list[Result]) -> str:
-    head = ("| case | setting | status | e thesis | e_ss ours (max abs e) | ratio | oscillation ours | ratio | mean offset ours "
+    head = ("| case | setting | status | e thesis | oscillation ours (lag-free) | ratio | e_ss ours (max abs e, with lag) | ratio "
+            "| mean offset ours "
             "| beta_max thesis (deg) | ours | ratio | t_reach thesis (s) | ours | ratio | clipped steps |\n|" + "---|" * 16 + "\n")
     rows = []
     for r in results:
         setting = r.variant or "thesis"
         rows.append(f"| {r.case_id} | {setting} | {r.status if len(r.status) < 60 else r.status[:57] + '...'} "
-                    f"| {_fmt(r.thesis_error)} {r.unit} | {_fmt(r.ours_error)} | {_fmt(r.error_ratio)} "
-                    f"| {_fmt(r.ours_oscillation)} | {_fmt(r.oscillation_ratio)} | {_fmt(r.ours_offset, 2)} "
+                    f"| {_fmt(r.thesis_error)} {r.unit} | {_fmt(r.ours_oscillation)} | {_fmt(r.oscillation_ratio)} "
+                    f"| {_fmt(r.ours_error)} | {_fmt(r.error_ratio)} | {_fmt(r.ours_offset, 2)} "
                     f"| {_fmt(r.thesis_bias_deg)} | {_fmt(r.ours_bias_deg)} | {_fmt(r.bias_ratio)} "
                     f"| {_fmt(r.thesis_reach_s)} | {_fmt(r.ours_reach_s)} | {_fmt(r.reach_ratio)} | {r.clipped_steps} |")
     return head + "\n".join(rows) + "\n"
@@ -575,11 +586,13 @@ def write_reports(out: str, results: list[Result], cases: list[Case], episode_s:
     stamp = (f"{command}, {run_stamp()}: {len(results)} runs{' and the design checks' if evidence else ''} in "
              f"{docs_section.wall_and_load(started, load_start)}")
     header = (f"{stamp}.\n\n"
-              f"Episode {episode_s:g} s; e_ss = max |e| over the last {STEADY_S:g} s "
-              f"(m for dive, deg for yaw), which includes the lag behind a reference still moving at the end; "
-              f"oscillation = max |e - its one-fin-period moving mean| over the same window (the periodic steady "
-              f"oscillation the thesis describes, about zero there); mean offset = mean e over the window (signed); "
-              f"the thesis's 'magnitude of the tracking error' is compared with both; t_reach = time after which |y - y*| stays within {REACH_BAND:.0%} of |y*| "
+              f"Episode {episode_s:g} s; oscillation = max |e - its one-fin-period moving mean| over the last "
+              f"{STEADY_S:g} s (m for dive, deg for yaw): the lag-free periodic steady oscillation the thesis "
+              f"describes ('average tracking error is zero'), the headline against the thesis's 'magnitude of the "
+              f"tracking error'; e_ss = max |e| over the same window, which includes the lag behind a reference still "
+              f"moving at the end, beside it; mean offset = mean e over the window (signed); a run at another set "
+              f"point than the thesis's (ch. 4: 2 m for 25 m) has a ratio for the oscillation only, which does not "
+              f"depend on the set point; t_reach = time after which |y - y*| stays within {REACH_BAND:.0%} of |y*| "
               "('never': not within the band at the end); ratio = ours / thesis. Thesis numbers transcribed from the "
               "section named in reproduce.json; '-' where the thesis prints none.\n\n")
     body = header + table + evidence + ("\n## Per-run extras\n\n" + floquet if floquet else "")

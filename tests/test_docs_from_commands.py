@@ -253,9 +253,10 @@ def test_the_fidelity_points_quote_the_loads_table():
     heading = next(line for line in section.splitlines() if line.startswith("### Fin force"))
     rows = _table_rows(section, heading)
     cells = {_cells(row)[0].split(" (")[0]: dict(zip(_cells(rows[0]), _cells(row))) for row in rows[2:]}
-    for run in ("3.I/ours", "4.I/2 m", "5.I"):
+    for run in ("3.I/ours", "5.I"):
         assert f"{cells[run]['per fin f']} / {cells[run]['thesis force (N)']} N in {run}" in prose
-    assert f"the arm: {float(cells['4.I/2 m']['net m_p']):.0f} N m against {cells['4.I/2 m']['thesis moment (N m)']} N m" in prose
+    assert f"{cells['4.I/2 m']['per fin f']} / " not in prose  # 2 m against the thesis's 25 m: no ratio
+    assert f"the arm: {float(cells['4.I/2 m']['net m_p']):.0f} N m." in prose
     for run in ("6.I/ours", "6.II/ours"):
         assert f"{cells[run]['thesis beta_max x f_b0']} vs {cells[run]['thesis force (N)']} N" in prose
     assert f"bias part {cells['4.I/2 m']['bias beta phi.f_b']} N per fin" in prose
