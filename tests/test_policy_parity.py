@@ -1,7 +1,10 @@
 """The saved models' actions and returns as recorded from the runners agents.load_policy replaced (tests/data/
 policy_parity.json): the shipped models as benchmarks.compare ran them (float64 actor, alone and in a batch), as
-agents.evaluate / agents.trial ran them (model.predict), and an agents.train run (its train.json view). Every bias
-angle and return must come back bit for bit.
+agents.evaluate / agents.trial ran them (model.predict), and an agents.train run (its train.json view). The record
+was written on one machine, so the replay is compared with a stated tolerance (the actors' matrix products go through
+the BLAS, whose kernel the CPU picks, and torch's float32 initialisation may differ in the last bit): relative 1e-5 on
+every return and on the first 24 bias angles, with the number of steps exact; a negative control shows a 1e-4 change
+is caught.
 
 Re-record only after a deliberate change of these numbers:
 
@@ -115,11 +118,34 @@ def replayed(tmp_path_factory) -> dict:
     return record(str(tmp_path_factory.mktemp("train_run")))
 
 
+RTOL = 1e-5
+
+
+def assert_as_recorded(replayed: dict, stored: dict) -> None:
+    np.testing.assert_allclose(replayed["return"], stored["return"], rtol=RTOL)
+    got = replayed["beta"] if isinstance(replayed["beta"], list) else [replayed["beta"]]
+    want = stored["beta"] if isinstance(stored["beta"], list) else [stored["beta"]]
+    assert [b["steps"] for b in got] == [b["steps"] for b in want]
+    for g, w in zip(got, want):
+        np.testing.assert_allclose(g["first"], w["first"], rtol=RTOL, atol=1e-12)
+
+
 @pytest.mark.parametrize("name", [c[0] for c in SHIPPED] + [BATCHED[0], "agents.train run", "agents.train run batch"])
 def test_actions_and_returns_as_recorded(name, stored, replayed):
-    assert replayed[name] == stored[name]
+    assert_as_recorded(replayed[name], stored[name])
     betas = stored[name]["beta"] if isinstance(stored[name]["beta"], list) else [stored[name]["beta"]]
     assert all(np.any(np.asarray(b["first"]) != 0.0) for b in betas)  # the record is of models that act
+
+
+def test_negative_control_a_1e4_change_is_caught(stored):
+    record = stored["dive"]
+    moved = {"return": record["return"] * (1.0 + 1e-4), "beta": record["beta"]}
+    with pytest.raises(AssertionError):
+        assert_as_recorded(moved, record)
+    first = np.asarray(record["beta"]["first"])
+    moved = {"return": record["return"], "beta": dict(record["beta"], first=list(first * (1.0 + 1e-4)))}
+    with pytest.raises(AssertionError):
+        assert_as_recorded(moved, record)
 
 
 if __name__ == "__main__":
