@@ -328,6 +328,10 @@ def run_jobs(jobs: list, workers: int) -> list[dict]:
             for result in results:
                 rows.extend(result)
                 bar.update(len(result))
+        except BaseException:  # Ctrl-C or a failed job: close() would let the queued jobs run on in the workers
+            if workers > 1:
+                pool.terminate()
+            raise
         finally:
             if workers > 1:
                 pool.close()
@@ -392,4 +396,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    try:
+        raise SystemExit(main())
+    except KeyboardInterrupt:  # the workers are stopped and nothing was written (the results folder is swapped in whole)
+        print("benchmarks.compare: interrupted; nothing written", file=sys.stderr)
+        raise SystemExit(130) from None
