@@ -4,6 +4,7 @@ import json
 import math
 
 import numpy as np
+import pytest
 
 
 def _strict_load(text: str):
@@ -55,6 +56,7 @@ def test_fin_ripple_scale_out_of_range_is_refused(capsys):
     assert stop.value.code == 2 and "--fin-ripple-scale" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_the_workers_exits_130_and_writes_nothing(tmp_path):
     # a real process tree: the parent and its two pool workers, sent SIGINT as a terminal's Ctrl-C sends it (the group)
     import os

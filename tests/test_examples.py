@@ -48,6 +48,7 @@ def test_vector_batch_counts_its_autoresets():
     assert "episodes ended 8, failed 0" in out
 
 
+@pytest.mark.slow
 def test_train_ppo_scores_as_agents_evaluate_does(tmp_path):
     out = run_example("train_ppo.py", "--timesteps", "256", "--episodes", "1", "--out", str(tmp_path), cwd=str(tmp_path))
     (row,) = episodes(out)

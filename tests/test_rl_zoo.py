@@ -32,6 +32,7 @@ def test_hyperparameter_files_cover_every_rl_id_with_valid_keys(algo):
         assert set(params) <= accepted | zoo_keys, (env_id, set(params) - accepted - zoo_keys)
 
 
+@pytest.mark.slow
 def test_zoo_trains_from_the_shipped_file_and_agents_evaluate_scores_its_model(tmp_path, capsys):
     """The documented command, with the budget and rollout shrunk on the command line: it trains,
     saves `<log>/ppo/BAUVDiveRL-v0_1/BAUVDiveRL-v0.zip` with the Zoo's args.yml, and

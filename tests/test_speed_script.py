@@ -10,6 +10,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -29,6 +31,7 @@ def _digits_dropped(row: str) -> str:
 THROUGHPUT_ROW = _digits_dropped("SB3 PPO `BAUVDiveRL-v0`, native VecEnv N = 64 vs `SubprocVecEnv` of 4")  # the PPO throughput row (issue 10)
 
 
+@pytest.mark.slow
 def test_speed_quick_writes_json(tmp_path):
     out = tmp_path / "nested" / "speed.json"
     from benchmarks.speed import DOCS_FILE
@@ -84,6 +87,7 @@ def test_speed_quick_writes_json(tmp_path):
         assert "batch 32: " in line and "; batch 16: " in line and "CPU s per frame" in line and "batch 32: >= 10.0: " in line
 
 
+@pytest.mark.slow
 def test_linear_bounds_prints_the_parts_of_a_linear_step(capsys):
     """benchmarks.studies.linear_bounds: every part measured, finite and positive, and the plant update alone cheaper than the
     whole kernel (its no-op clones run the same loop); bad arguments are refused before anything runs."""

@@ -155,6 +155,7 @@ def test_reward_normalisation_is_saved_and_a_continued_trial_starts_fresh_statis
         check_spec(_tiny_spec(normalize_reward="yes"))
 
 
+@pytest.mark.slow
 def test_tune_stages_recipe_on_a_tiny_budget(capsys, monkeypatch, tune_in_process):
     """A two-stage `tune_stages` recipe over two seeds (agents.tune's trials in this process, conftest's
     tune_in_process): stage 2's trial of each seed continues stage 1's model of that seed; the shipped folder holds

@@ -21,6 +21,7 @@ def tiny(row: str = "servo k=0", track: str = "nominal", seconds: str = "4") -> 
 TINY = tiny()
 
 
+@pytest.mark.slow
 def test_ray_tune_search_is_the_in_process_search(tmp_path):
     pytest.importorskip("ray")
     records = {}
