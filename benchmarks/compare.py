@@ -346,9 +346,10 @@ def main(argv: list[str] | None = None) -> int:
     cases = build_cases(args)
     jobs = [(k, group[: dict(s.subset).get(group[0].track)], args.models, args.driver) for group in group_cases(cases)
             for s in specs if group[0].env_id in s.env_ids for k in per_seed(s, group[0].env_id, args.models)]
-    start = time.perf_counter()
+    start, load_start = time.perf_counter(), os.getloadavg()[0]
     rows = run_jobs(jobs, args.workers)
     wall = time.perf_counter() - start
+    load_average = {"start": load_start, "end": os.getloadavg()[0], "cores": os.cpu_count()}  # what the wall clocks ran beside
     if not any("unavailable" not in r for r in rows):
         why = sorted({f"{r['policy']} on {r['env_id']}: {r['unavailable']}" for r in rows})
         print("benchmarks.compare: no episode ran, nothing written (" + "; ".join(why) + ")", file=sys.stderr)
@@ -364,6 +365,7 @@ def main(argv: list[str] | None = None) -> int:
                 "realistic_episodes": args.realistic_episodes, "seed": args.seed, "episode_duration": args.episode_duration,
                 "env_kwargs": env_kwargs_of(args), "fin_ripple_scale": args.fin_ripple_scale,
                 "bootstrap_resamples": args.bootstrap, "models": args.models, "workers": args.workers, "driver": args.driver,
+                "load_average": load_average,
                 "seeds": {t: sorted({c.seed for c in cases if c.track == t}) for t in TRACKS},
                 "policies": [dataclasses.asdict(s) for s in specs], "wall_time_s": wall, "episodes": len(rows),
                 "subsets": [f"{s.label} on the {track} track: the first {k} cases of each plane and fin frequency"

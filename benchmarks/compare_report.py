@@ -284,7 +284,7 @@ def markdown(aggs: list[dict], ranks: list[dict], rows: list[dict], settings: di
             buf.write(f"### {track}: multi-seed agents over their training seeds\n\n"
                       + SEED_TEXT.format(method=_seed_method(seed_aggs), resamples=settings["bootstrap_resamples"])
                       + ".\n\n" + table + "\n")
-    buf.write(solve_time_table(rows))
+    buf.write(solve_time_table(rows, settings.get("load_average")))
     buf.write("## What each policy observes\n\n")
     for label, observes in dict((a["policy"], a["observes"]) for a in aggs).items():
         buf.write(f"- {label}: {observes}\n")
@@ -296,9 +296,9 @@ def markdown(aggs: list[dict], ranks: list[dict], rows: list[dict], settings: di
     return buf.getvalue()
 
 
-def solve_time_table(rows: list[dict]) -> str:
+def solve_time_table(rows: list[dict], load_average: dict | None = None) -> str:
     """Per-step solve time of the policies that report one (the MPCs), per track and plane: the median
-    of the episodes' medians and the largest episode p99, wall clock and CPU (ms); '' if none did."""
+    of the episodes' medians and the largest episode p99, wall clock and CPU (ms), with the run's load; '' if none did."""
     timed = [r for r in rows if "solve_median_ms" in r]
     if not timed:
         return ""
@@ -309,7 +309,10 @@ def solve_time_table(rows: list[dict]) -> str:
               "where the unconstrained optimum breaks a constraint (share of steps shown). In this batched run the "
               "closed-form part of a step is computed once for the whole batch and shared equally among its episodes; "
               "one vehicle alone pays all of it: 0.02-0.03 ms median on the thesis env (`python -m benchmarks.studies.mpc_check` "
-              "times the single-env controller; docs/controllers.md).\n\n"
+              "times the single-env controller; docs/controllers.md)."
+              + (f" Load average (1 min) at the run's start and end: {load_average['start']:.1f} and {load_average['end']:.1f} "
+                 f"on {load_average['cores']} cores; the wall clock grows with it, the CPU time far less." if load_average else "")
+              + "\n\n"
               "| track | plane | policy | episodes | wall median | wall p99 (max) | CPU median | CPU p99 (max) | OSQP share of steps |\n"
               "|---|---|---|---|---|---|---|---|---|\n")
     keys = sorted({(r["track"], r["env_id"], r["policy"]) for r in timed}, key=lambda k: (TRACKS.index(k[0]), ENV_IDS.index(k[1]), k[2]))
