@@ -101,3 +101,21 @@ def _scalar_model(steps=2, a=1.0, b=(1.0, 1.0), d=(0.0, 0.0), T=0.5):
 
     return PeriodicModel(np.full((steps, 1, 1), a), np.array(b, dtype=float).reshape(steps, 1),
                          np.array(d, dtype=float).reshape(steps, 1), np.array([1.0]), T)
+
+
+# ----- Markdown tables in the docs -----
+def table_cells(row: str) -> list[str]:
+    """The cells of one Markdown table row."""
+    return [cell.strip() for cell in row.strip().strip("|").split("|")]
+
+
+def table_after(text: str, anchor: str) -> list[list[str]]:
+    """The cells of the first table below the (unique) line part `anchor`, header and rule included."""
+    assert text.count(anchor) == 1, anchor
+    rows = []
+    for line in text.split(anchor, 1)[1].splitlines()[1:]:
+        if line.startswith("|"):
+            rows.append(table_cells(line))
+        elif rows:
+            break
+    return rows

@@ -14,6 +14,7 @@ import json
 import os
 
 import pytest
+from helpers import table_after, table_cells
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MODELS = os.path.join(ROOT, "agents", "models")
@@ -36,25 +37,9 @@ def _json(*parts: str) -> dict:
     return json.loads(_read(*parts))
 
 
-def _cells(row: str) -> list[str]:
-    return [cell.strip() for cell in row.strip().strip("|").split("|")]
-
-
-def table_after(text: str, anchor: str) -> list[list[str]]:
-    """The cells of the first table below the (unique) line part `anchor`, header and rule included."""
-    assert text.count(anchor) == 1, anchor
-    rows = []
-    for line in text.split(anchor, 1)[1].splitlines()[1:]:
-        if line.startswith("|"):
-            rows.append(_cells(line))
-        elif rows:
-            break
-    return rows
-
-
 def summary_row(model: str) -> dict[str, str]:
     """summary.md's one data row (agents.aggregate's markdown), by column name."""
-    header, _, row = [_cells(line) for line in _read("agents", "models", model, "summary.md").splitlines()[:3]]
+    header, _, row = [table_cells(line) for line in _read("agents", "models", model, "summary.md").splitlines()[:3]]
     return dict(zip(header, row))
 
 

@@ -11,6 +11,7 @@ import subprocess
 import sys
 
 import pytest
+from helpers import table_after, table_cells
 
 from benchmarks import compare_report
 
@@ -26,32 +27,17 @@ def _read(*parts: str) -> str:
         return handle.read()
 
 
-def _cells(line: str) -> list[str]:
-    return [cell.strip() for cell in line.strip().strip("|").split("|")]
-
-
-def _table_after(text: str, anchor: str) -> list[list[str]]:
-    assert text.count(anchor) == 1, anchor
-    rows = []
-    for line in text.split(anchor, 1)[1].splitlines()[1:]:
-        if line.startswith("|"):
-            rows.append(_cells(line))
-        elif rows:
-            break
-    return rows
-
-
 def summary_rows() -> dict[tuple[str, str, str], dict[str, str]]:
     """The generated summary table's rows by (track, plane, policy), each by column name."""
     page = _read(compare_report.SUMMARY_PATH)
     assert page.count(compare_report.SUMMARY_BEGIN) == 1 and page.count(compare_report.SUMMARY_END) == 1
     section = page.split(compare_report.SUMMARY_BEGIN, 1)[1].split(compare_report.SUMMARY_END, 1)[0]
     lines = [line for line in section.splitlines() if line.startswith("| ")]
-    header = _cells(lines[0])
+    header = table_cells(lines[0])
     assert header[:3] == ["track", "plane", "policy"], header
     rows = {}
     for line in lines[1:]:
-        cells = _cells(line)
+        cells = table_cells(line)
         if cells[0] == "track":  # the next table (the multi-seed one) starts
             break
         rows[tuple(cells[:3])] = dict(zip(header, cells))
@@ -62,7 +48,7 @@ def leaderboard_problems(readme: str, summary: dict) -> list[str]:
     """How the README's leaderboard differs from the summary's rows (empty: every row is a copy)."""
     problems = []
     for anchor, plane in PLANES.items():
-        table = _table_after(readme, anchor)
+        table = table_after(readme, anchor)
         if not table or table[0] != list(KEPT):
             problems.append(f"{plane}: header {table[:1]} is not {list(KEPT)}")
             continue
