@@ -335,7 +335,7 @@ def trap_evidence() -> str:
     from bauv_gym.linearize import linear_model
     from baselines.servo import internal_model
 
-    lines = ["## Design checks: the traps of issue 3 (nominal plant unless a fin scale is named)", ""]
+    lines = ["## Design checks: the three design traps (nominal plant unless a fin scale is named)", ""]
     env = gym.make("BAUVDive-v0", fin_frequency=8.0)
     plant = env.unwrapped.nominal_plant
     lin = linear_model(plant)
