@@ -125,3 +125,23 @@ def start_ray(args: argparse.Namespace, env_vars: dict[str, str] | None = None) 
     else:
         ray.init(num_cpus=args.num_cpus, object_store_memory=args.object_store_mb * 1024 * 1024,
                  include_dashboard=False, runtime_env=runtime_env, configure_logging=False)
+
+
+INTERRUPTED = 130  # what a shell reports for a command stopped by SIGINT (128 + 2)
+
+
+def run_main(main: Callable[[], int | None], name: str) -> None:
+    """`raise SystemExit(main())`, and on Ctrl-C a one-line note and exit status 130 instead of a traceback.
+
+    The scripts write their results atomically (agents.atomic: a temporary file or folder, then a rename), so an
+    interrupted run leaves no partial result; a pool or a Ray cluster the script started is stopped as the exception
+    unwinds through it.
+    """
+    import sys
+
+    try:
+        raise SystemExit(main())
+    except KeyboardInterrupt:
+        print(f"{name}: interrupted; no partial result written", file=sys.stderr)
+        raise SystemExit(INTERRUPTED) from None
+

@@ -398,8 +398,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    try:
-        raise SystemExit(main())
-    except KeyboardInterrupt:  # the workers are stopped and nothing was written (the results folder is swapped in whole)
-        print("benchmarks.compare: interrupted; nothing written", file=sys.stderr)
-        raise SystemExit(130) from None
+    cli.run_main(main, "benchmarks.compare")

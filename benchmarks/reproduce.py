@@ -621,4 +621,4 @@ def cli_main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(cli_main())
+    cli.run_main(cli_main, "benchmarks.reproduce")

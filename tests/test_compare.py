@@ -82,7 +82,7 @@ def test_ctrl_c_stops_the_workers_exits_130_and_writes_nothing(tmp_path):
         raise AssertionError("the interrupted run went on for 30 s") from None
     assert time.monotonic() - start < 10.0
     assert proc.returncode == 130, err[-2000:]
-    assert "interrupted; nothing written" in err
+    assert "interrupted; no partial result written" in err
     assert not out.exists()
     assert _live_in_group(proc.pid, wait=5.0) == [], "a worker outlived the interrupted run"
 
