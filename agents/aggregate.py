@@ -5,8 +5,8 @@
 One score per seed (a trial's mean over its evaluation episodes); the IQM is the mean of the middle
 50 % of the seeds' scores (scipy's trim_mean(0.25), rliable's `aggregate_iqm`), its CI the
 percentile interval of the IQM over stratified bootstrap resamples of the seeds (rliable's
-`get_interval_estimates`, one task). rliable comes with the `scale` extra; without it the same
-percentile bootstrap runs on numpy (`method` in the result says which).
+`get_interval_estimates`, one task). rliable comes with the `scale` extra, which these intervals
+need (`pip install ".[scale]"`; the locked install has it).
 """
 
 from __future__ import annotations
@@ -38,18 +38,14 @@ def iqm(values) -> float:
 
 
 def iqm_interval(values, reps: int = 2000, confidence: float = 0.95, seed: int = 0) -> Estimate:
-    """IQM of per-seed scores and its stratified-bootstrap percentile CI (rliable when installed)."""
+    """IQM of per-seed scores and its stratified-bootstrap percentile CI (rliable's)."""
     x = np.asarray(values, dtype=float)
     if x.ndim != 1 or x.size == 0 or not np.isfinite(x).all():
         raise ValueError(f"need one finite score per seed; got {x!r}")
-    alpha = (1.0 - confidence) * 100
     try:
         from rliable import library, metrics
-    except ImportError:
-        rng = np.random.default_rng(seed)
-        boot = np.array([iqm(x[rng.integers(0, x.size, x.size)]) for _ in range(reps)])
-        low, high = np.percentile(boot, [alpha / 2, 100 - alpha / 2])
-        return Estimate(iqm(x), float(low), float(high), int(x.size), "numpy percentile bootstrap (rliable not installed)")
+    except ImportError as err:
+        raise ImportError("the IQM interval over seeds needs rliable, from the scale extra: pip install \".[scale]\"") from err
     # rliable 1.2 draws its resampling indices from numpy's global generator (StratifiedBootstrap.update_indices),
     # not from `random_state`: seed that one for a reproducible interval, and put it back after
     saved = np.random.get_state()

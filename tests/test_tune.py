@@ -76,9 +76,10 @@ def test_bad_settings_are_argument_errors_before_ray_starts(tmp_path, capsys):
 def test_iqm_and_its_bootstrap_interval(monkeypatch, with_rliable):
     from agents.aggregate import iqm_interval, median_seed
 
+    scores = [8.0, 1.0, 7.0, 2.0, 6.0, 3.0, 5.0, 4.0, 100.0]  # 9 seeds: trim_mean(0.25) drops 2 from each end
     if with_rliable:
         pytest.importorskip("rliable")
-    else:  # the numpy fallback
+    else:  # no hand-written fallback: the error names the extra to install
         real_import = builtins.__import__
 
         def no_rliable(name, *args, **kwargs):
@@ -87,7 +88,9 @@ def test_iqm_and_its_bootstrap_interval(monkeypatch, with_rliable):
             return real_import(name, *args, **kwargs)
 
         monkeypatch.setattr(builtins, "__import__", no_rliable)
-    scores = [8.0, 1.0, 7.0, 2.0, 6.0, 3.0, 5.0, 4.0, 100.0]  # 9 seeds: trim_mean(0.25) drops 2 from each end
+        with pytest.raises(ImportError, match=r"scale extra: pip install \"\.\[scale\]\""):
+            iqm_interval(scores, reps=500)
+        return
     est = iqm_interval(scores, reps=500)
     assert est.iqm == pytest.approx(np.mean([3.0, 4.0, 5.0, 6.0, 7.0]))  # the outlier does not move it
     assert est.low < est.iqm < est.high < 100.0 and est.n_seeds == 9
