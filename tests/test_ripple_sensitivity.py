@@ -25,3 +25,12 @@ def test_the_winner_column_says_whether_the_best_row_changes(tmp_path, capsys):
     text = ripple_sensitivity.table([ripple_sensitivity.load_run(f) for f in changed])
     assert all(row.endswith("| yes |") for row in text.splitlines() if row.startswith("| realistic"))
     assert "mpc -1; servo -2" in text
+
+
+def test_a_row_that_not_every_run_ran_is_left_out_of_every_column(tmp_path, capsys):
+    runs = [_run(tmp_path / "a", 1.0, ["mpc", "servo"]), _run(tmp_path / "b", 0.0, ["servo", "zero"])]
+    assert ripple_sensitivity.main(["--runs", *runs]) == 0
+    out = capsys.readouterr().out
+    assert "left out of every column: mpc, zero" in out
+    rows = [line for line in out.splitlines() if line.startswith("| realistic")]
+    assert all("mpc" not in row and row.endswith("| no |") for row in rows)  # servo wins both, once mpc is out

@@ -30,12 +30,18 @@ def load_run(folder: str) -> tuple[float, dict]:
     return float(data["settings"].get("fin_ripple_scale", 1.0)), data
 
 
-def best_rows(data: dict, track: str, env_id: str, metric: str, statistic: str) -> list[dict]:
-    """The ranked entries (best first) of one ranking of a compare run; rows with a failure count as ranked there too."""
+def best_rows(data: dict, track: str, env_id: str, metric: str, statistic: str, policies: set[str] | None = None) -> list[dict]:
+    """The ranked entries (best first) of one ranking of a compare run, only those of `policies` if given."""
     for ranking in data["rankings"]:
         if (ranking["track"], ranking["env_id"], ranking["metric"], ranking["statistic"]) == (track, env_id, metric, statistic):
-            return ranking["entries"]
+            return [e for e in ranking["entries"] if policies is None or e["policy"] in policies]
     return []
+
+
+def shared_policies(runs: list[tuple[float, dict]]) -> set[str]:
+    """The policies every run ranked somewhere: a winner is compared only among rows that all runs ran."""
+    sets = [{e["policy"] for r in data["rankings"] for e in r["entries"]} for _, data in runs]
+    return set.intersection(*sets)
 
 
 def _cell(entries: list[dict]) -> str:
@@ -49,10 +55,11 @@ def table(runs: list[tuple[float, dict]]) -> str:
     header = "| track | plane | ranking | " + " | ".join(f"ripple {s:g}: best {TOP}" for s in scales) + " | winner changes |"
     lines = [header, "|" + "---|" * (len(scales) + 4)]
     first = runs[0][1]
+    policies = shared_policies(runs)
     cells = sorted({(r["track"], r["env_id"]) for r in first["rankings"]}, key=lambda c: (("nominal", "held-out", "realistic").index(c[0]), c[1]))
     for track, env_id in cells:
         for metric, statistic, label in RANKINGS:
-            per_scale = [best_rows(data, track, env_id, metric, statistic) for _, data in runs]
+            per_scale = [best_rows(data, track, env_id, metric, statistic, policies) for _, data in runs]
             winners = {entries[0]["policy"] for entries in per_scale if entries}
             plane = "dive" if "Dive" in env_id else "yaw"
             lines.append(f"| {track} | {plane} | {label} | " + " | ".join(_cell(e) for e in per_scale)
@@ -82,7 +89,9 @@ def main(argv: list[str] | None = None) -> int:
                            check=True)
     runs = [load_run(folder) for folder in folders]
     command = "python -m benchmarks.studies.ripple_sensitivity " + " ".join(argv if argv is not None else sys.argv[1:])
-    text = f"{provenance(runs, command.strip())}\n\n{table(runs)}\n"
+    left_out = sorted({e["policy"] for _, d in runs for r in d["rankings"] for e in r["entries"]} - shared_policies(runs))
+    note = f"\n\nRows that not every run ran, left out of every column: {', '.join(left_out)}." if left_out else ""
+    text = f"{provenance(runs, command.strip())}{note}\n\n{table(runs)}\n"
     print(text)
     if args.write_docs:
         atomic.write_text(DOCS_PATH, "# Ripple sensitivity: the main benchmark's rankings at each fin ripple scale\n\n" + text)
