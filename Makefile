@@ -56,6 +56,8 @@ lock:
 		--find-links /opt/wheels -c requirements/constraints.txt --extra rl,fast,mpc,test,zoo,scale,dev \
 		-o $(LOCK) $(LOCK_ARGS) pyproject.toml
 	! grep -iE '^(nvidia-|triton)' $(LOCK)  # a CUDA build of torch got in
+	# the local label goes: ==2.13.0 takes the CPU build here and stays installable where /opt/wheels is not
+	sed -i 's/^torch==\(.*\)+cpu$$/torch==\1/' $(LOCK)
 
 benchmark: $(STAMP)
 	$(PY) -m benchmarks.compare --out results/compare

@@ -2,7 +2,7 @@
 
     python -m benchmarks.tune_classical --num-cpus 2 --out results/tune_classical.json --write-module   # baselines/tuned_designs.json
     python -m benchmarks.tune_classical --rows mpc --workers 1 --num-cpus 1 --out results/tune_mpc.json --write-module
-    python -m benchmarks.tune_classical --out results/tune_classical.json --render         # tuned.py from that JSON
+    python -m benchmarks.tune_classical --out results/tune_classical.json --render         # baselines/tuned_designs.json from that JSON
     python -m benchmarks.tune_classical --rows "servo k=0" --planes dive --tracks nominal --candidates 4 4 --out results/tune-quick.json
     python -m benchmarks.tune_classical ... --address auto      # an existing Ray cluster; --workers 0: no Ray at all
 

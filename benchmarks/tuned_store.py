@@ -14,8 +14,7 @@ import os
 from typing import Any
 
 from agents import atomic
-
-STORE_PATH = "baselines/tuned_designs.json"
+from baselines.tuned import DESIGNS_PATH as STORE_PATH  # the file baselines reads, wherever the command runs from
 ABOUT = ("Classical designs tuned on the validation split by benchmarks.tune_classical (written by benchmarks.tuned_store; "
          "read by baselines.tuned). runs: each command with its date, commit and wall time, and the search settings "
          "where the run recorded them; designs: per (row, plane, track) the design arguments of the row's controller "

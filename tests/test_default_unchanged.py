@@ -21,8 +21,8 @@ import bauv_gym  # noqa: F401  (registration)
 pytestmark = pytest.mark.portable
 
 STORED = os.path.join(os.path.dirname(__file__), "data", "default_trajectories.npz")
-RTOL = 1e-10  # relative, per element
-ATOL_FRACTION = 1e-12  # absolute floor, as a fraction of the array's largest magnitude (for elements near zero)
+RTOL = 1e-10  # relative, per element, of the float64 arrays (rewards, info, final state)
+RTOL_FLOAT32 = 1e-6  # the float32 observations: a last-bit change of the float64 state can flip one float32 roundingATOL_FRACTION = 1e-12  # absolute floor, as a fraction of the array's largest magnitude (for elements near zero)
 
 
 def replay(env_id: str, observation: str, **env_kwargs) -> dict[str, np.ndarray]:
@@ -47,7 +47,8 @@ def assert_matches_stored(replayed: dict[str, np.ndarray]) -> None:
         for name, value in replayed.items():
             expected = stored[name]
             atol = ATOL_FRACTION * float(np.max(np.abs(expected)))
-            np.testing.assert_allclose(value, expected, rtol=RTOL, atol=atol, err_msg=name)
+            rtol = RTOL_FLOAT32 if expected.dtype == np.float32 else RTOL
+            np.testing.assert_allclose(value, expected, rtol=rtol, atol=atol, err_msg=name)
 
 
 @pytest.mark.parametrize("observation", ["output", "state"])
