@@ -22,7 +22,8 @@ pytestmark = pytest.mark.portable
 
 STORED = os.path.join(os.path.dirname(__file__), "data", "default_trajectories.npz")
 RTOL = 1e-10  # relative, per element, of the float64 arrays (rewards, info, final state)
-RTOL_FLOAT32 = 1e-6  # the float32 observations: a last-bit change of the float64 state can flip one float32 roundingATOL_FRACTION = 1e-12  # absolute floor, as a fraction of the array's largest magnitude (for elements near zero)
+RTOL_FLOAT32 = 1e-6  # the float32 observations: a last-bit change of the float64 state can flip one float32 rounding
+ATOL_FRACTION = 1e-12  # absolute floor, as a fraction of the array's largest magnitude (for elements near zero)
 
 
 def replay(env_id: str, observation: str, **env_kwargs) -> dict[str, np.ndarray]:
