@@ -3,7 +3,7 @@
 tests/data/default_trajectories.npz holds 600 steps of each default env under a fixed action sequence, written by
 tests/data/make_default_trajectories.py; default_trajectories.json beside it records the versions and the CPU that
 wrote it. The sums on the stepping path run in a fixed order (bauv_gym.ordered), but libm's sin, cos and exp may
-still differ in the last bit between machines, so the comparison is relative 1e-10: a last-bit difference stays
+still differ in the last bit between machines, so the comparison is relative 1e-10 (1e-6 for the float32 observations): a last-bit difference stays
 near 1e-13 over 600 steps, while a change of 1e-6 in one parameter moves the trajectory by far more (the negative
 control). Bit-for-bit equality is checked only between two runs on one machine (test_rerun_is_bit_identical).
 """
