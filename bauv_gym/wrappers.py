@@ -207,11 +207,12 @@ class RLConfig:
         for name in ("reward_scale", "reward_offset", "terminal_reward"):
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f"{name}={getattr(self, name)!r} is not valid; it must be finite")
-        if not isinstance(self.observe_position, bool):
+        if not isinstance(self.observe_position, (bool, np.bool_)):
             raise ValueError(f"observe_position={self.observe_position!r} is not valid; it must be True or False")
         for name in ("integral_band", "reward_tolerance"):
             value = getattr(self, name)
-            if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value < math.inf):
+            if value is not None and (isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating))
+                                      or not 0 < value < math.inf):
                 raise ValueError(f"{name}={value!r} is not valid; it must be None or a number in (0, inf) "
                                  f"({env.spec_plane.name} output units)")
         low, high = (fraction * env.spec_plane.error_scale for fraction in TOLERANCE_FRACTIONS)

@@ -253,3 +253,13 @@ def test_reward_tolerance_out_of_its_range_is_refused_at_make(env_id, value):
         env.reset(seed=0)
         for _ in range(3):
             assert math.isfinite(env.step(np.array([0.3], dtype=np.float32))[1])
+
+
+def test_numpy_scalars_are_numbers_and_bools_like_python_ones():
+    # the same checks for np.float32(0.02) as for 0.02 (and np.True_ as True); a numpy bool is still not a number
+    a = gym.make("BAUVDiveRL-v0", reward_kind="log", reward_tolerance=np.float32(0.02), integral_band=np.float64(0.2),
+                 observe_position=np.bool_(False))
+    b = gym.make("BAUVDiveRL-v0", reward_kind="log", reward_tolerance=0.02, integral_band=0.2, observe_position=False)
+    assert a.observation_space == b.observation_space
+    with pytest.raises(ValueError, match="reward_tolerance=.* is not valid"):
+        gym.make("BAUVDiveRL-v0", reward_kind="log", reward_tolerance=np.True_)
