@@ -73,6 +73,7 @@ def _run(code: str, cache_dir: Path, **env) -> dict:
     return json.loads(result.stdout.strip().splitlines()[-1])
 
 
+@pytest.mark.slow
 @needs_jit
 def test_a_second_process_loads_the_kernels_from_the_cache_with_the_same_numbers(tmp_path):
     """The first process (empty cache directory) compiles and writes the cache; the second compiles nothing, loads every

@@ -9,6 +9,7 @@ pytest.importorskip("stable_baselines3")
 from agents import acceptance
 
 
+@pytest.mark.slow
 def test_stock_sac_tiny_run_writes_its_record(tmp_path, capsys):
     out = tmp_path / "sac"
     rc = acceptance.main(["--algo", "sac", "--env-id", "BAUVYawRL-v0", "--total-timesteps", "200", "--n-envs", "1",

@@ -33,6 +33,7 @@ class _ZeroBias:
         return np.zeros((len(obs), 1), dtype=np.float32), None
 
 
+@pytest.mark.slow
 def test_quickstart_ppo_with_stock_settings_learns():
     """One stock PPO rollout (4 envs x 2048 steps = 8192 steps) on BAUVYawRL-v0, 10 s episodes:
     the deterministic policy's learner return on 8 nominal episodes beats the zero-bias policy's
@@ -63,7 +64,8 @@ def test_quickstart_ppo_with_stock_settings_learns():
 SAC_LINE = 'model = SAC("MlpPolicy", make_vec_env("BAUVDiveFinPeriodRL-v0", n_envs=1, seed=0)).learn(200_000)  # stock SAC'
 
 
-def test_sac_block_runs_on_the_v1_id_as_shown():
+@pytest.mark.slow
+def test_sac_block_runs_on_the_fin_period_id_as_shown():
     """The page's SAC block (the id change) runs as shown, with 300 steps instead of 200k and 2 s episodes: a stock
     SAC model of BAUVDiveFinPeriodRL-v0's 7 features that SB3's evaluate_policy scores. It checks the block, not learning
     (docs/rl.md gives the 200k-step figures and their command)."""

@@ -80,6 +80,7 @@ def replay_problems(folder: str, env_id: str, view, episodes: int | None = None,
     return problems
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("plane", sorted(PLANES))
 def test_the_ppo_row_replays_each_seed_as_its_trial_validated_it(plane):
     folder = os.path.join(ROOT, "agents", "models", plane)
@@ -89,6 +90,7 @@ def test_the_ppo_row_replays_each_seed_as_its_trial_validated_it(plane):
     assert replay_problems(folder, PLANES[plane], view) == []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("change", [{"repeat": 2}, {"bias_limit": 0.05}])
 def test_the_replay_check_sees_another_view(change):
     """Half the action repeat or bias limit, on 2 episodes of each dive seed: the replay no longer scores as recorded."""
