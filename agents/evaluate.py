@@ -42,8 +42,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--fin-uncertainty", type=cli.number(0, 1, high_open=True), default=None,
                         help="fin scale c ~ U[1 - u, 1 + u] (default: the env's, or the run's env kwargs)")
     parser.add_argument("--seed", type=cli.number(0, 2**31 - 1, integer=True), default=0)
-    parser.add_argument("--json", default="", help="also write the per-episode metrics and their means here")
+    parser.add_argument("--json", default="", help="also write the per-episode metrics and their means here "
+                                                  "(an existing file only with --force)")
+    parser.add_argument("--force", action="store_true", help="replace an existing --json file")
     args = parser.parse_args(argv)
+    if args.json:  # before any episode: a typo or a kept result never costs a run
+        cli.check_out_file(parser, args.json, args.force, flag="--json")
     if not os.path.isfile(args.model_path):
         parser.error(f"model_path {args.model_path!r}: no such file")
     given = {"fin_frequency": args.fin_frequency, "fin_uncertainty": args.fin_uncertainty}

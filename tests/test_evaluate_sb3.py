@@ -147,6 +147,14 @@ def test_evaluate_command_scores_any_zip(tmp_path, capsys):
     assert saved["seeds"] == [7, 8] and [r["return"] for r in saved["episodes"]] == pytest.approx(expected, rel=1e-9)
     assert saved["mean"]["return"] == pytest.approx(np.mean(expected))
     assert not math.isnan(saved["mean"]["failed"])
+    # an existing --json is refused before any episode, and kept; --force replaces it
+    with pytest.raises(SystemExit) as stop:
+        main([str(run / "model.zip"), "--episodes", "2", "--seed", "9", "--json", str(record)])
+    assert stop.value.code == 2 and "exists; pass --force to replace it" in capsys.readouterr().err
+    assert json.loads(record.read_text())["seeds"] == [7, 8]
+    assert main([str(run / "model.zip"), "--episodes", "1", "--seed", "9", "--json", str(record), "--force"]) == 0
+    assert json.loads(record.read_text())["seeds"] == [9]
+    capsys.readouterr()  # that run's printout
 
     # a bare zip with --env-id runs the id's default 60 s episodes
     assert main([str(bare), "--env-id", "BAUVYawRL-v0", "--episodes", "1", "--seed", "7"]) == 0
