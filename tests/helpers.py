@@ -2,6 +2,11 @@
 its formulas worked out by hand (S. Ramasamy, MSc thesis, UNLV 2009), not taken from the library's code path."""
 
 import math
+import os
+import signal
+import subprocess
+import sys
+import time
 
 import numpy as np
 
@@ -119,3 +124,47 @@ def table_after(text: str, anchor: str) -> list[list[str]]:
         elif rows:
             break
     return rows
+
+
+# ----- interrupting a real command -----
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def live_in_group(pgid: int, wait: float) -> list[int]:
+    """The processes of group `pgid` that still run (not zombies awaiting their reaper), after up to `wait` s."""
+    deadline = time.monotonic() + wait
+    while True:
+        live = []
+        for name in os.listdir("/proc"):
+            try:
+                with open(f"/proc/{name}/stat") as stat:
+                    fields = stat.read().rsplit(")", 1)[1].split()
+            except (OSError, IndexError):
+                continue
+            if int(fields[2]) == pgid and fields[0] != "Z":  # fields: state, ppid, pgrp, ...
+                live.append(int(name))
+        if not live or time.monotonic() > deadline:
+            break
+        time.sleep(0.2)
+    if live:
+        os.killpg(pgid, signal.SIGKILL)
+    return live
+
+
+def interrupt(argv: list[str], after: float) -> tuple[int, str, float]:
+    """Run `python -m argv` in its own process group, send the group SIGINT after `after` s: (status, stderr, s to stop)."""
+    env = dict(os.environ, BAUV_GYM_DISABLE_JIT="1")
+    proc = subprocess.Popen([sys.executable, "-m", *argv], cwd=ROOT, env=env, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    time.sleep(after)
+    assert proc.poll() is None, "the command ended before the signal"
+    os.killpg(proc.pid, signal.SIGINT)
+    start = time.monotonic()
+    try:
+        _, err = proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        raise AssertionError(f"{argv[0]} went on for 30 s after SIGINT") from None
+    stopped = time.monotonic() - start
+    assert live_in_group(proc.pid, wait=5.0) == [], f"a process of {argv[0]} outlived the interrupted run"
+    return proc.returncode, err, stopped

@@ -3,17 +3,10 @@
 
 from __future__ import annotations
 
-import os
-import signal
-import subprocess
-import sys
-import time
-
 import pytest
 
 from agents import cli
-
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from helpers import interrupt
 
 
 def test_run_main_turns_ctrl_c_into_status_130(capsys):
@@ -27,46 +20,6 @@ def test_run_main_turns_ctrl_c_into_status_130(capsys):
     with pytest.raises(SystemExit) as stop:  # the negative control: a normal end keeps its status
         cli.run_main(lambda: 3, "demo")
     assert stop.value.code == 3
-
-
-def live_in_group(pgid: int, wait: float) -> list[int]:
-    """The processes of group `pgid` that still run (not zombies awaiting their reaper), after up to `wait` s."""
-    deadline = time.monotonic() + wait
-    while True:
-        live = []
-        for name in os.listdir("/proc"):
-            try:
-                with open(f"/proc/{name}/stat") as stat:
-                    fields = stat.read().rsplit(")", 1)[1].split()
-            except (OSError, IndexError):
-                continue
-            if int(fields[2]) == pgid and fields[0] != "Z":  # fields: state, ppid, pgrp, ...
-                live.append(int(name))
-        if not live or time.monotonic() > deadline:
-            break
-        time.sleep(0.2)
-    if live:
-        os.killpg(pgid, signal.SIGKILL)
-    return live
-
-
-def interrupt(argv: list[str], after: float) -> tuple[int, str, float]:
-    """Run `python -m argv` in its own process group, send the group SIGINT after `after` s: (status, stderr, s to stop)."""
-    env = dict(os.environ, BAUV_GYM_DISABLE_JIT="1")
-    proc = subprocess.Popen([sys.executable, "-m", *argv], cwd=ROOT, env=env, start_new_session=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    time.sleep(after)
-    assert proc.poll() is None, "the command ended before the signal"
-    os.killpg(proc.pid, signal.SIGINT)
-    start = time.monotonic()
-    try:
-        _, err = proc.communicate(timeout=30)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        raise AssertionError(f"{argv[0]} went on for 30 s after SIGINT") from None
-    stopped = time.monotonic() - start
-    assert live_in_group(proc.pid, wait=5.0) == [], f"a process of {argv[0]} outlived the interrupted run"
-    return proc.returncode, err, stopped
 
 
 @pytest.mark.slow

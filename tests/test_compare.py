@@ -59,54 +59,11 @@ def test_fin_ripple_scale_out_of_range_is_refused(capsys):
 @pytest.mark.slow
 def test_ctrl_c_stops_the_workers_exits_130_and_writes_nothing(tmp_path):
     # a real process tree: the parent and its two pool workers, sent SIGINT as a terminal's Ctrl-C sends it (the group)
-    import os
-    import signal
-    import subprocess
-    import sys
-    import time
+    from helpers import interrupt
 
     out = tmp_path / "out"
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    env = dict(os.environ, BAUV_GYM_DISABLE_JIT="1")
-    proc = subprocess.Popen([sys.executable, "-m", "benchmarks.compare", "--quick", "--workers", "2", "--out", str(out),
-                             "--policies", "zero", "servo"], cwd=root, env=env, start_new_session=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    time.sleep(8.0)  # the workers are up and stepping episodes (the quick run takes about 40 s)
-    assert proc.poll() is None
-    os.killpg(proc.pid, signal.SIGINT)
-    start = time.monotonic()
-    try:
-        _, err = proc.communicate(timeout=30)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        raise AssertionError("the interrupted run went on for 30 s") from None
-    assert time.monotonic() - start < 10.0
-    assert proc.returncode == 130, err[-2000:]
+    status, err, stopped = interrupt(["benchmarks.compare", "--quick", "--workers", "2", "--out", str(out),
+                                      "--policies", "zero", "servo"], after=8.0)  # the quick run takes about 40 s
+    assert status == 130 and stopped < 10.0, err[-2000:]
     assert "interrupted; no partial result written" in err
     assert not out.exists()
-    assert _live_in_group(proc.pid, wait=5.0) == [], "a worker outlived the interrupted run"
-
-
-def _live_in_group(pgid: int, wait: float) -> list[int]:
-    """The processes of group `pgid` that still run (not zombies awaiting their reaper), after up to `wait` s."""
-    import os
-    import signal
-    import time
-
-    deadline = time.monotonic() + wait
-    while True:
-        live = []
-        for name in os.listdir("/proc"):
-            try:
-                with open(f"/proc/{name}/stat") as stat:
-                    fields = stat.read().rsplit(")", 1)[1].split()
-            except (OSError, IndexError):
-                continue
-            if int(fields[2]) == pgid and fields[0] != "Z":  # fields: state, ppid, pgrp, ...
-                live.append(int(name))
-        if not live or time.monotonic() > deadline:
-            break
-        time.sleep(0.2)
-    if live:
-        os.killpg(pgid, signal.SIGKILL)
-    return live
