@@ -65,6 +65,7 @@ def test_pickle_roundtrip_continues_identically(env_id):
         assert r1 == r2
 
 
+@pytest.mark.slow
 def test_subproc_vec_env_smoke(monkeypatch):
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import SubprocVecEnv

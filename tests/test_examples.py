@@ -29,12 +29,14 @@ def episodes(stdout: str) -> list[dict]:
     return rows
 
 
+@pytest.mark.slow
 def test_run_controller_tracks_the_set_point():
     rows = episodes(run_example("run_controller.py", "--controller", "servo", "--episodes", "1", "--duration", "30"))
     assert [r["seed"] for r in rows] == [0]
     assert not rows[0]["failed"] and rows[0]["rms"] < 0.1  # 0.056 m at 30 s (the zero policy drifts about 12 m)
 
 
+@pytest.mark.slow
 def test_own_policy_holds_depth():
     rows = episodes(run_example("own_policy.py", "--episodes", "2", "--duration", "30"))
     assert [r["seed"] for r in rows] == [0, 1]

@@ -140,6 +140,7 @@ def test_recipe_runner_on_a_tiny_budget(capsys, monkeypatch):
         shutil.rmtree(os.path.join(ROOT, out), ignore_errors=True)
 
 
+@pytest.mark.slow
 def test_a_tune_recipe_ships_the_median_seed(capsys, monkeypatch, tune_in_process):
     """A recipe of kind `tune` on a tiny budget: agents.tune over two seeds (trials in this process, conftest's
     tune_in_process; tests/test_tune.py runs them on Ray), then the median seed's trial folder, the summary and

@@ -25,6 +25,7 @@ def test_every_thesis_case_is_listed_with_its_source_section():
         assert case.variant or "/" not in case.case_id  # every changed setting is labelled
 
 
+@pytest.mark.slow
 def test_quick_run_writes_markdown_csv_json_figures_and_trajectories(tmp_path, capsys):
     out = str(tmp_path / "rep")
     cases = "3.I/ours,4.VII/ours,5.I,6.I"
