@@ -19,7 +19,6 @@ import os
 import pickle
 import signal
 import subprocess
-import sys
 import warnings
 from typing import Callable
 
@@ -27,6 +26,7 @@ import gymnasium as gym
 import numpy as np
 
 import bauv_gym  # noqa: F401  (registration)
+from agents import atomic, cli
 
 DOCS_PATH = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "docs", "results", "red_team.md")
 COMMAND = "python -m benchmarks.red_team --write-docs"
@@ -309,10 +309,7 @@ def write_docs(text: str, path: str = DOCS_PATH) -> None:
     body = (f"# Red-team table (generated)\n\n{stamp}\n\nHostile inputs and misuse, each with the outcome the docs promise "
             f"and what the command saw; `tests/test_red_team.py` runs it and checks every row. How the suite is run: "
             f"[testing.md](../testing.md).\n\n{text}\n")
-    tmp = f"{path}.tmp"
-    with open(tmp, "w") as fh:
-        fh.write(body)
-    os.replace(tmp, path)
+    atomic.write_text(path, body)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -328,4 +325,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    cli.run_main(main, "benchmarks.red_team")
