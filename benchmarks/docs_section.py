@@ -16,11 +16,10 @@ def wall_and_load(started: float, load_start: float) -> str:
             f"{os.getloadavg()[0]:.1f} at the end ({os.cpu_count()} cores)")
 
 
-def write_section(path: str, begin: str, end: str, section: str, anchor: str | None = None) -> None:
+def write_section(path: str, begin: str, end: str, section: str) -> None:
     """Replace the text between the `begin` and `end` marker lines of `path` with `section`.
 
-    Without the markers the block goes after the line `anchor` (or at the end of the file).
-    Written atomically.
+    Without the markers the block goes at the end of the file. Written atomically.
     """
     with open(path) as fh:
         text = fh.read()
@@ -28,8 +27,6 @@ def write_section(path: str, begin: str, end: str, section: str, anchor: str | N
     if begin in text and end in text:
         pattern = re.escape(begin) + r".*?" + re.escape(end)
         text = re.sub(pattern, lambda _: block, text, count=1, flags=re.S)
-    elif anchor is not None and anchor in text:
-        text = text.replace(anchor, f"{anchor}\n{block}\n", 1)
     else:
         text = text.rstrip("\n") + f"\n\n{block}\n"
     atomic.write_text(path, text)
